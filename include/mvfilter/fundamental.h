@@ -1,0 +1,83 @@
+// Stage 2: the fundamental matrix by RANSAC over the normalised eight-point algorithm, and the
+// epipolar inlier set of paper Eq. 1, {(x_a, x_b) : d_sampson(x_a, x_b; F) < epsilon}.
+//
+// Eight-point: Hartley normalisation (centroid to the origin, mean distance sqrt(2)), the null
+// vector of the 8x9 (or N x 9) design matrix, then rank 2 by zeroing the smallest singular value
+// (Hartley & Zisserman Alg. 11.1). Refits on many points are Sampson-weighted.
+//
+// Sampson distance, in pixels (HZ Eq. 11.9):
+//   d^2 = (x_b^T F x_a)^2 / ((F x_a)_1^2 + (F x_a)_2^2 + (F^T x_b)_1^2 + (F^T x_b)_2^2).
+#ifndef MVFILTER_FUNDAMENTAL_H_
+#define MVFILTER_FUNDAMENTAL_H_
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "mvfilter/ransac.h"
+#include "mvfilter/types.h"
+
+namespace mvfilter {
+
+// Least-squares normalised eight-point F from n >= 8 correspondences (all of them are used),
+// then two rounds of Sampson reweighting (HZ Sec. 11.4.3) so that the fit minimises Sampson
+// distances rather than algebraic residuals.
+// Returns false when the points are degenerate (no spread, or a rank-deficient design matrix).
+bool eight_point(const Points2& x_a, const Points2& x_b, Eigen::Matrix3d* F);
+
+// Sampson distance in pixels (not squared) of one correspondence to F.
+double sampson_distance(const Eigen::Matrix3d& F, const Point2& x_a, const Point2& x_b);
+
+// Similarity T with T [x; 1] centred on the points' centroid at mean distance sqrt(2).
+// Returns false when the points have no spread.
+bool hartley_normalization(const Points2& points, Eigen::Matrix3d* T);
+
+// The RANSAC adapter for the eight-point solver (see ransac.h for the concept). It normalises all
+// points once; minimal models are denormalised so that errors are Sampson distances in pixels.
+class FundamentalEstimator {
+ public:
+  using Model = Eigen::Matrix3d;
+  static constexpr int kSampleSize = 8;
+  static constexpr int kMaxModels = 1;
+
+  // The point lists must outlive the estimator.
+  FundamentalEstimator(const Points2& x_a, const Points2& x_b);
+  bool valid() const { return valid_; }  // false when either image's points have no spread
+
+  int num_data() const { return static_cast<int>(x_a_.size()); }
+  void solve_minimal(const int* sample, std::vector<Model>* models) const;
+  double squared_error(const Model& F, int i) const;
+  bool refit(const std::vector<int>& inliers, Model* F) const;
+
+ private:
+  const Points2& x_a_;
+  const Points2& x_b_;
+  Points2 n_a_, n_b_;  // Hartley-normalised copies
+  Eigen::Matrix3d T_a_, T_b_;
+  bool valid_ = false;
+};
+
+struct EpipolarOptions {
+  double epsilon_px = 1.5;  // Sampson-distance threshold epsilon of paper Eq. 1, in pixels
+  RansacOptions ransac;     // iteration control and seed
+
+  bool validate(std::string* why) const;
+};
+
+struct EpipolarResult {
+  Status status = Status::kEstimationFailed;
+  Eigen::Matrix3d F = Eigen::Matrix3d::Zero();  // x_b^T F x_a = 0, |F|_Frobenius = 1
+  Mask inlier_mask;                             // 1 = Sampson distance < epsilon
+  std::vector<double> sampson_px;               // per match, in pixels
+  int num_inliers = 0;
+  RansacStats ransac;
+};
+
+// Stage 2 on its own. Throws InvalidInput on a contract violation (sizes differ, non-finite
+// coordinates, invalid options); too few or degenerate points give a status.
+EpipolarResult estimate_fundamental(const Points2& x_a, const Points2& x_b,
+                                    const EpipolarOptions& options = {});
+
+}  // namespace mvfilter
+
+#endif  // MVFILTER_FUNDAMENTAL_H_

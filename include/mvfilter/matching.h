@@ -1,0 +1,57 @@
+// Stage 1: ORB features and matches between two images (Rublee et al. 2011).
+//
+// OpenCV's ORB detector and descriptor, a brute-force Hamming k = 2 nearest-neighbour search
+// from A to B, and Lowe's ratio test: a match is kept when its best distance is below `ratio`
+// times the second best. The Hamming distances come back too; a smaller distance is a more
+// reliable match, so later stages can use them as a quality order.
+#ifndef MVFILTER_MATCHING_H_
+#define MVFILTER_MATCHING_H_
+
+#include <opencv2/core.hpp>
+#include <opencv2/features2d.hpp>
+#include <string>
+#include <vector>
+
+#include "mvfilter/types.h"
+
+namespace mvfilter {
+
+struct MatchingOptions {
+  int num_features = 2000;    // ORB features per image (paper Sec. 3: 2000)
+  float scale_factor = 1.2f;  // ORB pyramid scale step (> 1)
+  int num_levels = 8;         // ORB pyramid levels (>= 1)
+  int fast_threshold = 20;    // FAST corner threshold, grey levels
+  double ratio = 0.8;         // Lowe's ratio-test bound, in (0, 1]
+  bool cross_check = false;   // also require B's best match to be the same point of A
+
+  bool validate(std::string* why) const;
+};
+
+struct OrbFeatures {
+  std::vector<cv::KeyPoint> keypoints;
+  cv::Mat descriptors;  // CV_8U, one 32-byte row per keypoint
+};
+
+struct MatchResult {
+  Points2 x_a, x_b;              // matched keypoint positions, pixels
+  std::vector<float> distances;  // Hamming distance per match
+  std::vector<int> index_a;      // keypoint index in A per match
+  std::vector<int> index_b;      // keypoint index in B per match
+  int num_keypoints_a = 0;
+  int num_keypoints_b = 0;
+};
+
+// ORB on one image (grey or BGR, 8-bit). Throws InvalidInput on an empty image or bad options.
+OrbFeatures detect_orb(const cv::Mat& image, const MatchingOptions& options = {});
+
+// Ratio-test matches from a to b; an empty feature set gives no matches.
+MatchResult match_features(const OrbFeatures& a, const OrbFeatures& b,
+                           const MatchingOptions& options = {});
+
+// Stage 1 on two images: detect_orb on each, then match_features.
+MatchResult match_orb(const cv::Mat& image_a, const cv::Mat& image_b,
+                      const MatchingOptions& options = {});
+
+}  // namespace mvfilter
+
+#endif  // MVFILTER_MATCHING_H_

@@ -1,0 +1,236 @@
+// Generic RANSAC over a minimal solver, resolved at compile time (Fischler & Bolles 1981).
+//
+// An Estimator provides:
+//   using Model = ...;
+//   static constexpr int kSampleSize;   // points per minimal sample (8 for the eight-point F)
+//   static constexpr int kMaxModels;    // most models one minimal sample can yield
+//   int num_data() const;
+//   // Appends the models of one minimal sample to *models (capacity kMaxModels is reserved, so an
+//   // estimator that does not allocate keeps the loop allocation-free).
+//   void solve_minimal(const int* sample, std::vector<Model>* models) const;
+//   double squared_error(const Model& model, int i) const;   // in the estimator's units squared
+//   // Least-squares fit on a set of inliers, starting from *model (the current best); false when
+//   // the set is degenerate.
+//   bool refit(const std::vector<int>& inliers, Model* model) const;
+//
+// Scoring is MSAC (Torr & Zisserman 2000): sum_i min(r_i^2, tau^2), lower is better, or plain
+// inlier counting. The iteration count adapts to the inlier ratio w of the best model so far:
+//   n = log(1 - confidence) / log(1 - w^kSampleSize), clamped to [min_iterations, max_iterations].
+// Local optimisation refits a model on all its inliers by least squares, repeatedly while the
+// inlier set changes and the score does not get worse: on every new best (LO-RANSAC) when
+// local_optimization is set, and on the final model when final_refit is set.
+#ifndef MVFILTER_RANSAC_H_
+#define MVFILTER_RANSAC_H_
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "mvfilter/types.h"
+
+namespace mvfilter {
+
+enum class RansacScoring {
+  kMsac,   // truncated quadratic cost (default)
+  kCount,  // classic RANSAC: maximise the number of inliers
+};
+
+struct RansacOptions {
+  double confidence = 0.999;   // probability of drawing one all-inlier sample, in (0, 1)
+  int min_iterations = 20;     // iterations run even when the inlier ratio is high
+  int max_iterations = 10000;  // hard cap on minimal samples drawn
+  std::uint64_t seed = 0;      // seed of the per-call RNG: the same seed gives the same result
+  RansacScoring scoring = RansacScoring::kMsac;
+  bool final_refit = true;         // least-squares refit on all inliers of the best model
+  int refit_rounds = 10;           // at most this many refit / re-select rounds (>= 1)
+  bool local_optimization = true;  // run the refit rounds on every new best model (LO-RANSAC)
+
+  bool validate(std::string* why) const;
+};
+
+struct RansacStats {
+  int iterations = 0;       // minimal samples drawn
+  int num_inliers = 0;      // inliers of the returned model
+  double inlier_ratio = 0;  // num_inliers / num_data
+  double score = 0;         // MSAC cost or minus the inlier count of the returned model
+  bool refit_accepted = false;
+  bool success = false;  // a model with at least kSampleSize inliers was found
+};
+
+// Number of iterations needed so that, with probability `confidence`, at least one sample of
+// `sample_size` points is all inliers when the inlier ratio is `inlier_ratio`.
+inline int ransac_required_iterations(double inlier_ratio, int sample_size, double confidence,
+                                      int min_iterations, int max_iterations) {
+  if (inlier_ratio >= 1.0) return min_iterations;
+  if (inlier_ratio <= 0.0) return max_iterations;
+  const double p_good = std::pow(inlier_ratio, sample_size);
+  const double denom = std::log1p(-p_good);
+  if (!(denom < 0.0)) return max_iterations;  // p_good too small to register
+  const double n = std::ceil(std::log(1.0 - confidence) / denom);
+  if (!(n < static_cast<double>(max_iterations))) return max_iterations;
+  return std::max(min_iterations, static_cast<int>(n));
+}
+
+namespace internal {
+
+// Draws `k` distinct indices from [0, n) into `out` without allocating.
+template <typename Rng>
+void draw_sample(int n, int k, Rng& rng, int* out) {
+  std::uniform_int_distribution<int> dist(0, n - 1);
+  for (int i = 0; i < k; ++i) {
+    int candidate;
+    bool fresh;
+    do {
+      candidate = dist(rng);
+      fresh = true;
+      for (int j = 0; j < i; ++j) fresh = fresh && out[j] != candidate;
+    } while (!fresh);
+    out[i] = candidate;
+  }
+}
+
+// Cost of `model` over all data; stops early (returns +inf) once it exceeds `bail_out`.
+template <typename Estimator>
+double score_model(const Estimator& est, const typename Estimator::Model& model, double tau_sq,
+                   RansacScoring scoring, double bail_out, int* num_inliers) {
+  const int n = est.num_data();
+  double cost = 0.0;
+  int inliers = 0;
+  for (int i = 0; i < n; ++i) {
+    const double r2 = est.squared_error(model, i);
+    if (r2 < tau_sq) {
+      ++inliers;
+      cost += scoring == RansacScoring::kMsac ? r2 : -1.0;
+    } else {
+      cost += scoring == RansacScoring::kMsac ? tau_sq : 0.0;
+    }
+    // MSAC cost only grows: bail out once this model cannot win.
+    if (scoring == RansacScoring::kMsac && cost > bail_out) {
+      *num_inliers = inliers;
+      return std::numeric_limits<double>::infinity();
+    }
+  }
+  *num_inliers = inliers;
+  return cost;
+}
+
+// Iterated least squares from *model: refit on its inliers, take the new inliers, until they stop
+// changing or the cost stops falling. Returns true when *model was improved. `inliers` and
+// `previous` are scratch buffers with capacity num_data(), so the rounds do not allocate.
+template <typename Estimator>
+bool local_optimize(const Estimator& est, double tau_sq, const RansacOptions& options,
+                    typename Estimator::Model* model, double* cost, int* num_inliers,
+                    std::vector<int>& inliers, std::vector<int>& previous) {
+  const int n = est.num_data();
+  previous.clear();
+  bool improved = false;
+  for (int round = 0; round < options.refit_rounds; ++round) {
+    inliers.clear();
+    for (int i = 0; i < n; ++i)
+      if (est.squared_error(*model, i) < tau_sq) inliers.push_back(i);
+    if (inliers == previous) break;
+    typename Estimator::Model refit = *model;
+    if (!est.refit(inliers, &refit)) break;
+    int refit_inliers = 0;
+    const double refit_cost = score_model(est, refit, tau_sq, options.scoring,
+                                          std::numeric_limits<double>::infinity(), &refit_inliers);
+    if (!(refit_cost <= *cost)) break;
+    *model = refit;
+    *cost = refit_cost;
+    *num_inliers = refit_inliers;
+    improved = true;
+    previous.swap(inliers);
+  }
+  return improved;
+}
+
+}  // namespace internal
+
+// Runs RANSAC. `max_error` is the inlier threshold in the estimator's units (pixels for F).
+// On return, *model holds the best model and *inlier_mask its inliers (size num_data()).
+template <typename Estimator>
+RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& options,
+                   typename Estimator::Model* model, Mask* inlier_mask) {
+  using Model = typename Estimator::Model;
+  constexpr int kSample = Estimator::kSampleSize;
+  RansacStats stats;
+  const int n = est.num_data();
+  inlier_mask->assign(static_cast<std::size_t>(std::max(n, 0)), 0);
+  if (n < kSample) return stats;
+
+  const double tau_sq = max_error * max_error;
+  std::mt19937_64 rng(options.seed);
+  std::vector<Model> models;
+  models.reserve(Estimator::kMaxModels);
+  int sample[kSample];
+  std::vector<int> lo_inliers, lo_previous;  // local-optimisation scratch, allocated once
+  lo_inliers.reserve(static_cast<std::size_t>(n));
+  lo_previous.reserve(static_cast<std::size_t>(n));
+
+  double best_cost = std::numeric_limits<double>::infinity();
+  int best_inliers = 0;
+  Model best{};
+  bool have_best = false;
+  int needed = options.max_iterations;
+  int it = 0;
+  for (; it < needed && it < options.max_iterations; ++it) {
+    internal::draw_sample(n, kSample, rng, sample);
+    models.clear();
+    est.solve_minimal(sample, &models);
+    for (const Model& m : models) {
+      int inliers = 0;
+      const double cost =
+          internal::score_model(est, m, tau_sq, options.scoring, best_cost, &inliers);
+      if (cost < best_cost) {
+        best_cost = cost;
+        best_inliers = inliers;
+        best = m;
+        have_best = true;
+        // LO-RANSAC (Chum et al. 2003): polish each new best, so that later samples are judged
+        // against a model near the optimum of its basin. New bests are rare (O(log n)).
+        if (options.local_optimization && inliers >= kSample)
+          internal::local_optimize(est, tau_sq, options, &best, &best_cost, &best_inliers,
+                                   lo_inliers, lo_previous);
+        inliers = best_inliers;
+        needed = ransac_required_iterations(static_cast<double>(inliers) / n, kSample,
+                                            options.confidence, options.min_iterations,
+                                            options.max_iterations);
+      }
+    }
+  }
+  stats.iterations = it;
+  if (!have_best || best_inliers < kSample) return stats;
+
+  if (options.final_refit && internal::local_optimize(est, tau_sq, options, &best, &best_cost,
+                                                      &best_inliers, lo_inliers, lo_previous))
+    stats.refit_accepted = true;
+
+  for (int i = 0; i < n; ++i) (*inlier_mask)[i] = est.squared_error(best, i) < tau_sq ? 1 : 0;
+  *model = best;
+  stats.num_inliers = best_inliers;
+  stats.inlier_ratio = static_cast<double>(best_inliers) / n;
+  stats.score = best_cost;
+  stats.success = best_inliers >= kSample;
+  return stats;
+}
+
+inline bool RansacOptions::validate(std::string* why) const {
+  auto fail = [why](const char* msg) {
+    if (why) *why = msg;
+    return false;
+  };
+  if (!(confidence > 0.0 && confidence < 1.0)) return fail("ransac.confidence must be in (0, 1)");
+  if (min_iterations < 1) return fail("ransac.min_iterations must be >= 1");
+  if (refit_rounds < 1) return fail("ransac.refit_rounds must be >= 1");
+  if (max_iterations < min_iterations)
+    return fail("ransac.max_iterations must be >= ransac.min_iterations");
+  return true;
+}
+
+}  // namespace mvfilter
+
+#endif  // MVFILTER_RANSAC_H_

@@ -1,0 +1,121 @@
+// select(): the paper's pipeline on one image pair (Sec. 2.1), stages 2 to 6.
+//
+//   F, C'      = RANSAC eight-point on all matches, Sampson < epsilon          (Eq. 1)
+//   R, t       = decompose E = K^T F K, cheirality                             (Sec. 2.1)
+//   x_a'       = K R K^-1 x_a                                                  (Eq. 2)
+//   C''        = { c in C' : |cos alpha(x_b - x_a', line(x_b, e = K t))| >= lambda }  (Eq. 3)
+//   R*, t*     = Huber reprojection refinement over C''                        (Eq. 5)
+//   final      = the epipolar and motion-vector tests again, with F(R*, t*)    (Eq. 4)
+//
+// Stage 1 (ORB matching) is in matching.h; select() takes the matched points.
+#ifndef MVFILTER_SELECT_H_
+#define MVFILTER_SELECT_H_
+
+#include <Eigen/Core>
+#include <opencv2/core/matx.hpp>
+#include <opencv2/core/types.hpp>
+#include <string>
+#include <vector>
+
+#include "mvfilter/essential.h"
+#include "mvfilter/fundamental.h"
+#include "mvfilter/motion_vector.h"
+#include "mvfilter/ransac.h"
+#include "mvfilter/refine.h"
+#include "mvfilter/types.h"
+
+namespace mvfilter {
+
+struct DegeneracyOptions {
+  // A pair whose median displacement |x_b - x_a| is below this has no usable motion, pixels.
+  double no_motion_px = 0.5;
+  // Points whose smaller principal spread is below this are collinear or identical, pixels.
+  double min_spread_px = 1e-3;
+
+  bool validate(std::string* why) const;
+};
+
+struct Options {
+  DegeneracyOptions degeneracy;       // checks before any estimation
+  EpipolarOptions epipolar;           // stage 2: RANSAC F and epsilon
+  EssentialOptions essential;         // stage 3: cheirality
+  MotionVectorOptions motion_vector;  // stage 5: lambda policy and undetermined matches
+  RefineOptions refine;               // stage 6: Huber refinement
+
+  // The paper's pipeline as published: classic inlier-counting RANSAC, lambda = the mean |cos
+  // alpha| of the pair's epipolar inliers, no minimum motion-vector length, and the pose-only
+  // refinement of Eq. 5. Unstated constants follow ORB-SLAM, on which the paper builds:
+  // epsilon = 2 px (its initialiser's sqrt(3.84) at sigma = 1) and Huber delta = sqrt(5.991) px.
+  static Options paper();
+
+  // True when every field is in range; otherwise false with the offending field in *why.
+  bool validate(std::string* why) const;
+};
+
+struct StageCounts {
+  int matches = 0;             // input size N
+  int epipolar_inliers = 0;    // stage 2, Sampson < epsilon under the RANSAC F
+  int in_front = 0;            // stage 3, epipolar inliers in front of both cameras
+  int motion_vector_kept = 0;  // stage 5, first pass
+  int refined_points = 0;      // stage 6, matches in the refinement problem
+  int final_epipolar = 0;      // final pass, Sampson < epsilon under the refined F
+  int kept = 0;                // final pass, kept
+  int rejected_epipolar = 0;   // final verdict counts
+  int rejected_motion_vector = 0;
+  int undetermined = 0;
+};
+
+struct StageTimes {  // wall time, milliseconds
+  double epipolar_ms = 0;
+  double essential_ms = 0;
+  double compensation_ms = 0;   // stage 4, both passes
+  double motion_vector_ms = 0;  // stage 5, both passes
+  double refine_ms = 0;
+  double total_ms = 0;
+};
+
+struct Selection {
+  Status status = Status::kEstimationFailed;
+  Mask inlier_mask;                   // size N, 1 = keep
+  std::vector<Verdict> verdicts;      // size N
+  std::vector<double> sampson_px;     // size N, Sampson distance to the final F, pixels
+  std::vector<double> abs_cos_alpha;  // size N, NaN where not tested or undetermined
+
+  Eigen::Matrix3d F = Eigen::Matrix3d::Zero();        // final, x_b^T F x_a = 0, unit Frobenius norm
+  Eigen::Matrix3d E = Eigen::Matrix3d::Zero();        // final, [t]x R
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();    // b_from_a rotation, after refinement
+  Eigen::Vector3d t = Eigen::Vector3d::Zero();        // b_from_a unit translation
+  Eigen::Vector3d epipole = Eigen::Vector3d::Zero();  // K t, homogeneous, in image B
+  double lambda = 0.0;  // the motion-vector threshold applied in the final pass
+
+  RansacStats ransac;
+  RefineResult refine;
+  StageCounts counts;
+  StageTimes times;
+};
+
+// The full pipeline on matched pixel coordinates. Throws InvalidInput when the lists differ in
+// size, a coordinate is not finite, K is not an intrinsic matrix, or the options are invalid.
+// Too few matches, degenerate points and no motion are returned as a status.
+Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
+                 const Options& options = {});
+
+// The same with OpenCV types.
+Selection select(const std::vector<cv::Point2f>& x_a, const std::vector<cv::Point2f>& x_b,
+                 const cv::Matx33d& K, const Options& options = {});
+
+// Matches of one pair known to be rigid, for calibrate_lambda().
+struct RigidPair {
+  Points2 x_a, x_b;
+  Eigen::Matrix3d K = Eigen::Matrix3d::Identity();
+};
+
+// The paper's lambda rule (Sec. 3), calibrated once: the mean |cos alpha| over the determined
+// epipolar inliers of rigid pairs, after stages 2 to 5 with `options`. Use the result with
+// LambdaPolicy::kCalibrated. Returns NaN when no pair gave a geometry. Throws InvalidInput on a
+// contract violation in any pair.
+double calibrate_lambda(const std::vector<RigidPair>& rigid_pairs, const Options& options = {});
+
+}  // namespace mvfilter
+
+#endif  // MVFILTER_SELECT_H_

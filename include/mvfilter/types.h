@@ -1,0 +1,57 @@
+// Conventions used everywhere in mvfilter, stated once.
+//
+//  * Pixels. x_a, x_b are pixel coordinates in image A and image B, origin at the centre of the
+//    top-left pixel, x to the right, y down. Thresholds are given in pixels.
+//  * n_a, n_b are normalised camera coordinates, n = K^-1 [x; 1].
+//  * Epipolar constraint (paper Eq. 1): x_b^T F x_a = 0, with F = K^-T E K^-1 and E = [t]x R.
+//  * Poses are b_from_a: a point X_a in camera A's frame is X_b = R X_a + t in camera B's frame.
+//    Two-view translation has no scale; t is returned with |t| = 1.
+//  * The epipole in image B is e = K t (homogeneous; e_z = t_z = 0 means it is at infinity).
+#ifndef MVFILTER_TYPES_H_
+#define MVFILTER_TYPES_H_
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace mvfilter {
+
+using Point2 = Eigen::Vector2d;
+using Points2 = std::vector<Point2>;
+
+// Per-match keep/drop flag: 1 = keep. std::uint8_t, never std::vector<bool>.
+using Mask = std::vector<std::uint8_t>;
+
+// Outcome of a stage or of select(). These are data outcomes, never exceptions.
+enum class Status {
+  kOk = 0,            // A geometry was found.
+  kTooFewMatches,     // Fewer matches than the minimal solver needs (8 for F).
+  kDegenerate,        // The points do not span the image (identical or collinear points).
+  kNoMotion,          // x_a == x_b for (almost) every match: the pair has no epipolar geometry.
+  kEstimationFailed,  // RANSAC found no model with enough support, or no pose passed cheirality.
+};
+
+const char* to_string(Status status);
+
+// Why a match was kept or dropped.
+enum class Verdict : std::uint8_t {
+  kKept = 0,             // Passed the epipolar and the motion-vector test.
+  kEpipolarOutlier,      // Sampson distance to F above epsilon (paper Eq. 1).
+  kMotionVectorOutlier,  // |cos alpha| below lambda (paper Eq. 3).
+  kUndetermined,         // Motion vector too short, or x_b on the epipole: no direction to test.
+};
+
+const char* to_string(Verdict verdict);
+
+// Thrown at the public boundary when a caller breaks a contract (sizes differ, a coordinate is not
+// finite, K is not an intrinsic matrix, options are invalid). The message names the problem.
+class InvalidInput : public std::invalid_argument {
+ public:
+  using std::invalid_argument::invalid_argument;
+};
+
+}  // namespace mvfilter
+
+#endif  // MVFILTER_TYPES_H_

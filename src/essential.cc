@@ -1,0 +1,126 @@
+#include "mvfilter/essential.h"
+
+#include <Eigen/Dense>
+#include <cmath>
+
+#include "internal/checks.h"
+#include "internal/geometry.h"
+
+namespace mvfilter {
+
+Eigen::Matrix3d essential_from_pose(const Pose& b_from_a) {
+  return internal::skew(b_from_a.t) * b_from_a.R;
+}
+
+Eigen::Matrix3d fundamental_from_essential(const Eigen::Matrix3d& E, const Eigen::Matrix3d& K) {
+  const Eigen::Matrix3d K_inv = K.inverse();
+  Eigen::Matrix3d F = K_inv.transpose() * E * K_inv;
+  const double norm = F.norm();
+  return norm > 0.0 ? Eigen::Matrix3d(F / norm) : F;
+}
+
+Eigen::Matrix3d project_to_essential(const Eigen::Matrix3d& E) {
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(E, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  return svd.matrixU() * Eigen::Vector3d(1.0, 1.0, 0.0).asDiagonal() * svd.matrixV().transpose();
+}
+
+Eigen::Matrix3d essential_from_fundamental(const Eigen::Matrix3d& F, const Eigen::Matrix3d& K) {
+  return project_to_essential(K.transpose() * F * K);
+}
+
+std::array<Pose, 4> decompose_essential(const Eigen::Matrix3d& E) {
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(E, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d U = svd.matrixU();
+  Eigen::Matrix3d V = svd.matrixV();
+  // E is defined up to sign, so U and V may be flipped to make both proper rotations.
+  if (U.determinant() < 0.0) U = -U;
+  if (V.determinant() < 0.0) V = -V;
+  Eigen::Matrix3d W;
+  W << 0, -1, 0, 1, 0, 0, 0, 0, 1;
+  const Eigen::Matrix3d R1 = U * W * V.transpose();
+  const Eigen::Matrix3d R2 = U * W.transpose() * V.transpose();
+  const Eigen::Vector3d t = U.col(2).normalized();
+  std::array<Pose, 4> poses;
+  poses[0] = {R1, t};
+  poses[1] = {R1, -t};
+  poses[2] = {R2, t};
+  poses[3] = {R2, -t};
+  return poses;
+}
+
+bool triangulate_midpoint(const Pose& b_from_a, const Eigen::Vector3d& n_a,
+                          const Eigen::Vector3d& n_b, Eigen::Vector3d* X_a, double* depth_a,
+                          double* depth_b) {
+  // Ray A: d_a f_a from the origin. Ray B: C_b + d_b g_b, all in A's frame.
+  const Eigen::Matrix3d Rt = b_from_a.R.transpose();
+  const Eigen::Vector3d C_b = -Rt * b_from_a.t;
+  const Eigen::Vector3d& f_a = n_a;
+  const Eigen::Vector3d g_b = Rt * n_b;
+  const double a = f_a.dot(f_a), b = f_a.dot(g_b), c = g_b.dot(g_b);
+  const double d = f_a.dot(C_b), e = g_b.dot(C_b);
+  const double D = b * b - a * c;
+  // Rays closer than 1e-12 rad^2 to parallel carry no depth.
+  if (!(std::abs(D) > 1e-12 * a * c)) return false;
+  const double s_a = (b * e - c * d) / D;
+  const double s_b = (a * e - b * d) / D;
+  *X_a = 0.5 * (s_a * f_a + C_b + s_b * g_b);
+  *depth_a = X_a->z();
+  *depth_b = (b_from_a.R * *X_a + b_from_a.t).z();
+  return X_a->allFinite();
+}
+
+bool EssentialOptions::validate(std::string* why) const {
+  if (!(max_depth > 0.0)) {
+    if (why) *why = "essential.max_depth must be > 0";
+    return false;
+  }
+  return true;
+}
+
+EssentialResult recover_pose(const Eigen::Matrix3d& F, const Eigen::Matrix3d& K, const Points2& x_a,
+                             const Points2& x_b, const Mask& inliers,
+                             const EssentialOptions& options) {
+  internal::check_matches(x_a, x_b);
+  internal::check_intrinsics(K);
+  if (!inliers.empty() && inliers.size() != x_a.size())
+    throw InvalidInput("recover_pose: inlier mask size differs from the number of matches");
+  std::string why;
+  internal::check_options(options.validate(&why), why);
+
+  EssentialResult result;
+  result.in_front.assign(x_a.size(), 0);
+  if (!F.allFinite() || F.isZero(0.0)) return result;
+  result.E = essential_from_fundamental(F, K);
+  const std::array<Pose, 4> candidates = decompose_essential(result.E);
+  const Eigen::Matrix3d K_inv = K.inverse();
+
+  std::vector<Eigen::Vector3d> n_a, n_b;
+  std::vector<std::size_t> index;
+  for (std::size_t i = 0; i < x_a.size(); ++i) {
+    if (!inliers.empty() && !inliers[i]) continue;
+    n_a.push_back(K_inv * x_a[i].homogeneous());
+    n_b.push_back(K_inv * x_b[i].homogeneous());
+    index.push_back(i);
+  }
+  const double max_depth_sq = options.max_depth * options.max_depth;
+  auto in_front = [&](const Pose& pose, std::size_t k) {
+    Eigen::Vector3d X;
+    double za, zb;
+    return triangulate_midpoint(pose, n_a[k], n_b[k], &X, &za, &zb) && za > 0.0 && zb > 0.0 &&
+           X.squaredNorm() < max_depth_sq;
+  };
+  int best = -1;
+  for (int c = 0; c < 4; ++c) {
+    for (std::size_t k = 0; k < index.size(); ++k) result.votes[c] += in_front(candidates[c], k);
+    if (best < 0 || result.votes[c] > result.votes[best]) best = c;
+  }
+  if (result.votes[best] == 0) return result;
+  result.b_from_a = candidates[best];
+  result.num_in_front = result.votes[best];
+  for (std::size_t k = 0; k < index.size(); ++k)
+    result.in_front[index[k]] = in_front(result.b_from_a, k) ? 1 : 0;
+  result.status = Status::kOk;
+  return result;
+}
+
+}  // namespace mvfilter

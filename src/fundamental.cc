@@ -1,0 +1,218 @@
+#include "mvfilter/fundamental.h"
+
+#include <Eigen/Dense>
+#include <cmath>
+
+#include "internal/checks.h"
+
+namespace mvfilter {
+namespace {
+
+// Row of the eight-point design matrix for one normalised correspondence:
+// x_b^T F x_a = 0 is a . vec(F) = 0 with vec row-major.
+inline Eigen::Matrix<double, 1, 9> design_row(const Point2& a, const Point2& b) {
+  Eigen::Matrix<double, 1, 9> row;
+  row << b.x() * a.x(), b.x() * a.y(), b.x(), b.y() * a.x(), b.y() * a.y(), b.y(), a.x(), a.y(),
+      1.0;
+  return row;
+}
+
+inline Eigen::Matrix3d from_row_major(const Eigen::Matrix<double, 9, 1>& f) {
+  Eigen::Matrix3d F;
+  F << f(0), f(1), f(2), f(3), f(4), f(5), f(6), f(7), f(8);
+  return F;
+}
+
+// Zeroes the smallest singular value (HZ Sec. 11.1.1).
+inline Eigen::Matrix3d enforce_rank2(const Eigen::Matrix3d& F) {
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(F, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Vector3d s = svd.singularValues();
+  s(2) = 0.0;
+  return svd.matrixU() * s.asDiagonal() * svd.matrixV().transpose();
+}
+
+// Denormalise and scale to unit Frobenius norm with a deterministic sign.
+inline Eigen::Matrix3d denormalize(const Eigen::Matrix3d& F_n, const Eigen::Matrix3d& T_a,
+                                   const Eigen::Matrix3d& T_b) {
+  Eigen::Matrix3d F = T_b.transpose() * F_n * T_a;
+  const double norm = F.norm();
+  if (norm > 0.0) F /= norm;
+  return F;
+}
+
+// Weighted least squares over the normalised correspondences selected by `index`: minimises
+// sum_k w_k (n_b^T F_n n_a)^2 subject to |F_n| = 1, then enforces rank 2.
+bool solve_normal_equations(const Points2& n_a, const Points2& n_b, const std::vector<int>& index,
+                            const std::vector<double>* weights, Eigen::Matrix3d* F_n) {
+  Eigen::Matrix<double, 9, 9> AtA = Eigen::Matrix<double, 9, 9>::Zero();
+  for (std::size_t k = 0; k < index.size(); ++k) {
+    const std::size_t i = static_cast<std::size_t>(index[k]);
+    const Eigen::Matrix<double, 1, 9> row = design_row(n_a[i], n_b[i]);
+    const double w = weights ? (*weights)[k] : 1.0;
+    AtA.noalias() += w * row.transpose() * row;
+  }
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 9, 9>> eig(AtA);
+  if (eig.info() != Eigen::Success) return false;
+  // A one-dimensional null space is needed; a second near-zero eigenvalue means degenerate data.
+  const auto& ev = eig.eigenvalues();
+  if (!(ev(1) > 1e-12 * ev(8))) return false;
+  *F_n = enforce_rank2(from_row_major(eig.eigenvectors().col(0)));
+  return true;
+}
+
+// Squared norm of the Sampson gradient of one correspondence under F (the denominator of HZ
+// Eq. 11.9), in pixels.
+inline double sampson_gradient_sq(const Eigen::Matrix3d& F, const Point2& a, const Point2& b) {
+  const Eigen::Vector3d Fa = F * a.homogeneous();
+  const Eigen::Vector3d Ftb = F.transpose() * b.homogeneous();
+  return Fa(0) * Fa(0) + Fa(1) * Fa(1) + Ftb(0) * Ftb(0) + Ftb(1) * Ftb(1);
+}
+
+}  // namespace
+
+bool hartley_normalization(const Points2& points, Eigen::Matrix3d* T) {
+  if (points.empty()) return false;
+  Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
+  for (const Point2& p : points) centroid += p;
+  centroid /= static_cast<double>(points.size());
+  double mean_dist = 0.0;
+  for (const Point2& p : points) mean_dist += (p - centroid).norm();
+  mean_dist /= static_cast<double>(points.size());
+  // Spread below 1e-9 of the coordinates' magnitude is numerically no spread.
+  if (!(mean_dist > 1e-9 * (1.0 + centroid.norm()))) return false;
+  const double s = std::sqrt(2.0) / mean_dist;
+  *T << s, 0, -s * centroid.x(), 0, s, -s * centroid.y(), 0, 0, 1;
+  return true;
+}
+
+double sampson_distance(const Eigen::Matrix3d& F, const Point2& x_a, const Point2& x_b) {
+  const Eigen::Vector3d a(x_a.x(), x_a.y(), 1.0);
+  const Eigen::Vector3d b(x_b.x(), x_b.y(), 1.0);
+  const Eigen::Vector3d Fa = F * a;
+  const Eigen::Vector3d Ftb = F.transpose() * b;
+  const double num = b.dot(Fa);
+  const double den = Fa(0) * Fa(0) + Fa(1) * Fa(1) + Ftb(0) * Ftb(0) + Ftb(1) * Ftb(1);
+  if (!(den > 0.0)) return num == 0.0 ? 0.0 : std::numeric_limits<double>::infinity();
+  return std::abs(num) / std::sqrt(den);
+}
+
+bool eight_point(const Points2& x_a, const Points2& x_b, Eigen::Matrix3d* F) {
+  internal::check_matches(x_a, x_b);
+  if (x_a.size() < 8) return false;
+  FundamentalEstimator est(x_a, x_b);
+  if (!est.valid()) return false;
+  std::vector<int> all(x_a.size());
+  for (std::size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+  *F = Eigen::Matrix3d::Zero();  // no previous model: the first round is unweighted
+  return est.refit(all, F);
+}
+
+FundamentalEstimator::FundamentalEstimator(const Points2& x_a, const Points2& x_b)
+    : x_a_(x_a), x_b_(x_b) {
+  valid_ = hartley_normalization(x_a, &T_a_) && hartley_normalization(x_b, &T_b_);
+  if (!valid_) return;
+  n_a_.resize(x_a.size());
+  n_b_.resize(x_b.size());
+  for (std::size_t i = 0; i < x_a.size(); ++i) {
+    n_a_[i] = (T_a_ * x_a[i].homogeneous()).head<2>();
+    n_b_[i] = (T_b_ * x_b[i].homogeneous()).head<2>();
+  }
+}
+
+void FundamentalEstimator::solve_minimal(const int* sample, std::vector<Model>* models) const {
+  // Null vector of the 8x9 design matrix: the last column of Q in A^T = QR.
+  Eigen::Matrix<double, 9, 8> At;
+  for (int k = 0; k < kSampleSize; ++k)
+    At.col(k) = design_row(n_a_[sample[k]], n_b_[sample[k]]).transpose();
+  Eigen::HouseholderQR<Eigen::Matrix<double, 9, 8>> qr(At);
+  const Eigen::Matrix<double, 9, 9> Q = qr.householderQ();
+  const Eigen::Matrix<double, 9, 1> f = Q.col(8);
+  if (!f.allFinite()) return;
+  models->push_back(denormalize(enforce_rank2(from_row_major(f)), T_a_, T_b_));
+}
+
+double FundamentalEstimator::squared_error(const Model& F, int i) const {
+  const Point2& a = x_a_[i];
+  const Point2& b = x_b_[i];
+  // F x_a and F^T x_b with x = (x, y, 1), written out: this is the hot loop of RANSAC.
+  const double fa0 = F(0, 0) * a.x() + F(0, 1) * a.y() + F(0, 2);
+  const double fa1 = F(1, 0) * a.x() + F(1, 1) * a.y() + F(1, 2);
+  const double fa2 = F(2, 0) * a.x() + F(2, 1) * a.y() + F(2, 2);
+  const double fb0 = F(0, 0) * b.x() + F(1, 0) * b.y() + F(2, 0);
+  const double fb1 = F(0, 1) * b.x() + F(1, 1) * b.y() + F(2, 1);
+  const double num = b.x() * fa0 + b.y() * fa1 + fa2;
+  const double den = fa0 * fa0 + fa1 * fa1 + fb0 * fb0 + fb1 * fb1;
+  if (!(den > 0.0)) return std::numeric_limits<double>::infinity();
+  return num * num / den;
+}
+
+bool FundamentalEstimator::refit(const std::vector<int>& inliers, Model* F) const {
+  if (!valid_ || inliers.size() < static_cast<std::size_t>(kSampleSize)) return false;
+  // Sampson-weighted least squares: weighting each algebraic residual by the inverse squared
+  // gradient under the previous F turns the algebraic cost into the Sampson cost (iteratively
+  // reweighted, as in HZ Sec. 11.4.3). The first round starts from *F when it is usable.
+  constexpr int kReweightRounds = 3;
+  std::vector<double> weights(inliers.size(), 1.0);
+  Eigen::Matrix3d current = *F;
+  bool have_current = current.allFinite() && current.norm() > 0.0;
+  bool solved = false;
+  for (int round = 0; round < kReweightRounds; ++round) {
+    if (have_current) {
+      for (std::size_t k = 0; k < inliers.size(); ++k) {
+        const double g = sampson_gradient_sq(current, x_a_[inliers[k]], x_b_[inliers[k]]);
+        weights[k] = g > 0.0 ? 1.0 / g : 0.0;
+      }
+    }
+    Eigen::Matrix3d F_n;
+    if (!solve_normal_equations(n_a_, n_b_, inliers, have_current ? &weights : nullptr, &F_n))
+      break;
+    current = denormalize(F_n, T_a_, T_b_);
+    have_current = solved = current.allFinite();
+    if (!solved) break;
+  }
+  if (!solved) return false;
+  *F = current;
+  return true;
+}
+
+bool EpipolarOptions::validate(std::string* why) const {
+  if (!(epsilon_px > 0.0) || !std::isfinite(epsilon_px)) {
+    if (why) *why = "epipolar.epsilon_px must be a finite number > 0";
+    return false;
+  }
+  return ransac.validate(why);
+}
+
+EpipolarResult estimate_fundamental(const Points2& x_a, const Points2& x_b,
+                                    const EpipolarOptions& options) {
+  internal::check_matches(x_a, x_b);
+  std::string why;
+  internal::check_options(options.validate(&why), why);
+
+  EpipolarResult result;
+  const int n = static_cast<int>(x_a.size());
+  result.inlier_mask.assign(x_a.size(), 0);
+  result.sampson_px.assign(x_a.size(), std::numeric_limits<double>::infinity());
+  if (n < FundamentalEstimator::kSampleSize) {
+    result.status = Status::kTooFewMatches;
+    return result;
+  }
+  FundamentalEstimator est(x_a, x_b);
+  if (!est.valid()) {
+    result.status = Status::kDegenerate;
+    return result;
+  }
+  Eigen::Matrix3d F;
+  result.ransac = ransac(est, options.epsilon_px, options.ransac, &F, &result.inlier_mask);
+  if (!result.ransac.success) {
+    result.status = Status::kEstimationFailed;
+    return result;
+  }
+  result.F = F;
+  for (int i = 0; i < n; ++i) result.sampson_px[i] = std::sqrt(est.squared_error(F, i));
+  result.num_inliers = result.ransac.num_inliers;
+  result.status = Status::kOk;
+  return result;
+}
+
+}  // namespace mvfilter

@@ -1,0 +1,49 @@
+#include "internal/checks.h"
+
+#include <cmath>
+#include <sstream>
+
+namespace mvfilter {
+namespace internal {
+
+void check_matches(const Points2& x_a, const Points2& x_b) {
+  if (x_a.size() != x_b.size()) {
+    std::ostringstream msg;
+    msg << "point lists differ in size: " << x_a.size() << " points in A, " << x_b.size()
+        << " in B";
+    throw InvalidInput(msg.str());
+  }
+  for (std::size_t i = 0; i < x_a.size(); ++i) {
+    if (!x_a[i].allFinite() || !x_b[i].allFinite()) {
+      std::ostringstream msg;
+      msg << "match " << i << " has a non-finite coordinate: (" << x_a[i].x() << ", " << x_a[i].y()
+          << ") -> (" << x_b[i].x() << ", " << x_b[i].y() << ")";
+      throw InvalidInput(msg.str());
+    }
+  }
+}
+
+void check_intrinsics(const Eigen::Matrix3d& K) {
+  std::ostringstream msg;
+  if (!K.allFinite()) {
+    msg << "K is not a valid intrinsic matrix: it has a non-finite entry";
+  } else if (!(K(0, 0) > 0.0) || !(K(1, 1) > 0.0)) {
+    msg << "K is not a valid intrinsic matrix: fx = " << K(0, 0) << " and fy = " << K(1, 1)
+        << " must both be > 0";
+  } else if (K(2, 0) != 0.0 || K(2, 1) != 0.0 || K(2, 2) != 1.0) {
+    msg << "K is not a valid intrinsic matrix: its last row is (" << K(2, 0) << ", " << K(2, 1)
+        << ", " << K(2, 2) << "), not (0, 0, 1)";
+  } else if (K(1, 0) != 0.0) {
+    msg << "K is not a valid intrinsic matrix: K(1,0) = " << K(1, 0) << " must be 0";
+  } else {
+    return;
+  }
+  throw InvalidInput(msg.str());
+}
+
+void check_options(bool ok, const std::string& why) {
+  if (!ok) throw InvalidInput("invalid options: " + why);
+}
+
+}  // namespace internal
+}  // namespace mvfilter

@@ -1,0 +1,25 @@
+// Contract checks shared by the public entry points. Each throws InvalidInput naming the problem.
+#ifndef MVFILTER_INTERNAL_CHECKS_H_
+#define MVFILTER_INTERNAL_CHECKS_H_
+
+#include <Eigen/Core>
+#include <string>
+
+#include "mvfilter/types.h"
+
+namespace mvfilter {
+namespace internal {
+
+// Same size, every coordinate finite.
+void check_matches(const Points2& x_a, const Points2& x_b);
+
+// Finite entries, fx > 0, fy > 0, last row (0, 0, 1).
+void check_intrinsics(const Eigen::Matrix3d& K);
+
+// Throws InvalidInput("invalid options: <why>") when `ok` is false.
+void check_options(bool ok, const std::string& why);
+
+}  // namespace internal
+}  // namespace mvfilter
+
+#endif  // MVFILTER_INTERNAL_CHECKS_H_

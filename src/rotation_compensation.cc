@@ -1,0 +1,35 @@
+#include "mvfilter/rotation_compensation.h"
+
+#include <Eigen/Dense>
+
+#include "internal/checks.h"
+
+namespace mvfilter {
+
+bool compensate_rotation(const Eigen::Matrix3d& H, const Point2& x_a, Point2* x_a_rotated) {
+  const Eigen::Vector3d p = H * x_a.homogeneous();
+  // w <= 0: the rotated ray points away from image B's front half-space.
+  if (!(p.z() > 0.0)) return false;
+  *x_a_rotated = p.head<2>() / p.z();
+  return x_a_rotated->allFinite();
+}
+
+CompensationResult compensate_rotation(const Points2& x_a, const Eigen::Matrix3d& K,
+                                       const Eigen::Matrix3d& R) {
+  internal::check_matches(x_a, x_a);
+  internal::check_intrinsics(K);
+  // 1e-6: orthonormality that a rotation estimate in double precision meets with room to spare.
+  constexpr double kRotationTolerance = 1e-6;
+  if (!R.allFinite() || !(R.transpose() * R).isIdentity(kRotationTolerance) ||
+      !(R.determinant() > 0.0))
+    throw InvalidInput("compensate_rotation: R is not a rotation matrix");
+  const Eigen::Matrix3d H = K * R * K.inverse();
+  CompensationResult result;
+  result.x_a_rotated.assign(x_a.size(), Point2::Zero());
+  result.valid.assign(x_a.size(), 0);
+  for (std::size_t i = 0; i < x_a.size(); ++i)
+    result.valid[i] = compensate_rotation(H, x_a[i], &result.x_a_rotated[i]) ? 1 : 0;
+  return result;
+}
+
+}  // namespace mvfilter

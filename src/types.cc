@@ -1,0 +1,35 @@
+#include "mvfilter/types.h"
+
+namespace mvfilter {
+
+const char* to_string(Status status) {
+  switch (status) {
+    case Status::kOk:
+      return "ok";
+    case Status::kTooFewMatches:
+      return "too_few_matches";
+    case Status::kDegenerate:
+      return "degenerate";
+    case Status::kNoMotion:
+      return "no_motion";
+    case Status::kEstimationFailed:
+      return "estimation_failed";
+  }
+  return "unknown";
+}
+
+const char* to_string(Verdict verdict) {
+  switch (verdict) {
+    case Verdict::kKept:
+      return "kept";
+    case Verdict::kEpipolarOutlier:
+      return "epipolar_outlier";
+    case Verdict::kMotionVectorOutlier:
+      return "motion_vector_outlier";
+    case Verdict::kUndetermined:
+      return "undetermined";
+  }
+  return "unknown";
+}
+
+}  // namespace mvfilter

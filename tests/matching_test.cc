@@ -1,0 +1,70 @@
+#include "mvfilter/matching.h"
+
+#include <gtest/gtest.h>
+
+#include <opencv2/imgproc.hpp>
+#include <random>
+
+namespace mvfilter {
+namespace {
+
+// A random texture: blurred noise plus discs, rich in corners.
+cv::Mat texture(int width, int height, std::uint64_t seed) {
+  cv::Mat img(height, width, CV_8UC1);
+  cv::RNG rng(seed);
+  rng.fill(img, cv::RNG::UNIFORM, 0, 255);
+  cv::GaussianBlur(img, img, cv::Size(0, 0), 2.0);
+  for (int k = 0; k < 300; ++k)
+    cv::circle(img, cv::Point(rng.uniform(0, width), rng.uniform(0, height)), rng.uniform(2, 12),
+               cv::Scalar(rng.uniform(0, 255)), cv::FILLED);
+  return img;
+}
+
+// A keypoint found at pyramid level L is localised to about 1.2^L px; levels up to 5 give 2.5 px.
+constexpr double kShiftTolPx = 3.0;
+// The ratio test leaves a few mismatches on this repetitive texture (about 1 % measured).
+constexpr double kMinCorrectFraction = 0.95;
+
+TEST(MatchOrb, RecoversAKnownShift) {
+  const cv::Mat a = texture(640, 480, 3);
+  const cv::Mat M = (cv::Mat_<double>(2, 3) << 1, 0, 12, 0, 1, -7);
+  cv::Mat b;
+  cv::warpAffine(a, b, M, a.size());
+  const MatchResult r = match_orb(a, b);
+  EXPECT_GT(r.num_keypoints_a, 1000);
+  ASSERT_GT(r.x_a.size(), 300u);
+  ASSERT_EQ(r.x_a.size(), r.x_b.size());
+  ASSERT_EQ(r.distances.size(), r.x_a.size());
+  int correct = 0;
+  for (std::size_t i = 0; i < r.x_a.size(); ++i)
+    correct += (r.x_b[i] - r.x_a[i] - Point2(12, -7)).norm() < kShiftTolPx;
+  EXPECT_GT(correct, kMinCorrectFraction * r.x_a.size());
+  // Distances are Hamming distances of 256-bit descriptors.
+  for (float d : r.distances) EXPECT_LE(d, 256.0f);
+}
+
+TEST(MatchOrb, CrossCheckKeepsASubset) {
+  const cv::Mat a = texture(320, 240, 5);
+  cv::Mat b;
+  const cv::Mat M = (cv::Mat_<double>(2, 3) << 1, 0, 4, 0, 1, 3);
+  cv::warpAffine(a, b, M, a.size());
+  MatchingOptions o;
+  const std::size_t plain = match_orb(a, b, o).x_a.size();
+  o.cross_check = true;
+  EXPECT_LE(match_orb(a, b, o).x_a.size(), plain);
+}
+
+TEST(MatchOrb, BlankImagesGiveNoMatchesAndBadInputThrows) {
+  const cv::Mat blank(240, 320, CV_8UC1, cv::Scalar(128));
+  const MatchResult r = match_orb(blank, blank);
+  EXPECT_EQ(r.num_keypoints_a, 0);
+  EXPECT_TRUE(r.x_a.empty());
+  EXPECT_THROW(match_orb(cv::Mat(), blank), InvalidInput);
+  EXPECT_THROW(match_orb(cv::Mat(10, 10, CV_32F), blank), InvalidInput);
+  MatchingOptions bad;
+  bad.ratio = 0;
+  EXPECT_THROW(match_orb(blank, blank, bad), InvalidInput);
+}
+
+}  // namespace
+}  // namespace mvfilter

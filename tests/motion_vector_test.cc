@@ -1,0 +1,115 @@
+#include "mvfilter/motion_vector.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace mvfilter {
+namespace {
+
+constexpr double kTol = 1e-12;
+
+CompensationResult as_compensated(const Points2& x_a_rotated) {
+  return CompensationResult{x_a_rotated, Mask(x_a_rotated.size(), 1)};
+}
+
+TEST(AbsCosAlpha, AngleToTheLineThroughTheEpipole) {
+  const Eigen::Vector3d e_inf(1, 0, 0);  // epipole at infinity, horizontal motion
+  double c = -1;
+  ASSERT_TRUE(abs_cos_alpha(Point2(100, 100), Point2(110, 100), e_inf, 0.5, 1.0, &c));
+  EXPECT_NEAR(c, 1.0, kTol);
+  ASSERT_TRUE(abs_cos_alpha(Point2(100, 100), Point2(110, 103), e_inf, 0.5, 1.0, &c));
+  EXPECT_NEAR(c, 10.0 / std::sqrt(109.0), kTol);
+  ASSERT_TRUE(abs_cos_alpha(Point2(100, 100), Point2(90, 100), e_inf, 0.5, 1.0, &c));
+  EXPECT_NEAR(c, 1.0, kTol);  // |cos| ignores the direction along the line
+  ASSERT_TRUE(abs_cos_alpha(Point2(100, 100), Point2(100, 104), e_inf, 0.5, 1.0, &c));
+  EXPECT_NEAR(c, 0.0, kTol);
+
+  // Finite epipole at (320, 240): the line from x_b to e.
+  const Eigen::Vector3d e(640, 480, 2);
+  ASSERT_TRUE(abs_cos_alpha(Point2(400, 240), Point2(420, 250), e, 0.5, 1.0, &c));
+  const Eigen::Vector2d mv(20, 10), to_e = Eigen::Vector2d(320, 240) - Eigen::Vector2d(420, 250);
+  EXPECT_NEAR(c, std::abs(mv.dot(to_e)) / (mv.norm() * to_e.norm()), kTol);
+}
+
+TEST(AbsCosAlpha, UndeterminedCases) {
+  double c = 0.25;
+  // Motion vector shorter than min_motion_px.
+  EXPECT_FALSE(
+      abs_cos_alpha(Point2(100, 100), Point2(100.3, 100), Eigen::Vector3d(1, 0, 0), 0.5, 1.0, &c));
+  // Zero motion vector even with min_motion_px = 0.
+  EXPECT_FALSE(
+      abs_cos_alpha(Point2(100, 100), Point2(100, 100), Eigen::Vector3d(1, 0, 0), 0.0, 0.0, &c));
+  // x_b within 1 px of a finite epipole at (320, 240).
+  EXPECT_FALSE(abs_cos_alpha(Point2(300, 240), Point2(320.5, 240), Eigen::Vector3d(320, 240, 1),
+                             0.5, 1.0, &c));
+  EXPECT_EQ(c, 0.25);  // untouched
+}
+
+TEST(MotionVectorTest, VerdictsAndLambdaPolicies) {
+  const Eigen::Vector3d e(1, 0, 0);
+  const Points2 x_a = {Point2(0, 0), Point2(0, 10), Point2(0, 20), Point2(0, 30), Point2(0, 40)};
+  const Points2 x_b = {Point2(10, 0), Point2(10, 13), Point2(0.1, 20), Point2(5, 35),
+                       Point2(3, 40)};
+  const Mask candidates = {1, 1, 1, 1, 0};
+  MotionVectorOptions o;
+  o.lambda_policy = LambdaPolicy::kFixed;
+  o.lambda = 0.9;
+  MotionVectorResult r = motion_vector_test(as_compensated(x_a), x_b, e, candidates, o);
+  EXPECT_EQ(r.verdicts[0], Verdict::kKept);
+  EXPECT_EQ(r.verdicts[1], Verdict::kKept);  // 10/sqrt(109) = 0.958
+  EXPECT_EQ(r.verdicts[2], Verdict::kUndetermined);
+  EXPECT_EQ(r.verdicts[3], Verdict::kMotionVectorOutlier);  // cos 45 deg
+  EXPECT_EQ(r.verdicts[4], Verdict::kEpipolarOutlier);      // not a candidate
+  EXPECT_EQ(r.keep, (Mask{1, 1, 1, 0, 0}));
+  EXPECT_EQ(r.num_tested, 4);
+  EXPECT_EQ(r.num_kept, 3);
+  EXPECT_EQ(r.num_rejected, 1);
+  EXPECT_EQ(r.num_undetermined, 1);
+  EXPECT_DOUBLE_EQ(r.lambda, 0.9);
+
+  o.keep_undetermined = false;
+  r = motion_vector_test(as_compensated(x_a), x_b, e, candidates, o);
+  EXPECT_EQ(r.keep[2], 0);
+
+  o.lambda_policy = LambdaPolicy::kPairMean;
+  r = motion_vector_test(as_compensated(x_a), x_b, e, candidates, o);
+  const double mean = (1.0 + 10.0 / std::sqrt(109.0) + std::sqrt(0.5)) / 3.0;
+  EXPECT_NEAR(r.lambda, mean, kTol);
+  EXPECT_EQ(r.verdicts[0], Verdict::kKept);
+  EXPECT_EQ(r.verdicts[1], Verdict::kKept);
+  EXPECT_EQ(r.verdicts[3], Verdict::kMotionVectorOutlier);
+
+  o.lambda_policy = LambdaPolicy::kCalibrated;
+  o.calibrated_lambda = 0.99;
+  r = motion_vector_test(as_compensated(x_a), x_b, e, candidates, o);
+  EXPECT_DOUBLE_EQ(r.lambda, 0.99);
+  EXPECT_EQ(r.verdicts[1], Verdict::kMotionVectorOutlier);
+}
+
+TEST(MotionVectorTest, InvalidCompensationIsUndetermined) {
+  CompensationResult c{{Point2(0, 0)}, {0}};
+  const MotionVectorResult r = motion_vector_test(c, {Point2(10, 0)}, Eigen::Vector3d(1, 0, 0), {});
+  EXPECT_EQ(r.verdicts[0], Verdict::kUndetermined);
+}
+
+TEST(MotionVectorOptions, Validate) {
+  std::string why;
+  MotionVectorOptions o;
+  EXPECT_TRUE(o.validate(&why));
+  o.lambda_policy = LambdaPolicy::kCalibrated;
+  EXPECT_FALSE(o.validate(&why));
+  EXPECT_NE(why.find("calibrated_lambda"), std::string::npos);
+  o = MotionVectorOptions{};
+  o.lambda = 1.5;
+  EXPECT_FALSE(o.validate(&why));
+  EXPECT_THROW(motion_vector_test(as_compensated({Point2(0, 0)}), {Point2(1, 0)},
+                                  Eigen::Vector3d(1, 0, 0), {}, o),
+               InvalidInput);
+  EXPECT_THROW(motion_vector_test(as_compensated({Point2(0, 0)}), {Point2(1, 0)},
+                                  Eigen::Vector3d::Zero(), {}),
+               InvalidInput);
+}
+
+}  // namespace
+}  // namespace mvfilter

@@ -1,0 +1,141 @@
+// The RANSAC template on a toy estimator (a 2D line), which also shows that the loop is generic
+// over the minimal solver.
+#include "mvfilter/ransac.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <random>
+
+namespace mvfilter {
+namespace {
+
+// Line a x + b y + c = 0 with a^2 + b^2 = 1, from two points.
+struct LineEstimator {
+  using Model = Eigen::Vector3d;
+  static constexpr int kSampleSize = 2;
+  static constexpr int kMaxModels = 1;
+  const std::vector<Eigen::Vector2d>& pts;
+  int num_data() const { return static_cast<int>(pts.size()); }
+  void solve_minimal(const int* s, std::vector<Model>* models) const {
+    const Eigen::Vector2d d = pts[s[1]] - pts[s[0]];
+    if (d.norm() == 0) return;
+    const Eigen::Vector2d n(-d.y() / d.norm(), d.x() / d.norm());
+    models->emplace_back(n.x(), n.y(), -n.dot(pts[s[0]]));
+  }
+  double squared_error(const Model& l, int i) const {
+    const double r = l.x() * pts[i].x() + l.y() * pts[i].y() + l.z();
+    return r * r;
+  }
+  bool refit(const std::vector<int>& in, Model* l) const {
+    Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+    for (int i : in) mean += pts[i];
+    mean /= in.size();
+    Eigen::Matrix2d cov = Eigen::Matrix2d::Zero();
+    for (int i : in) cov += (pts[i] - mean) * (pts[i] - mean).transpose();
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(cov);
+    const Eigen::Vector2d n = eig.eigenvectors().col(0);
+    *l = Eigen::Vector3d(n.x(), n.y(), -n.dot(mean));
+    return true;
+  }
+};
+
+std::vector<Eigen::Vector2d> line_with_outliers(int n, double outlier_ratio, std::uint64_t seed,
+                                                std::vector<int>* truth) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-100, 100);
+  std::normal_distribution<double> noise(0, 0.1);
+  std::vector<Eigen::Vector2d> pts;
+  truth->clear();
+  for (int i = 0; i < n; ++i) {
+    const bool outlier = i < outlier_ratio * n;
+    const double x = u(rng);
+    // y = 0.5 x + 3; outliers are at least 5 units off the line.
+    double y = 0.5 * x + 3 + noise(rng);
+    if (outlier) y += (u(rng) > 0 ? 1 : -1) * (5 + std::abs(u(rng)));
+    pts.emplace_back(x, y);
+    truth->push_back(outlier ? 0 : 1);
+  }
+  return pts;
+}
+
+TEST(RansacRequiredIterations, MatchesTheClosedForm) {
+  // log(1 - 0.99) / log(1 - 0.5^8) = 1176.6 -> 1177
+  EXPECT_EQ(ransac_required_iterations(0.5, 8, 0.99, 1, 100000), 1177);
+  EXPECT_EQ(ransac_required_iterations(0.5, 8, 0.99, 1, 500), 500);  // capped
+  EXPECT_EQ(ransac_required_iterations(1.0, 8, 0.99, 7, 500), 7);    // floor
+  EXPECT_EQ(ransac_required_iterations(0.0, 8, 0.99, 7, 500), 500);
+  EXPECT_EQ(ransac_required_iterations(0.9, 2, 0.999, 1, 1000), 5);  // log(.001)/log(.19)=4.16
+}
+
+TEST(Ransac, FindsTheLineAndItsInliers) {
+  for (std::uint64_t seed : {1u, 2u, 3u}) {
+    for (RansacScoring scoring : {RansacScoring::kMsac, RansacScoring::kCount}) {
+      std::vector<int> truth;
+      const auto pts = line_with_outliers(400, 0.4, seed, &truth);
+      LineEstimator est{pts};
+      RansacOptions opt;
+      opt.seed = seed;
+      opt.scoring = scoring;
+      Eigen::Vector3d line;
+      Mask mask;
+      const RansacStats stats = ransac(est, 0.5, opt, &line, &mask);
+      ASSERT_TRUE(stats.success) << "seed " << seed;
+      int agree = 0;
+      for (std::size_t i = 0; i < pts.size(); ++i) agree += mask[i] == truth[i];
+      EXPECT_EQ(agree, 400) << "seed " << seed;  // outliers are 5 units off, noise is 0.1
+      EXPECT_EQ(stats.num_inliers, 240) << "seed " << seed;
+      // Slope -a/b = 0.5.
+      EXPECT_NEAR(-line.x() / line.y(), 0.5, 1e-3) << "seed " << seed;
+      EXPECT_LT(stats.iterations, opt.max_iterations);
+    }
+  }
+}
+
+TEST(Ransac, SameSeedSameResultOtherSeedOtherSamples) {
+  std::vector<int> truth;
+  const auto pts = line_with_outliers(300, 0.5, 9, &truth);
+  LineEstimator est{pts};
+  RansacOptions opt;
+  opt.final_refit = false;  // compare the raw minimal models: refits converge to one optimum
+  opt.local_optimization = false;
+  opt.seed = 42;
+  Eigen::Vector3d l1, l2, l3;
+  Mask m1, m2, m3;
+  const RansacStats s1 = ransac(est, 0.5, opt, &l1, &m1);
+  const RansacStats s2 = ransac(est, 0.5, opt, &l2, &m2);
+  EXPECT_EQ(m1, m2);
+  EXPECT_EQ(l1, l2);
+  EXPECT_EQ(s1.iterations, s2.iterations);
+  opt.seed = 43;
+  ransac(est, 0.5, opt, &l3, &m3);
+  EXPECT_NE(l1, l3);  // a different minimal sample won, though its inliers may be the same
+}
+
+TEST(Ransac, TooFewDataIsNoSuccess) {
+  const std::vector<Eigen::Vector2d> pts = {Eigen::Vector2d(0, 0)};
+  LineEstimator est{pts};
+  Eigen::Vector3d line;
+  Mask mask;
+  const RansacStats stats = ransac(est, 1.0, RansacOptions{}, &line, &mask);
+  EXPECT_FALSE(stats.success);
+  EXPECT_EQ(mask.size(), 1u);
+  EXPECT_EQ(mask[0], 0);
+}
+
+TEST(RansacOptions, ValidateNamesTheField) {
+  std::string why;
+  RansacOptions o;
+  EXPECT_TRUE(o.validate(&why));
+  o.confidence = 1.0;
+  EXPECT_FALSE(o.validate(&why));
+  EXPECT_NE(why.find("confidence"), std::string::npos);
+  o = RansacOptions{};
+  o.max_iterations = 5;
+  EXPECT_FALSE(o.validate(&why));
+  EXPECT_NE(why.find("max_iterations"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace mvfilter

@@ -1,0 +1,263 @@
+#include "mvfilter/select.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include "synthetic.h"
+
+namespace mvfilter {
+namespace {
+
+using synthetic::make_scene;
+using synthetic::rotation_error_deg;
+using synthetic::Scene;
+using synthetic::SceneOptions;
+
+// Outliers are >= 5 px from their true epipolar line and epsilon is 1.5-2 px; the estimated F is
+// off by a pixel or so far from the data, so up to 2 % of them may survive.
+constexpr double kMinOutlierRecall = 0.98;
+// At 60 % outliers, 2 % of the outliers is 3 % of a kept set that is half the inliers.
+constexpr double kMinKeptPrecision = 0.96;
+// The motion-vector test with lambda = the pair's mean |cos alpha| rejects the rigid matches
+// below the mean (the paper's FP rates reach 47 %); at least this fraction of inliers survives.
+constexpr double kMinInlierKeptFraction = 0.3;
+constexpr double kMaxRotErrDeg = 0.3;  // 0.5 px noise, 600 points, eight-point F then refinement
+
+struct Scores {
+  double outlier_recall, kept_precision, inlier_kept;
+};
+
+Scores score(const Scene& scene, const Selection& s) {
+  int outliers = 0, flagged = 0, kept = 0, kept_good = 0, inliers = 0, inliers_kept = 0;
+  for (std::size_t i = 0; i < scene.x_a.size(); ++i) {
+    outliers += scene.is_outlier[i];
+    flagged += scene.is_outlier[i] && !s.inlier_mask[i];
+    kept += s.inlier_mask[i];
+    kept_good += s.inlier_mask[i] && !scene.is_outlier[i];
+    inliers += !scene.is_outlier[i];
+    inliers_kept += !scene.is_outlier[i] && s.inlier_mask[i];
+  }
+  return {outliers ? static_cast<double>(flagged) / outliers : 1.0,
+          kept ? static_cast<double>(kept_good) / kept : 0.0,
+          static_cast<double>(inliers_kept) / inliers};
+}
+
+class SelectAtOutlierRatio : public ::testing::TestWithParam<double> {};
+
+TEST_P(SelectAtOutlierRatio, RemovesTheOutliersAndRecoversThePose) {
+  for (const bool paper : {false, true}) {
+    for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+      SceneOptions o;
+      o.num_points = 600;
+      o.noise_px = 0.5;
+      o.outlier_ratio = GetParam();
+      o.seed = seed;
+      const Scene scene = make_scene(o);
+      Options opt = paper ? Options::paper() : Options{};
+      opt.epipolar.ransac.seed = seed;
+      const Selection s = select(scene.x_a, scene.x_b, scene.K, opt);
+      ASSERT_EQ(s.status, Status::kOk) << "seed " << seed << " paper " << paper;
+      const Scores sc = score(scene, s);
+      EXPECT_GE(sc.outlier_recall, kMinOutlierRecall) << "seed " << seed << " paper " << paper;
+      EXPECT_GE(sc.kept_precision, kMinKeptPrecision) << "seed " << seed << " paper " << paper;
+      EXPECT_GE(sc.inlier_kept, kMinInlierKeptFraction) << "seed " << seed << " paper " << paper;
+      EXPECT_LT(rotation_error_deg(s.R, scene.b_from_a.R), kMaxRotErrDeg) << "seed " << seed;
+      EXPECT_NEAR(s.t.norm(), 1.0, 1e-12);
+      EXPECT_EQ(s.inlier_mask.size(), scene.x_a.size());
+      EXPECT_EQ(s.counts.kept + s.counts.rejected_epipolar + s.counts.rejected_motion_vector +
+                    (opt.motion_vector.keep_undetermined ? 0 : s.counts.undetermined),
+                static_cast<int>(scene.x_a.size()));
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Ratios, SelectAtOutlierRatio,
+                         ::testing::Values(0.1, 0.2, 0.3, 0.4, 0.5, 0.6));
+
+TEST(Select, OutputsAreConsistent) {
+  SceneOptions o;
+  o.noise_px = 0.5;
+  o.outlier_ratio = 0.2;
+  const Scene scene = make_scene(o);
+  const Selection s = select(scene.x_a, scene.x_b, scene.K);
+  ASSERT_EQ(s.status, Status::kOk);
+  const Options defaults;
+  for (std::size_t i = 0; i < scene.x_a.size(); ++i) {
+    const bool kept = s.inlier_mask[i];
+    switch (s.verdicts[i]) {
+      case Verdict::kKept:
+        EXPECT_TRUE(kept);
+        EXPECT_LT(s.sampson_px[i], defaults.epipolar.epsilon_px);
+        EXPECT_GE(s.abs_cos_alpha[i], s.lambda);
+        break;
+      case Verdict::kEpipolarOutlier:
+        EXPECT_FALSE(kept);
+        EXPECT_GE(s.sampson_px[i], defaults.epipolar.epsilon_px);
+        break;
+      case Verdict::kMotionVectorOutlier:
+        EXPECT_FALSE(kept);
+        EXPECT_LT(s.abs_cos_alpha[i], s.lambda);
+        break;
+      case Verdict::kUndetermined:
+        EXPECT_TRUE(std::isnan(s.abs_cos_alpha[i]));
+        break;
+    }
+  }
+  // E = [t]x R and F = K^-T E K^-1 of the reported pose.
+  EXPECT_LT((s.E - essential_from_pose({s.R, s.t})).norm(), 1e-12);
+  EXPECT_LT(std::min((s.F - fundamental_from_essential(s.E, scene.K)).norm(),
+                     (s.F + fundamental_from_essential(s.E, scene.K)).norm()),
+            1e-12);
+  EXPECT_LT((s.epipole - scene.K * s.t).norm(), 1e-12);
+  EXPECT_GT(s.lambda, 0.0);
+  EXPECT_GT(s.counts.epipolar_inliers, 0);
+  EXPECT_GE(s.times.total_ms, s.times.epipolar_ms);
+  EXPECT_TRUE(s.refine.success);
+}
+
+TEST(Select, SameSeedSameMask) {
+  SceneOptions o;
+  o.noise_px = 0.8;
+  o.outlier_ratio = 0.4;
+  const Scene scene = make_scene(o);
+  Options opt;
+  opt.epipolar.ransac.seed = 7;
+  const Selection s1 = select(scene.x_a, scene.x_b, scene.K, opt);
+  const Selection s2 = select(scene.x_a, scene.x_b, scene.K, opt);
+  EXPECT_EQ(s1.inlier_mask, s2.inlier_mask);
+  EXPECT_EQ(s1.R, s2.R);
+  EXPECT_EQ(s1.ransac.iterations, s2.ransac.iterations);
+}
+
+TEST(Select, OpenCvOverloadMatchesEigenOverload) {
+  SceneOptions o;
+  o.noise_px = 0.5;
+  o.outlier_ratio = 0.3;
+  const Scene scene = make_scene(o);
+  std::vector<cv::Point2f> a, b;
+  Points2 a_rounded, b_rounded;
+  for (std::size_t i = 0; i < scene.x_a.size(); ++i) {
+    a.emplace_back(static_cast<float>(scene.x_a[i].x()), static_cast<float>(scene.x_a[i].y()));
+    b.emplace_back(static_cast<float>(scene.x_b[i].x()), static_cast<float>(scene.x_b[i].y()));
+    a_rounded.emplace_back(a.back().x, a.back().y);
+    b_rounded.emplace_back(b.back().x, b.back().y);
+  }
+  const Eigen::Matrix3d& K = scene.K;
+  const cv::Matx33d K_cv(K(0, 0), K(0, 1), K(0, 2), K(1, 0), K(1, 1), K(1, 2), K(2, 0), K(2, 1),
+                         K(2, 2));
+  EXPECT_EQ(select(a, b, K_cv).inlier_mask, select(a_rounded, b_rounded, K).inlier_mask);
+}
+
+TEST(Select, ContractViolationsThrowWithAMessage) {
+  const Scene scene = make_scene(SceneOptions{});
+  auto expect_message = [](auto&& call, const std::string& needle) {
+    try {
+      call();
+      ADD_FAILURE() << "no exception; expected one mentioning '" << needle << "'";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+    }
+  };
+  Points2 shorter = scene.x_b;
+  shorter.pop_back();
+  expect_message([&] { select(scene.x_a, shorter, scene.K); }, "differ in size");
+  Points2 nan_pts = scene.x_a;
+  nan_pts[3].y() = std::numeric_limits<double>::quiet_NaN();
+  expect_message([&] { select(nan_pts, scene.x_b, scene.K); }, "match 3");
+  Points2 inf_pts = scene.x_b;
+  inf_pts[5].x() = std::numeric_limits<double>::infinity();
+  expect_message([&] { select(scene.x_a, inf_pts, scene.K); }, "non-finite");
+
+  Eigen::Matrix3d K = scene.K;
+  K(0, 2) = std::numeric_limits<double>::quiet_NaN();
+  expect_message([&] { select(scene.x_a, scene.x_b, K); }, "non-finite entry");
+  K = scene.K;
+  K(0, 0) = -1;
+  expect_message([&] { select(scene.x_a, scene.x_b, K); }, "fx");
+  K = scene.K;
+  K(1, 1) = 0;
+  expect_message([&] { select(scene.x_a, scene.x_b, K); }, "fy");
+  K = scene.K;
+  K(2, 0) = 0.1;
+  expect_message([&] { select(scene.x_a, scene.x_b, K); }, "last row");
+
+  Options bad;
+  bad.epipolar.epsilon_px = 0;
+  expect_message([&] { select(scene.x_a, scene.x_b, scene.K, bad); }, "epsilon_px");
+  bad = Options{};
+  bad.epipolar.ransac.confidence = 2;
+  expect_message([&] { select(scene.x_a, scene.x_b, scene.K, bad); }, "confidence");
+  bad = Options{};
+  bad.motion_vector.lambda_policy = LambdaPolicy::kCalibrated;
+  expect_message([&] { select(scene.x_a, scene.x_b, scene.K, bad); }, "calibrated_lambda");
+  bad = Options{};
+  bad.refine.max_iterations = 0;
+  expect_message([&] { select(scene.x_a, scene.x_b, scene.K, bad); }, "refine.max_iterations");
+}
+
+TEST(Select, UnluckyDataGivesAStatus) {
+  const Scene scene = make_scene(SceneOptions{});
+  const Points2 five_a(scene.x_a.begin(), scene.x_a.begin() + 5);
+  const Points2 five_b(scene.x_b.begin(), scene.x_b.begin() + 5);
+  Selection s = select(five_a, five_b, scene.K);
+  EXPECT_EQ(s.status, Status::kTooFewMatches);
+  EXPECT_EQ(s.inlier_mask, Mask(5, 0));
+
+  const Points2 identical(200, Point2(320, 240));
+  s = select(identical, identical, scene.K);
+  EXPECT_EQ(s.status, Status::kDegenerate);
+  EXPECT_EQ(s.inlier_mask.size(), 200u);
+
+  s = select(scene.x_a, scene.x_a, scene.K);
+  EXPECT_EQ(s.status, Status::kNoMotion);
+
+  Points2 line_a, line_b;
+  for (int i = 0; i < 100; ++i) {
+    line_a.emplace_back(3.0 * i, 2.0 * i);
+    line_b.emplace_back(3.0 * i + 5, 2.0 * i + 1);
+  }
+  EXPECT_EQ(select(line_a, line_b, scene.K).status, Status::kDegenerate);
+  EXPECT_EQ(select(Points2{}, Points2{}, scene.K).status, Status::kTooFewMatches);
+}
+
+TEST(CalibrateLambda, RigidPairsGiveTheirMeanAbsCos) {
+  std::vector<RigidPair> noise_free, noisy;
+  for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+    SceneOptions o;
+    o.seed = seed;
+    Scene s = make_scene(o);
+    noise_free.push_back({s.x_a, s.x_b, s.K});
+    o.noise_px = 0.5;
+    s = make_scene(o);
+    noisy.push_back({s.x_a, s.x_b, s.K});
+  }
+  const double exact = calibrate_lambda(noise_free);
+  EXPECT_NEAR(exact, 1.0, 1e-6);
+  const double with_noise = calibrate_lambda(noisy);
+  // Motion vectors are 20-50 px long here and the noise 0.5 px: angles of a degree or so.
+  EXPECT_LT(with_noise, exact - 1e-5);
+  EXPECT_GT(with_noise, 0.99);
+  EXPECT_TRUE(std::isnan(calibrate_lambda({})));
+
+  Options opt;
+  opt.motion_vector.lambda_policy = LambdaPolicy::kCalibrated;
+  opt.motion_vector.calibrated_lambda = with_noise;
+  const Selection s = select(noisy[0].x_a, noisy[0].x_b, noisy[0].K, opt);
+  ASSERT_EQ(s.status, Status::kOk);
+  EXPECT_DOUBLE_EQ(s.lambda, with_noise);
+}
+
+TEST(Options, PaperModeIsValidAndFaithful) {
+  const Options p = Options::paper();
+  std::string why;
+  EXPECT_TRUE(p.validate(&why)) << why;
+  EXPECT_EQ(p.motion_vector.lambda_policy, LambdaPolicy::kPairMean);
+  EXPECT_EQ(p.refine.method, RefineMethod::kPoseOnly);
+  EXPECT_EQ(p.epipolar.ransac.scoring, RansacScoring::kCount);
+  EXPECT_TRUE(Options{}.validate(&why)) << why;
+}
+
+}  // namespace
+}  // namespace mvfilter
