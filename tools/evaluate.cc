@@ -1,0 +1,256 @@
+// mvfilter_evaluate DATASET [--mode default|paper] [--json FILE] [--draw DIR] [options]
+//
+// Runs select() on each annotated pair and prints the paper's Table 1 per pair and the mean,
+// then every method on the same matches and threshold. Positive = outlier.
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <set>
+#include <sstream>
+
+#include "annotated_pair.h"
+#include "cli.h"
+#include "drawing.h"
+#include "evaluation.h"
+#include "json.h"
+
+namespace mvfilter {
+namespace tools {
+namespace {
+
+const char* kUsage =
+    "usage: mvfilter_evaluate DATASET [--mode default|paper] [--json FILE] [--draw DIR]\n"
+    "                         [--epsilon PX] [--lambda X] [--seed N] [--no-refine] [--quiet]\n"
+    "  DATASET  a folder of pair folders, or one pair folder (K.txt, matches.csv, a.*, b.*)\n"
+    "  --mode   the mvfilter mode of the per-pair table (default: default)\n"
+    "  --json   write per-pair verdicts and the summary as JSON\n"
+    "  --draw   write <pair>_matches.png and <pair>_cos_hist.png per pair into DIR\n"
+    "  --epsilon  Sampson threshold in pixels for every method (default: the mode's)\n"
+    "  --lambda   fixed motion-vector threshold on |cos alpha| (default: the mode's policy)\n";
+
+std::string pct(double v) {
+  char buf[16];
+  if (std::isnan(v)) return "-";
+  std::snprintf(buf, sizeof buf, "%.1f", 100.0 * v);
+  return buf;
+}
+
+std::string fixed(double v, int digits) {
+  char buf[32];
+  if (std::isnan(v)) return "-";
+  if (std::isinf(v)) return "fail";
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
+  return buf;
+}
+
+void print_table1_row(const std::string& name, const std::string& status, std::size_t n,
+                      const Confusion& c) {
+  std::printf("| %-24s | %-17s | %5zu | %5ld | %5ld | %7s | %9s | %7s | %7s |\n", name.c_str(),
+              status.c_str(), n, c.tp, c.fp, pct(c.fp_rate()).c_str(), pct(c.precision()).c_str(),
+              pct(c.recall()).c_str(), pct(c.miss_rate()).c_str());
+}
+
+void write_json(const std::string& path, const std::string& mode, const Options& options,
+                const std::vector<AnnotatedPair>& pairs, const std::vector<MethodRun>& runs,
+                const std::vector<MethodSummary>& summaries) {
+  Json j;
+  j.begin_object();
+  j.key("mode").value(mode);
+  j.key("epsilon_px").value(options.epipolar.epsilon_px);
+  j.key("pairs").begin_array();
+  for (std::size_t p = 0; p < pairs.size(); ++p) {
+    const Confusion c = confusion(pairs[p].outlier, runs[p].flagged);
+    j.begin_object();
+    j.key("name").value(pairs[p].name);
+    j.key("status").value(runs[p].status);
+    j.key("matches").value(static_cast<long>(pairs[p].x_a.size()));
+    std::vector<int> flagged(runs[p].flagged.begin(), runs[p].flagged.end());
+    j.key("outlier").array(flagged);
+    j.key("tp").value(c.tp).key("fp").value(c.fp).key("tn").value(c.tn).key("fn").value(c.fn);
+    j.key("fp_rate").value(c.fp_rate()).key("precision").value(c.precision());
+    j.key("recall").value(c.recall()).key("miss_rate").value(c.miss_rate());
+    if (pairs[p].has_pose)
+      j.key("rotation_error_deg")
+          .value(runs[p].has_pose ? rotation_error_deg(runs[p].R, pairs[p].b_from_a.R)
+                                  : std::numeric_limits<double>::infinity());
+    j.key("time_ms").value(runs[p].ms);
+    j.end_object();
+  }
+  j.end_array();
+  j.key("summary").begin_object();
+  j.key("methods").begin_array();
+  for (const MethodSummary& s : summaries) {
+    j.begin_object();
+    j.key("method").value(s.method);
+    j.key("tp").value(s.total.tp).key("fp").value(s.total.fp);
+    j.key("tn").value(s.total.tn).key("fn").value(s.total.fn);
+    j.key("fp_rate").value(s.total.fp_rate()).key("precision").value(s.total.precision());
+    j.key("recall").value(s.total.recall()).key("miss_rate").value(s.total.miss_rate());
+    j.key("recall_detectable").value(s.detectable.recall());
+    j.key("recall_per_kind").begin_object();
+    for (const auto& kv : s.per_kind) j.key(kv.first).value(kv.second.recall());
+    j.end_object();
+    j.key("median_rotation_error_deg").value(median(s.rotation_errors_deg));
+    j.key("failures").value(s.failures);
+    j.key("time_ms_per_pair").value(s.total_ms / std::max<std::size_t>(1, pairs.size()));
+    j.end_object();
+  }
+  j.end_array();
+  j.end_object();
+  j.end_object();
+  write_file_atomic(path, j.str() + "\n");
+}
+
+int run(int argc, char** argv) {
+  const Args args(argc, argv, {"--mode", "--json", "--draw", "--epsilon", "--lambda", "--seed"},
+                  {"--no-refine", "--quiet", "--help"});
+  if (args.has("--help")) {
+    std::fputs(kUsage, stdout);
+    return kExitOk;
+  }
+  if (args.positional.size() != 1) throw UsageError("expected exactly one DATASET");
+  const std::string mode = args.get("--mode", "default");
+  const Options options = options_from_args(args);
+  // The other mode, with the same threshold and seed, for the comparison rows.
+  Args other_args = args;
+  other_args.flags["--mode"] = mode == "paper" ? "default" : "paper";
+  const Options other = options_from_args(other_args);
+  const std::string draw_dir = args.get("--draw");
+  if (!draw_dir.empty() && !std::filesystem::is_directory(draw_dir))
+    throw FormatError(draw_dir, 0, "--draw folder does not exist");
+
+  const std::vector<std::string> dirs = list_pairs(args.positional[0]);
+  std::vector<AnnotatedPair> pairs;
+  for (const std::string& d : dirs) pairs.push_back(read_pair(d));  // all input checked first
+
+  std::vector<MethodSummary> summaries(5);
+  summaries[0].method = "mvfilter " + mode;
+  summaries[1].method = std::string("mvfilter ") + (mode == "paper" ? "default" : "paper");
+  summaries[2].method = "mvfilter epipolar stage";
+  summaries[3].method = "OpenCV FM_RANSAC";
+  summaries[4].method = "OpenCV USAC_MAGSAC";
+  std::vector<MethodRun> main_runs;
+  const bool progress = pairs.size() > 5 && !args.has("--quiet");
+
+  std::printf("Per pair, mvfilter %s mode, epsilon %.2f px. Positive = outlier.\n\n", mode.c_str(),
+              options.epipolar.epsilon_px);
+  std::printf("| %-24s | %-17s | %5s | %5s | %5s | %7s | %9s | %7s | %7s |\n", "pair", "status",
+              "N", "TP", "FP", "FP rate", "precision", "recall", "miss");
+  std::printf("|%s|%s|%s|%s|%s|%s|%s|%s|%s|\n", std::string(26, '-').c_str(),
+              std::string(19, '-').c_str(), "-------", "-------", "-------", "---------",
+              "-----------", "---------", "---------");
+  double mean[4] = {0, 0, 0, 0};
+  int mean_n[4] = {0, 0, 0, 0};
+  for (std::size_t p = 0; p < pairs.size(); ++p) {
+    const AnnotatedPair& pair = pairs[p];
+    if (progress) std::fprintf(stderr, "[%zu/%zu] %s\n", p + 1, pairs.size(), pair.name.c_str());
+    Selection selection;
+    MethodRun runs[5] = {run_mvfilter(pair, options, summaries[0].method, &selection),
+                         run_mvfilter(pair, other, summaries[1].method, nullptr),
+                         run_epipolar_stage(pair, options),
+                         run_opencv_fundamental(pair, cv::FM_RANSAC, options.epipolar.epsilon_px,
+                                                summaries[3].method),
+                         run_opencv_fundamental(pair, cv::USAC_MAGSAC, options.epipolar.epsilon_px,
+                                                summaries[4].method)};
+    for (int m = 0; m < 5; ++m) summaries[m].add(pair, runs[m]);
+    const Confusion c = confusion(pair.outlier, runs[0].flagged);
+    print_table1_row(pair.name, runs[0].status, pair.x_a.size(), c);
+    const double v[4] = {c.fp_rate(), c.precision(), c.recall(), c.miss_rate()};
+    for (int k = 0; k < 4; ++k)
+      if (!std::isnan(v[k])) mean[k] += v[k], ++mean_n[k];
+    main_runs.push_back(runs[0]);
+
+    if (!draw_dir.empty()) {
+      const cv::Mat a = pair.image_a.empty() ? cv::Mat() : cv::imread(pair.image_a);
+      const cv::Mat b = pair.image_b.empty() ? cv::Mat() : cv::imread(pair.image_b);
+      if (!pair.image_a.empty() && a.empty())
+        throw FormatError(pair.image_a, 0, "cannot read image");
+      if (!pair.image_b.empty() && b.empty())
+        throw FormatError(pair.image_b, 0, "cannot read image");
+      const std::filesystem::path dir(draw_dir);
+      write_png_atomic((dir / (pair.name + "_matches.png")).string(),
+                       draw_matches(a, b, pair.x_a, pair.x_b, selection.verdicts,
+                                    selection.inlier_mask, pair.name + " (" + mode + ")"));
+      write_png_atomic(
+          (dir / (pair.name + "_cos_hist.png")).string(),
+          draw_cos_histogram(selection.abs_cos_alpha, pair.kind, selection.lambda, pair.name));
+    }
+  }
+  std::printf("| %-24s | %-17s | %5s | %5s | %5s | %7s | %9s | %7s | %7s |\n", "mean over pairs",
+              "", "", "", "", pct(mean[0] / std::max(1, mean_n[0])).c_str(),
+              pct(mean[1] / std::max(1, mean_n[1])).c_str(),
+              pct(mean[2] / std::max(1, mean_n[2])).c_str(),
+              pct(mean[3] / std::max(1, mean_n[3])).c_str());
+
+  // Comparison over all matches of all pairs.
+  std::set<std::string> kinds;
+  for (const AnnotatedPair& p : pairs) kinds.insert(p.kind.begin(), p.kind.end());
+  bool any_offset = false, any_pose = false;
+  for (const AnnotatedPair& p : pairs) {
+    any_offset = any_offset || !p.epi_offset.empty();
+    any_pose = any_pose || p.has_pose;
+  }
+  std::printf(
+      "\nAll methods on the same %zu pairs, epsilon %.2f px, micro-averaged over matches.\n\n",
+      pairs.size(), options.epipolar.epsilon_px);
+  std::ostringstream head, rule;
+  head << "| method                   |     TP |     FP | FP rate | precision | recall |";
+  rule << "|--------------------------|--------|--------|---------|-----------|--------|";
+  if (any_offset) head << " recall >=2px |", rule << "-------------|";
+  for (const std::string& k : kinds)
+    if (k != "rigid")
+      head << " " << k << " recall |", rule << std::string(k.size() + 9, '-') << "|";
+  if (any_pose) head << " median R err deg |", rule << "------------------|";
+  head << " failed | ms/pair |";
+  rule << "--------|---------|";
+  std::printf("%s\n%s\n", head.str().c_str(), rule.str().c_str());
+  for (const MethodSummary& s : summaries) {
+    std::printf("| %-24s | %6ld | %6ld | %7s | %9s | %6s |", s.method.c_str(), s.total.tp,
+                s.total.fp, pct(s.total.fp_rate()).c_str(), pct(s.total.precision()).c_str(),
+                pct(s.total.recall()).c_str());
+    if (any_offset) std::printf(" %11s |", pct(s.detectable.recall()).c_str());
+    for (const std::string& k : kinds) {
+      if (k == "rigid") continue;
+      const auto it = s.per_kind.find(k);
+      std::printf(" %*s |", static_cast<int>(k.size() + 7),
+                  it == s.per_kind.end() ? "-" : pct(it->second.recall()).c_str());
+    }
+    if (any_pose) std::printf(" %16s |", fixed(median(s.rotation_errors_deg), 3).c_str());
+    std::printf(" %6d | %7.2f |\n", s.failures,
+                s.total_ms / std::max<std::size_t>(1, pairs.size()));
+  }
+  std::printf(
+      "\nPercentages. FP rate = FP/(FP+TN), precision = TP/(TP+FP), recall = TP/(TP+FN).\n");
+  if (any_offset)
+    std::printf("recall >=2px: outliers whose true epipolar offset is at least %.0f px.\n",
+                kDetectableOffsetPx);
+
+  if (args.has("--json"))
+    write_json(args.get("--json"), mode, options, pairs, main_runs, summaries);
+  return kExitOk;
+}
+
+}  // namespace
+}  // namespace tools
+}  // namespace mvfilter
+
+int main(int argc, char** argv) {
+  using namespace mvfilter::tools;
+  try {
+    return run(argc, argv);
+  } catch (const UsageError& e) {
+    std::fprintf(stderr, "mvfilter_evaluate: %s\n%s", e.what(), kUsage);
+    return kExitBadInput;
+  } catch (const FormatError& e) {
+    std::fprintf(stderr, "mvfilter_evaluate: %s\n", e.what());
+    return kExitBadInput;
+  } catch (const mvfilter::InvalidInput& e) {
+    std::fprintf(stderr, "mvfilter_evaluate: %s\n", e.what());
+    return kExitBadInput;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "mvfilter_evaluate: %s\n", e.what());
+    return kExitFailure;
+  }
+}

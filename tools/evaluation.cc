@@ -1,0 +1,177 @@
+#include "evaluation.h"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/eigen.hpp>
+
+#include "mvfilter/fundamental.h"
+
+namespace mvfilter {
+namespace tools {
+namespace {
+
+double ratio(long a, long b) {
+  return b > 0 ? static_cast<double>(a) / b : std::numeric_limits<double>::quiet_NaN();
+}
+
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
+
+std::vector<cv::Point2d> to_cv(const Points2& p) {
+  std::vector<cv::Point2d> out;
+  out.reserve(p.size());
+  for (const Point2& q : p) out.emplace_back(q.x(), q.y());
+  return out;
+}
+
+}  // namespace
+
+double Confusion::fp_rate() const { return ratio(fp, fp + tn); }
+double Confusion::precision() const { return ratio(tp, tp + fp); }
+double Confusion::recall() const { return ratio(tp, tp + fn); }
+double Confusion::miss_rate() const { return ratio(fn, tp + fn); }
+void Confusion::add(const Confusion& o) {
+  tp += o.tp;
+  fp += o.fp;
+  tn += o.tn;
+  fn += o.fn;
+}
+
+Confusion confusion(const Mask& truth, const Mask& flagged) {
+  Confusion c;
+  for (std::size_t i = 0; i < truth.size(); ++i) {
+    const bool t = truth[i], f = i < flagged.size() && flagged[i];
+    c.tp += t && f;
+    c.fp += !t && f;
+    c.tn += !t && !f;
+    c.fn += t && !f;
+  }
+  return c;
+}
+
+double rotation_error_deg(const Eigen::Matrix3d& R1, const Eigen::Matrix3d& R2) {
+  const double s = std::min(1.0, (R1 - R2).norm() / (2.0 * std::sqrt(2.0)));
+  return 2.0 * std::asin(s) * 180.0 / M_PI;
+}
+
+MethodRun run_mvfilter(const AnnotatedPair& pair, const Options& options, const std::string& name,
+                       Selection* selection) {
+  MethodRun run;
+  run.method = name;
+  const Clock::time_point start = Clock::now();
+  const Selection s = select(pair.x_a, pair.x_b, pair.K, options);
+  run.ms = ms_since(start);
+  run.status = to_string(s.status);
+  run.flagged.resize(pair.x_a.size());
+  for (std::size_t i = 0; i < pair.x_a.size(); ++i) run.flagged[i] = s.inlier_mask[i] ? 0 : 1;
+  run.has_pose = s.status == Status::kOk;
+  run.R = s.R;
+  run.t = s.t;
+  if (selection) *selection = s;
+  return run;
+}
+
+MethodRun run_epipolar_stage(const AnnotatedPair& pair, const Options& options) {
+  MethodRun run;
+  run.method = "mvfilter epipolar stage";
+  const Clock::time_point start = Clock::now();
+  const EpipolarResult r = estimate_fundamental(pair.x_a, pair.x_b, options.epipolar);
+  run.ms = ms_since(start);
+  run.status = to_string(r.status);
+  run.flagged.assign(pair.x_a.size(), 1);
+  if (r.status == Status::kOk) {
+    for (std::size_t i = 0; i < pair.x_a.size(); ++i) run.flagged[i] = r.inlier_mask[i] ? 0 : 1;
+    const EssentialResult e = recover_pose(r.F, pair.K, pair.x_a, pair.x_b, r.inlier_mask);
+    run.has_pose = e.status == Status::kOk;
+    run.R = e.b_from_a.R;
+    run.t = e.b_from_a.t;
+  }
+  return run;
+}
+
+MethodRun run_opencv_fundamental(const AnnotatedPair& pair, int method, double epsilon_px,
+                                 const std::string& name) {
+  MethodRun run;
+  run.method = name;
+  run.flagged.assign(pair.x_a.size(), 1);
+  if (pair.x_a.size() < 8) {
+    run.status = "too_few_matches";
+    return run;
+  }
+  const std::vector<cv::Point2d> a = to_cv(pair.x_a), b = to_cv(pair.x_b);
+  cv::Mat mask;
+  const Clock::time_point start = Clock::now();
+  cv::Mat F;
+  try {
+    F = cv::findFundamentalMat(a, b, method, epsilon_px, 0.999, mask);
+  } catch (const cv::Exception&) {
+    F = cv::Mat();
+  }
+  run.ms = ms_since(start);
+  if (F.empty() || F.rows != 3 || mask.empty()) {
+    run.status = "estimation_failed";
+    return run;
+  }
+  for (std::size_t i = 0; i < pair.x_a.size(); ++i)
+    run.flagged[i] = mask.at<unsigned char>(static_cast<int>(i)) ? 0 : 1;
+  cv::Mat K_cv;
+  cv::eigen2cv(pair.K, K_cv);
+  const cv::Mat E = K_cv.t() * F.rowRange(0, 3) * K_cv;
+  cv::Mat R, t, pose_mask = mask.clone();
+  try {
+    cv::recoverPose(E, a, b, K_cv, R, t, pose_mask);
+    cv::cv2eigen(R, run.R);
+    Eigen::Vector3d tt;
+    cv::cv2eigen(t, tt);
+    run.t = tt.normalized();
+    run.has_pose = true;
+  } catch (const cv::Exception&) {
+    run.has_pose = false;
+  }
+  return run;
+}
+
+void MethodSummary::add(const AnnotatedPair& pair, const MethodRun& run) {
+  const Confusion c = confusion(pair.outlier, run.flagged);
+  total.add(c);
+  per_pair.push_back(c);
+  total_ms += run.ms;
+  if (run.status != "ok") ++failures;
+  for (std::size_t i = 0; i < pair.kind.size(); ++i) {
+    Confusion& k = per_kind[pair.kind[i]];
+    const bool t = pair.outlier[i], f = run.flagged[i];
+    k.tp += t && f;
+    k.fp += !t && f;
+    k.tn += !t && !f;
+    k.fn += t && !f;
+  }
+  if (pair.epi_offset.size() == pair.x_a.size()) {
+    for (std::size_t i = 0; i < pair.x_a.size(); ++i) {
+      if (pair.outlier[i] && pair.epi_offset[i] < kDetectableOffsetPx) continue;
+      const bool t = pair.outlier[i], f = run.flagged[i];
+      detectable.tp += t && f;
+      detectable.fp += !t && f;
+      detectable.tn += !t && !f;
+      detectable.fn += t && !f;
+    }
+  }
+  if (pair.has_pose)
+    rotation_errors_deg.push_back(run.has_pose ? rotation_error_deg(run.R, pair.b_from_a.R)
+                                               : std::numeric_limits<double>::infinity());
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+}  // namespace tools
+}  // namespace mvfilter

@@ -1,0 +1,70 @@
+// Scoring of outlier flags against labels (the paper's Table 1, positive = outlier), and the
+// methods compared in mvfilter_evaluate: mvfilter's modes, its epipolar stage alone, and OpenCV.
+#ifndef MVFILTER_TOOLS_EVALUATION_H_
+#define MVFILTER_TOOLS_EVALUATION_H_
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "annotated_pair.h"
+#include "mvfilter/select.h"
+
+namespace mvfilter {
+namespace tools {
+
+struct Confusion {
+  long tp = 0, fp = 0, tn = 0, fn = 0;
+  double fp_rate() const;    // FP / (FP + TN)
+  double precision() const;  // TP / (TP + FP)
+  double recall() const;     // TP / (TP + FN)
+  double miss_rate() const;  // FN / (TP + FN)
+  void add(const Confusion& other);
+};
+
+// truth[i] = 1 for a labelled outlier, flagged[i] = 1 for a match the method rejected.
+Confusion confusion(const Mask& truth, const Mask& flagged);
+
+struct MethodRun {
+  std::string method;
+  std::string status = "ok";  // "ok" or why no geometry came out
+  Mask flagged;               // 1 = rejected (called an outlier)
+  bool has_pose = false;      // R, t estimated
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d t = Eigen::Vector3d::Zero();
+  double ms = 0;  // wall time of the method on this pair
+};
+
+// The methods, all at the same Sampson / pixel threshold epsilon_px.
+// *selection (optional) receives the full result, for drawings.
+MethodRun run_mvfilter(const AnnotatedPair& pair, const Options& options, const std::string& name,
+                       Selection* selection = nullptr);
+MethodRun run_epipolar_stage(const AnnotatedPair& pair, const Options& options);
+// method: cv::FM_RANSAC or cv::USAC_MAGSAC; pose from E = K^T F K and cv::recoverPose.
+MethodRun run_opencv_fundamental(const AnnotatedPair& pair, int method, double epsilon_px,
+                                 const std::string& name);
+
+double rotation_error_deg(const Eigen::Matrix3d& R1, const Eigen::Matrix3d& R2);
+
+// Per-method totals over a dataset.
+struct MethodSummary {
+  std::string method;
+  Confusion total;  // micro-averaged over all matches
+  std::vector<Confusion> per_pair;
+  std::map<std::string, Confusion> per_kind;  // recall per kind (kind "rigid": FP rate)
+  Confusion detectable;                       // outliers with epi_offset >= 2 px, and all inliers
+  std::vector<double> rotation_errors_deg;
+  int failures = 0;  // pairs without a geometry
+  double total_ms = 0;
+  void add(const AnnotatedPair& pair, const MethodRun& run);
+};
+
+// Outliers whose true epipolar offset is at least this are "detectable" by any two-view test.
+constexpr double kDetectableOffsetPx = 2.0;
+
+double median(std::vector<double> v);
+
+}  // namespace tools
+}  // namespace mvfilter
+
+#endif  // MVFILTER_TOOLS_EVALUATION_H_
