@@ -19,12 +19,15 @@ bool MatchingOptions::validate(std::string* why) const {
   return true;
 }
 
-OrbFeatures detect_orb(const cv::Mat& image, const MatchingOptions& options) {
+OrbFeatures detect_orb(const cv::Mat& image, const MatchingOptions& options, const cv::Mat& mask) {
   std::string why;
   internal::check_options(options.validate(&why), why);
   if (image.empty()) throw InvalidInput("detect_orb: the image is empty");
   if (image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3))
     throw InvalidInput("detect_orb: the image must be 8-bit grey or 8-bit BGR");
+  if (!mask.empty() && (mask.size() != image.size() || mask.type() != CV_8UC1))
+    throw InvalidInput(
+        "detect_orb: the mask must be 8-bit single-channel and as large as the image");
   cv::Mat grey;
   if (image.channels() == 3)
     cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
@@ -34,7 +37,10 @@ OrbFeatures detect_orb(const cv::Mat& image, const MatchingOptions& options) {
       cv::ORB::create(options.num_features, options.scale_factor, options.num_levels, 31, 0, 2,
                       cv::ORB::HARRIS_SCORE, 31, options.fast_threshold);
   OrbFeatures features;
-  orb->detectAndCompute(grey, cv::noArray(), features.keypoints, features.descriptors);
+  if (mask.empty())
+    orb->detectAndCompute(grey, cv::noArray(), features.keypoints, features.descriptors);
+  else
+    orb->detectAndCompute(grey, mask, features.keypoints, features.descriptors);
   return features;
 }
 
@@ -76,8 +82,10 @@ MatchResult match_features(const OrbFeatures& a, const OrbFeatures& b,
 }
 
 MatchResult match_orb(const cv::Mat& image_a, const cv::Mat& image_b,
-                      const MatchingOptions& options) {
-  return match_features(detect_orb(image_a, options), detect_orb(image_b, options), options);
+                      const MatchingOptions& options, const cv::Mat& mask_a,
+                      const cv::Mat& mask_b) {
+  return match_features(detect_orb(image_a, options, mask_a), detect_orb(image_b, options, mask_b),
+                        options);
 }
 
 }  // namespace mvfilter

@@ -19,3 +19,15 @@ gtest_discover_tests(mvfilter_tests DISCOVERY_TIMEOUT 60)
 add_test(NAME install_consumer
          COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
                  -DBINARY_DIR=${PROJECT_BINARY_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/install_consumer.cmake)
+
+if(MVFILTER_BUILD_EXAMPLES)
+  add_executable(mvfilter_tools_tests tools_test.cc real_data_test.cc)
+  target_link_libraries(mvfilter_tools_tests PRIVATE mvfilter_tools GTest::gtest GTest::gtest_main)
+  target_compile_definitions(mvfilter_tools_tests PRIVATE
+    MVFILTER_EVALUATE="$<TARGET_FILE:mvfilter_evaluate>"
+    MVFILTER_MATCH="$<TARGET_FILE:mvfilter_match>"
+    MVFILTER_RENDER="$<TARGET_FILE:mvfilter_render>"
+    MVFILTER_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data")
+  add_dependencies(mvfilter_tools_tests mvfilter_evaluate mvfilter_match mvfilter_render)
+  gtest_discover_tests(mvfilter_tools_tests DISCOVERY_TIMEOUT 60)
+endif()

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "annotated_pair.h"
 #include "cli.h"
@@ -19,12 +20,17 @@ namespace {
 
 const char* kUsage =
     "usage: mvfilter_match A B --K K.txt [--out matches.csv] [--json FILE] [--draw out.png]\n"
-    "                      [--mode default|paper] [--features N] [--ratio R]\n"
+    "                      [--mode default|paper] [--features N] [--ratio R] [--fast T]\n"
+    "                      [--mask MASK.png] [--scale S]\n"
     "                      [--epsilon PX] [--lambda X] [--seed N] [--no-refine]\n"
     "  --out   matches.csv in the annotated-pair format, outlier = the library's verdict\n"
     "  --json  status, R, t, F, counts and the per-match outlier list\n"
     "  --draw  the matches coloured by verdict; the |cos alpha| histogram goes next to it as\n"
-    "          <name>_cos_hist.png\n";
+    "          <name>_cos_hist.png\n"
+    "  --mask  detect features only where MASK (grey, same size) is > 127, eroded by 15 px so\n"
+    "          that the rim of an endoscope's field of view gives no corners\n"
+    "  --scale detect and match on the images resized by S in (0, 1] (for HD video); the\n"
+    "          matches are reported, and select() runs, in the original pixels\n";
 
 cv::Mat read_image(const std::string& path) {
   if (!std::filesystem::exists(path)) throw FormatError(path, 0, "no such file");
@@ -41,8 +47,8 @@ std::string histogram_path(const std::string& draw) {
 
 int run(int argc, char** argv) {
   const Args args(argc, argv,
-                  {"--K", "--out", "--json", "--draw", "--mode", "--features", "--ratio",
-                   "--epsilon", "--lambda", "--seed"},
+                  {"--K", "--out", "--json", "--draw", "--mode", "--features", "--ratio", "--fast",
+                   "--mask", "--scale", "--epsilon", "--lambda", "--seed"},
                   {"--no-refine", "--help"});
   if (args.has("--help")) {
     std::fputs(kUsage, stdout);
@@ -54,6 +60,7 @@ int run(int argc, char** argv) {
   MatchingOptions matching;
   matching.num_features = static_cast<int>(args.number("--features", matching.num_features));
   matching.ratio = args.number("--ratio", matching.ratio);
+  matching.fast_threshold = static_cast<int>(args.number("--fast", matching.fast_threshold));
   std::string why;
   if (!matching.validate(&why)) throw UsageError(why);
 
@@ -61,7 +68,29 @@ int run(int argc, char** argv) {
   const cv::Mat a = read_image(args.positional[0]);
   const cv::Mat b = read_image(args.positional[1]);
 
-  const MatchResult m = match_orb(a, b, matching);
+  cv::Mat mask;
+  if (args.has("--mask")) {
+    mask = read_image(args.get("--mask"));
+    if (mask.size() != a.size() || mask.size() != b.size())
+      throw FormatError(args.get("--mask"), 0, "mask size differs from the images");
+    cv::threshold(mask, mask, 127, 255, cv::THRESH_BINARY);
+    cv::erode(mask, mask, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(31, 31)));
+  }
+  const double scale = args.number("--scale", 1.0);
+  if (!(scale > 0.0 && scale <= 1.0)) throw UsageError("--scale must be in (0, 1]");
+  MatchResult m;
+  if (scale < 1.0) {
+    cv::Mat sa, sb, smask;
+    cv::resize(a, sa, cv::Size(), scale, scale, cv::INTER_AREA);
+    cv::resize(b, sb, cv::Size(), scale, scale, cv::INTER_AREA);
+    if (!mask.empty()) cv::resize(mask, smask, sa.size(), 0, 0, cv::INTER_NEAREST);
+    m = match_orb(sa, sb, matching, smask, smask);
+    // Pixel centres: x_original = (x_scaled + 0.5) / scale - 0.5.
+    for (Point2& p : m.x_a) p = (p.array() + 0.5) / scale - 0.5;
+    for (Point2& p : m.x_b) p = (p.array() + 0.5) / scale - 0.5;
+  } else {
+    m = match_orb(a, b, matching, mask, mask);
+  }
   const Selection s = select(m.x_a, m.x_b, K, options);
   std::printf(
       "%s: %d keypoints in A, %d in B, %zu matches; status %s; kept %d, epipolar %d, "

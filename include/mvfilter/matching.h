@@ -20,7 +20,7 @@ struct MatchingOptions {
   int num_features = 2000;    // ORB features per image (paper Sec. 3: 2000)
   float scale_factor = 1.2f;  // ORB pyramid scale step (> 1)
   int num_levels = 8;         // ORB pyramid levels (>= 1)
-  int fast_threshold = 20;    // FAST corner threshold, grey levels
+  int fast_threshold = 10;    // FAST corner threshold, grey levels: low, for smooth tissue
   double ratio = 0.8;         // Lowe's ratio-test bound, in (0, 1]
   bool cross_check = false;   // also require B's best match to be the same point of A
 
@@ -41,8 +41,11 @@ struct MatchResult {
   int num_keypoints_b = 0;
 };
 
-// ORB on one image (grey or BGR, 8-bit). Throws InvalidInput on an empty image or bad options.
-OrbFeatures detect_orb(const cv::Mat& image, const MatchingOptions& options = {});
+// ORB on one image (grey or BGR, 8-bit). `mask` (optional, 8-bit, same size) limits detection to
+// its non-zero pixels, e.g. an endoscope's circular field of view. Throws InvalidInput on an
+// empty image, a mask of the wrong size or type, or bad options.
+OrbFeatures detect_orb(const cv::Mat& image, const MatchingOptions& options = {},
+                       const cv::Mat& mask = cv::Mat());
 
 // Ratio-test matches from a to b; an empty feature set gives no matches.
 MatchResult match_features(const OrbFeatures& a, const OrbFeatures& b,
@@ -50,7 +53,8 @@ MatchResult match_features(const OrbFeatures& a, const OrbFeatures& b,
 
 // Stage 1 on two images: detect_orb on each, then match_features.
 MatchResult match_orb(const cv::Mat& image_a, const cv::Mat& image_b,
-                      const MatchingOptions& options = {});
+                      const MatchingOptions& options = {}, const cv::Mat& mask_a = cv::Mat(),
+                      const cv::Mat& mask_b = cv::Mat());
 
 }  // namespace mvfilter
 

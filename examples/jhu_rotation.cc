@@ -1,0 +1,148 @@
+// mvfilter_jhu_rotation [DATA_DIR] [--scale S] [--gaps 2,4,8]
+//
+// Rotation error against the SfM poses of the JHU sinus sequences in ../shared/data (read at
+// run time; third-party data, never committed), for mvfilter (default and paper mode) and
+// OpenCV findEssentialMat (RANSAC, 1 px, 0.999) + recoverPose, on the same ORB matches. The SfM
+// poses are a reference, not ground truth.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <Eigen/Dense>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/eigen.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <mvfilter/mvfilter.h>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Frame {
+  int index;
+  Eigen::Matrix3d R_wc;  // camera-to-world
+  Eigen::Vector3d t_wc;
+};
+
+double rotation_error_deg(const Eigen::Matrix3d& A, const Eigen::Matrix3d& B) {
+  const double s = std::min(1.0, (A - B).norm() / (2.0 * std::sqrt(2.0)));
+  return 2.0 * std::asin(s) * 180.0 / M_PI;
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return NAN;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string root = "../shared/data";
+  double scale = 0.5;
+  std::vector<int> gaps = {2, 4, 8};
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--scale" && i + 1 < argc) {
+      scale = std::atof(argv[++i]);
+    } else if (a == "--gaps" && i + 1 < argc) {
+      gaps.clear();
+      std::stringstream ss(argv[++i]);
+      std::string g;
+      while (std::getline(ss, g, ',')) gaps.push_back(std::stoi(g));
+    } else {
+      root = a;
+    }
+  }
+  if (!(scale > 0 && scale <= 1)) {
+    std::fprintf(stderr, "--scale must be in (0, 1]\n");
+    return 2;
+  }
+  std::printf("| sequence | gap | pairs | SfM rot deg (median) | mvfilter default | mvfilter paper | OpenCV findEssentialMat |\n");
+  std::printf("|---|---|---|---|---|---|---|\n");
+  for (const char* seq : {"endo_sinus_jhu_seq1", "endo_sinus_jhu_seq2"}) {
+    const fs::path d = fs::path(root) / seq;
+    std::ifstream poses(d / "DERIVED_poses_T_world_from_cam.txt");
+    if (!poses) {
+      std::fprintf(stderr, "skipping %s: no poses\n", d.c_str());
+      continue;
+    }
+    std::map<int, Frame> frames;
+    Eigen::Matrix3d K = Eigen::Matrix3d::Identity();
+    std::string line;
+    while (std::getline(poses, line)) {
+      std::istringstream ss(line);
+      Frame f;
+      double fx, fy, cx, cy, v[12];
+      if (!(ss >> f.index >> fx >> fy >> cx >> cy)) continue;
+      for (double& x : v) ss >> x;
+      f.R_wc << v[0], v[1], v[2], v[4], v[5], v[6], v[8], v[9], v[10];
+      f.t_wc << v[3], v[7], v[11];
+      K << fx * scale, 0, cx * scale, 0, fy * scale, cy * scale, 0, 0, 1;
+      if (fs::exists(d / "frames" / cv::format("%08d.jpg", f.index))) frames[f.index] = f;
+    }
+    cv::Mat mask = cv::imread((d / "undistorted_mask.png").string(), cv::IMREAD_GRAYSCALE);
+    if (!mask.empty()) {
+      cv::resize(mask, mask, cv::Size(), scale, scale, cv::INTER_AREA);
+      cv::threshold(mask, mask, 127, 255, cv::THRESH_BINARY);
+      cv::erode(mask, mask, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(31, 31)));
+    }
+    std::vector<int> ids;
+    for (const auto& kv : frames) ids.push_back(kv.first);
+    cv::Mat K_cv;
+    cv::eigen2cv(K, K_cv);
+    for (int gap : gaps) {
+      std::vector<double> sfm, e_default, e_paper, e_cv;
+      for (std::size_t i = 0; i + 1 < ids.size(); ++i) {
+        // Consecutive frame numbers only: seq2 also holds frames at stride 25.
+        const int a_id = ids[i], b_id = a_id + gap;
+        if (!frames.count(b_id)) continue;
+        const Frame& fa = frames[a_id];
+        const Frame& fb = frames[b_id];
+        const Eigen::Matrix3d R_ba = fb.R_wc.transpose() * fa.R_wc;  // b_from_a
+        cv::Mat a = cv::imread((d / "frames" / cv::format("%08d.jpg", a_id)).string(), cv::IMREAD_GRAYSCALE);
+        cv::Mat b = cv::imread((d / "frames" / cv::format("%08d.jpg", b_id)).string(), cv::IMREAD_GRAYSCALE);
+        cv::resize(a, a, cv::Size(), scale, scale, cv::INTER_AREA);
+        cv::resize(b, b, cv::Size(), scale, scale, cv::INTER_AREA);
+        const mvfilter::MatchResult m = mvfilter::match_orb(a, b, {}, mask, mask);
+        sfm.push_back(rotation_error_deg(R_ba, Eigen::Matrix3d::Identity()));
+        const mvfilter::Selection sd = mvfilter::select(m.x_a, m.x_b, K);
+        const mvfilter::Selection sp = mvfilter::select(m.x_a, m.x_b, K, mvfilter::Options::paper());
+        e_default.push_back(sd.status == mvfilter::Status::kOk ? rotation_error_deg(sd.R, R_ba) : INFINITY);
+        e_paper.push_back(sp.status == mvfilter::Status::kOk ? rotation_error_deg(sp.R, R_ba) : INFINITY);
+        double cv_err = INFINITY;
+        if (m.x_a.size() >= 5) {
+          std::vector<cv::Point2d> pa, pb;
+          for (std::size_t k = 0; k < m.x_a.size(); ++k) {
+            pa.emplace_back(m.x_a[k].x(), m.x_a[k].y());
+            pb.emplace_back(m.x_b[k].x(), m.x_b[k].y());
+          }
+          cv::Mat inl;
+          const cv::Mat E = cv::findEssentialMat(pa, pb, K_cv, cv::RANSAC, 0.999, 1.0, inl);
+          if (E.rows == 3) {
+            cv::Mat R, t;
+            cv::recoverPose(E, pa, pb, K_cv, R, t, inl);
+            Eigen::Matrix3d R_e;
+            cv::cv2eigen(R, R_e);
+            cv_err = rotation_error_deg(R_e, R_ba);
+          }
+        }
+        e_cv.push_back(cv_err);
+      }
+      if (sfm.empty()) continue;
+      std::printf("| %s | %d | %zu | %.2f | %.2f | %.2f | %.2f |\n", seq, gap, sfm.size(), median(sfm),
+                  median(e_default), median(e_paper), median(e_cv));
+    }
+  }
+  std::printf("\nMedian rotation error in degrees against the SfM poses; scale %.2f; ORB with the "
+              "field-of-view mask.\n", scale);
+  return 0;
+}

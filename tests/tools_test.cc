@@ -1,0 +1,290 @@
+// The annotated-pair format and the command-line tools, run as a user would run them.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <regex>
+#include <sstream>
+#include <string>
+
+#include "annotated_pair.h"
+
+namespace mvfilter {
+namespace tools {
+namespace {
+namespace fs = std::filesystem;
+
+struct Ran {
+  int exit_code;
+  std::string output;  // stdout and stderr
+};
+
+Ran run(const std::string& command) {
+  Ran r{-1, ""};
+  FILE* p = popen((command + " 2>&1").c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  while (std::fgets(buf, sizeof buf, p)) r.output += buf;
+  const int status = pclose(p);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
+
+class ToolsTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("mvfilter_tools_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  void write(const fs::path& p, const std::string& content) {
+    fs::create_directories(p.parent_path());
+    std::ofstream(p, std::ios::binary) << content;
+  }
+  // A pair with a known geometry: noise-free sideways motion plus two mismatches.
+  fs::path make_pair(const std::string& name) {
+    const fs::path d = dir_ / "data" / name;
+    write(d / "K.txt", "500 0 320\n0 500 240\n0 0 1\n");
+    std::ostringstream csv;
+    csv << "xa,ya,xb,yb,outlier,kind,extra\n";
+    for (int i = 0; i < 60; ++i) {
+      const double depth = 4.0 + (i % 7) * 0.5;
+      const double X = ((i * 37) % 600 - 300) / 500.0 * depth,
+                   Y = ((i * 53) % 440 - 220) / 500.0 * depth;
+      csv << 500 * X / depth + 320 << "," << 500 * Y / depth + 240 << ","
+          << 500 * (X + 0.3) / depth + 320 << "," << 500 * (Y + 0.05) / depth + 240
+          << ",0,rigid,x\n";
+    }
+    csv << "100,100,300,40,1,mismatch,y\n";
+    csv << "500,400,120,90,1,mismatch,z\n";
+    write(d / "matches.csv", csv.str());
+    return d;
+  }
+  fs::path dir_;
+};
+
+TEST(AnnotatedPairFormat, RoundTrip) {
+  AnnotatedPair p;
+  p.x_a = {Point2(1.5, 2.25), Point2(100.125, 7)};
+  p.x_b = {Point2(3, 4), Point2(5.5, 6.75)};
+  p.outlier = {0, 1};
+  p.kind = {"rigid", "tool"};
+  p.distance = {12, 40};
+  p.epi_offset = {0.25, 7.5};
+  std::istringstream in(format_matches_csv(p));
+  AnnotatedPair back;
+  parse_matches_csv(in, "mem", &back);
+  EXPECT_EQ(back.x_a, p.x_a);
+  EXPECT_EQ(back.x_b, p.x_b);
+  EXPECT_EQ(back.outlier, p.outlier);
+  EXPECT_EQ(back.kind, p.kind);
+  EXPECT_EQ(back.distance, p.distance);
+  EXPECT_EQ(back.epi_offset, p.epi_offset);
+  Eigen::Matrix3d K;
+  K << 500.5, 0, 320, 0, 501, 240, 0, 0, 1;
+  std::istringstream k(format_intrinsics(K));
+  EXPECT_EQ(parse_intrinsics(k, "K"), K);
+}
+
+TEST(AnnotatedPairFormat, AcceptsCrlfBomBlankLinesAndExtraColumns) {
+  std::istringstream in(
+      "\xEF\xBB\xBFnote,outlier,yb,xb,ya,xa\r\nhello,1,4,3,2,1\r\n\r\nbye,0,8,7,6,5\r\n");
+  AnnotatedPair p;
+  parse_matches_csv(in, "m.csv", &p);
+  ASSERT_EQ(p.x_a.size(), 2u);
+  EXPECT_EQ(p.x_a[0], Point2(1, 2));
+  EXPECT_EQ(p.x_b[1], Point2(7, 8));
+  EXPECT_EQ(p.outlier, (Mask{1, 0}));
+  EXPECT_TRUE(p.kind.empty());
+  std::istringstream header_only("xa,ya,xb,yb,outlier\n");
+  parse_matches_csv(header_only, "m.csv", &p);
+  EXPECT_TRUE(p.x_a.empty());
+}
+
+void expect_format_error(const std::string& csv, const std::string& needle) {
+  std::istringstream in(csv);
+  AnnotatedPair p;
+  try {
+    parse_matches_csv(in, "m.csv", &p);
+    ADD_FAILURE() << "accepted: " << csv.substr(0, 60);
+  } catch (const FormatError& e) {
+    EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+  }
+}
+
+TEST(AnnotatedPairFormat, RefusesBadFilesNamingTheLine) {
+  expect_format_error("", "m.csv: empty file");
+  expect_format_error("xa,ya,xb,outlier\n1,2,3,0\n",
+                      "m.csv:1: header lacks the required column 'yb'");
+  expect_format_error("xa,ya,xb,yb,outlier\n1,2,3,4,0\n1,2,x,4,0\n",
+                      "m.csv:3: xb 'x' is not a number");
+  expect_format_error("xa,ya,xb,yb,outlier\n1,nan,3,4,0\n", "m.csv:2: ya 'nan' is not a finite");
+  expect_format_error("xa,ya,xb,yb,outlier\n1,2,inf,4,0\n", "m.csv:2: xb 'inf' is not a finite");
+  expect_format_error("xa,ya,xb,yb,outlier\n1,2,3,4\n", "m.csv:2: expected 5 fields, found 4");
+  expect_format_error("xa,ya,xb,yb,outlier\n1,2,3,4,0,9\n", "m.csv:2: expected 5 fields, found 6");
+  expect_format_error("xa,ya,xb,yb,outlier\n1,2,3,4,2\n",
+                      "m.csv:2: outlier label '2' is not 0 or 1");
+  expect_format_error("xa,ya,xb,yb,outlier\n" + std::string(5000, '1') + "\n",
+                      "m.csv:2: line longer");
+  expect_format_error("xa,ya,xb,yb,outlier\n1,2,3,,0\n", "m.csv:2: yb is empty");
+}
+
+TEST(AnnotatedPairFormat, RefusesBadIntrinsics) {
+  auto expect_bad = [](const std::string& text, const std::string& needle) {
+    std::istringstream in(text);
+    try {
+      parse_intrinsics(in, "K.txt");
+      ADD_FAILURE() << "accepted K: " << text;
+    } catch (const FormatError& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+    }
+  };
+  expect_bad("500 0 320 0 500 240 0 0", "K.txt: expected 9 numbers");
+  expect_bad("500 0 320 0 500 240 0 0 1 7", "more than 9");
+  expect_bad("500 0 320 0 500 240 0 0 2", "not a valid intrinsic matrix");
+  expect_bad("-500 0 320 0 500 240 0 0 1", "fx and fy must be > 0");
+  expect_bad("500 0 320 0 nan 240 0 0 1", "not a finite number");
+}
+
+TEST_F(ToolsTest, EvaluateWritesOneVerdictPerRowAndTheTable) {
+  make_pair("p1");
+  make_pair("p2");
+  const fs::path json = dir_ / "out.json";
+  const Ran r = run(std::string(MVFILTER_EVALUATE) + " " + q(dir_ / "data") + " --json " + q(json));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("| p1 "), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("OpenCV USAC_MAGSAC"), std::string::npos);
+  EXPECT_NE(r.output.find("mismatch recall"), std::string::npos);
+  std::ifstream in(json);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::regex outlier_list("\"outlier\":\\[([01,]*)\\]");
+  int lists = 0;
+  for (auto it = std::sregex_iterator(text.begin(), text.end(), outlier_list);
+       it != std::sregex_iterator(); ++it, ++lists) {
+    const std::string body = (*it)[1];
+    EXPECT_EQ(std::count(body.begin(), body.end(), ',') + 1, 62);  // one per row of matches.csv
+    // The two mismatches (last rows) are far off the epipolar lines: both flagged.
+    EXPECT_EQ(body.substr(body.size() - 3), "1,1");
+  }
+  EXPECT_EQ(lists, 2);
+  EXPECT_NE(text.find("\"summary\""), std::string::npos);
+}
+
+TEST_F(ToolsTest, EvaluateBadInputExitsTwoAndLeavesNoOutput) {
+  const fs::path d = make_pair("p1");
+  const fs::path json = dir_ / "out.json";
+  auto expect_bad = [&](const std::string& needle) {
+    const Ran r =
+        run(std::string(MVFILTER_EVALUATE) + " " + q(dir_ / "data") + " --json " + q(json));
+    EXPECT_EQ(r.exit_code, 2) << r.output;
+    EXPECT_NE(r.output.find(needle), std::string::npos) << r.output;
+    EXPECT_FALSE(fs::exists(json));
+  };
+  write(d / "matches.csv", "xa,ya,xb,yb,outlier\n1,2,3,4,0\n1,2,3,4,7\n");
+  expect_bad("matches.csv:3: outlier label '7'");
+  write(d / "matches.csv", "");
+  expect_bad("matches.csv: empty file");
+  write(d / "matches.csv", "xa,ya,xb,yb,outlier\n");
+  write(d / "K.txt", "1 2 3");
+  expect_bad("K.txt: expected 9 numbers");
+  const Ran missing = run(std::string(MVFILTER_EVALUATE) + " " + q(dir_ / "nowhere"));
+  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_NE(missing.output.find("nowhere: no such folder"), std::string::npos) << missing.output;
+  const Ran usage = run(std::string(MVFILTER_EVALUATE) + " " + q(dir_ / "data") + " --mode fast");
+  EXPECT_EQ(usage.exit_code, 2);
+}
+
+TEST_F(ToolsTest, EvaluateReportsTooFewMatchesAsAStatus) {
+  write(dir_ / "data" / "tiny" / "K.txt", "500 0 320 0 500 240 0 0 1");
+  write(dir_ / "data" / "tiny" / "matches.csv", "xa,ya,xb,yb,outlier\n1,2,3,4,0\n");
+  const Ran r = run(std::string(MVFILTER_EVALUATE) + " " + q(dir_ / "data" / "tiny"));
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("too_few_matches"), std::string::npos) << r.output;
+}
+
+TEST_F(ToolsTest, MatchWritesAnnotatedMatchesJsonAndDrawings) {
+  // A textured image and a copy shifted sideways: a pure-translation pair.
+  cv::Mat a(480, 640, CV_8UC1);
+  cv::RNG rng(7);
+  rng.fill(a, cv::RNG::UNIFORM, 0, 255);
+  cv::GaussianBlur(a, a, cv::Size(0, 0), 2.0);
+  cv::Mat b;
+  const cv::Mat M = (cv::Mat_<double>(2, 3) << 1, 0, 9, 0, 1, 2);
+  cv::warpAffine(a, b, M, a.size());
+  cv::imwrite((dir_ / "a.png").string(), a);
+  cv::imwrite((dir_ / "b.png").string(), b);
+  write(dir_ / "K.txt", "500 0 320 0 500 240 0 0 1");
+  const fs::path csv = dir_ / "m.csv", json = dir_ / "m.json", png = dir_ / "m.png";
+  const Ran r = run(std::string(MVFILTER_MATCH) + " " + q(dir_ / "a.png") + " " +
+                    q(dir_ / "b.png") + " --K " + q(dir_ / "K.txt") + " --out " + q(csv) +
+                    " --json " + q(json) + " --draw " + q(png));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  AnnotatedPair p;
+  std::ifstream in(csv);
+  parse_matches_csv(in, csv.string(), &p);
+  EXPECT_GT(p.x_a.size(), 100u);
+  EXPECT_EQ(p.distance.size(), p.x_a.size());
+  std::ifstream j(json);
+  const std::string text((std::istreambuf_iterator<char>(j)), std::istreambuf_iterator<char>());
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(text, m, std::regex("\"outlier\":\\[([01,]*)\\]")));
+  const std::string body = m[1];
+  EXPECT_EQ(static_cast<std::size_t>(std::count(body.begin(), body.end(), ',') + 1), p.x_a.size());
+  EXPECT_NE(text.find("\"R\":["), std::string::npos);
+  EXPECT_FALSE(cv::imread(png.string()).empty());
+  EXPECT_FALSE(cv::imread((dir_ / "m_cos_hist.png").string()).empty());
+}
+
+TEST_F(ToolsTest, MatchBadImagesExitTwoBlankImagesGiveAStatus) {
+  write(dir_ / "K.txt", "500 0 320 0 500 240 0 0 1");
+  write(dir_ / "empty.png", "");
+  write(dir_ / "junk.png", "this is not a PNG file at all");
+  cv::imwrite((dir_ / "blank.png").string(), cv::Mat(240, 320, CV_8UC1, cv::Scalar(90)));
+  const fs::path out = dir_ / "out.csv";
+  for (const char* bad : {"empty.png", "junk.png", "missing.png"}) {
+    const Ran r = run(std::string(MVFILTER_MATCH) + " " + q(dir_ / bad) + " " +
+                      q(dir_ / "blank.png") + " --K " + q(dir_ / "K.txt") + " --out " + q(out));
+    EXPECT_EQ(r.exit_code, 2) << bad << ": " << r.output;
+    EXPECT_NE(r.output.find(bad), std::string::npos) << r.output;
+    EXPECT_FALSE(fs::exists(out));
+  }
+  const Ran blank = run(std::string(MVFILTER_MATCH) + " " + q(dir_ / "blank.png") + " " +
+                        q(dir_ / "blank.png") + " --K " + q(dir_ / "K.txt") + " --out " + q(out));
+  EXPECT_EQ(blank.exit_code, 0) << blank.output;
+  EXPECT_NE(blank.output.find("too_few_matches"), std::string::npos) << blank.output;
+}
+
+TEST_F(ToolsTest, RendererWritesPairsThatEvaluate) {
+  const fs::path out = dir_ / "rendered";
+  const Ran r =
+      run(std::string(MVFILTER_RENDER) + " " + q(out) + " --pairs 2 --seed 3 --texture procedural");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  for (const char* name : {"pair_000", "pair_001"}) {
+    const AnnotatedPair p = read_pair((out / name).string());
+    EXPECT_GT(p.x_a.size(), 150u);
+    EXPECT_TRUE(p.has_pose);
+    EXPECT_EQ(p.kind.size(), p.x_a.size());
+    EXPECT_EQ(p.epi_offset.size(), p.x_a.size());
+    int rigid = 0, far = 0;
+    for (std::size_t i = 0; i < p.x_a.size(); ++i) {
+      rigid += p.kind[i] == "rigid";
+      far += p.kind[i] == "rigid" && p.epi_offset[i] > 3.0;  // rigid matches obey the true F
+    }
+    EXPECT_GT(rigid, p.x_a.size() / 2) << name;
+    EXPECT_LT(far, rigid / 50 + 1) << name;
+    EXPECT_FALSE(p.image_a.empty());
+  }
+}
+
+}  // namespace
+}  // namespace tools
+}  // namespace mvfilter
