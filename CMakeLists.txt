@@ -25,7 +25,9 @@ add_library(mvfilter
   src/internal/checks.cc
   src/matching.cc
   src/fundamental.cc
+  src/five_point.cc
   src/essential.cc
+  src/homography.cc
   src/rotation_compensation.cc
   src/motion_vector.cc
   src/refine.cc
@@ -42,6 +44,7 @@ target_include_directories(mvfilter
   PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(mvfilter
   PUBLIC Eigen3::Eigen opencv_core opencv_features2d
+  PRIVATE opencv_calib3d
   PRIVATE Ceres::ceres)
 target_compile_options(mvfilter PRIVATE -Wall -Wextra -Wpedantic)
 

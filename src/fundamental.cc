@@ -4,6 +4,8 @@
 #include <cmath>
 
 #include "internal/checks.h"
+#include "internal/sampson.h"
+#include "mvfilter/five_point.h"
 
 namespace mvfilter {
 namespace {
@@ -60,14 +62,6 @@ bool solve_normal_equations(const Points2& n_a, const Points2& n_b, const std::v
   return true;
 }
 
-// Squared norm of the Sampson gradient of one correspondence under F (the denominator of HZ
-// Eq. 11.9), in pixels.
-inline double sampson_gradient_sq(const Eigen::Matrix3d& F, const Point2& a, const Point2& b) {
-  const Eigen::Vector3d Fa = F * a.homogeneous();
-  const Eigen::Vector3d Ftb = F.transpose() * b.homogeneous();
-  return Fa(0) * Fa(0) + Fa(1) * Fa(1) + Ftb(0) * Ftb(0) + Ftb(1) * Ftb(1);
-}
-
 }  // namespace
 
 bool hartley_normalization(const Points2& points, Eigen::Matrix3d* T) {
@@ -86,14 +80,7 @@ bool hartley_normalization(const Points2& points, Eigen::Matrix3d* T) {
 }
 
 double sampson_distance(const Eigen::Matrix3d& F, const Point2& x_a, const Point2& x_b) {
-  const Eigen::Vector3d a(x_a.x(), x_a.y(), 1.0);
-  const Eigen::Vector3d b(x_b.x(), x_b.y(), 1.0);
-  const Eigen::Vector3d Fa = F * a;
-  const Eigen::Vector3d Ftb = F.transpose() * b;
-  const double num = b.dot(Fa);
-  const double den = Fa(0) * Fa(0) + Fa(1) * Fa(1) + Ftb(0) * Ftb(0) + Ftb(1) * Ftb(1);
-  if (!(den > 0.0)) return num == 0.0 ? 0.0 : std::numeric_limits<double>::infinity();
-  return std::abs(num) / std::sqrt(den);
+  return std::sqrt(internal::sampson_squared(F, x_a, x_b));
 }
 
 bool eight_point(const Points2& x_a, const Points2& x_b, Eigen::Matrix3d* F) {
@@ -132,18 +119,7 @@ void FundamentalEstimator::solve_minimal(const int* sample, std::vector<Model>* 
 }
 
 double FundamentalEstimator::squared_error(const Model& F, int i) const {
-  const Point2& a = x_a_[i];
-  const Point2& b = x_b_[i];
-  // F x_a and F^T x_b with x = (x, y, 1), written out: this is the hot loop of RANSAC.
-  const double fa0 = F(0, 0) * a.x() + F(0, 1) * a.y() + F(0, 2);
-  const double fa1 = F(1, 0) * a.x() + F(1, 1) * a.y() + F(1, 2);
-  const double fa2 = F(2, 0) * a.x() + F(2, 1) * a.y() + F(2, 2);
-  const double fb0 = F(0, 0) * b.x() + F(1, 0) * b.y() + F(2, 0);
-  const double fb1 = F(0, 1) * b.x() + F(1, 1) * b.y() + F(2, 1);
-  const double num = b.x() * fa0 + b.y() * fa1 + fa2;
-  const double den = fa0 * fa0 + fa1 * fa1 + fb0 * fb0 + fb1 * fb1;
-  if (!(den > 0.0)) return std::numeric_limits<double>::infinity();
-  return num * num / den;
+  return internal::sampson_squared(F, x_a_[i], x_b_[i]);
 }
 
 bool FundamentalEstimator::refit(const std::vector<int>& inliers, Model* F) const {
@@ -159,7 +135,8 @@ bool FundamentalEstimator::refit(const std::vector<int>& inliers, Model* F) cons
   for (int round = 0; round < kReweightRounds; ++round) {
     if (have_current) {
       for (std::size_t k = 0; k < inliers.size(); ++k) {
-        const double g = sampson_gradient_sq(current, x_a_[inliers[k]], x_b_[inliers[k]]);
+        const double g =
+            internal::sampson_gradient_squared(current, x_a_[inliers[k]], x_b_[inliers[k]]);
         weights[k] = g > 0.0 ? 1.0 / g : 0.0;
       }
     }
@@ -183,36 +160,60 @@ bool EpipolarOptions::validate(std::string* why) const {
   return ransac.validate(why);
 }
 
-EpipolarResult estimate_fundamental(const Points2& x_a, const Points2& x_b,
-                                    const EpipolarOptions& options) {
+namespace {
+
+template <typename Estimator>
+void run_ransac(const Estimator& est, const Points2& x_a, const Points2& x_b,
+                const EpipolarOptions& options, EpipolarResult* result) {
+  Eigen::Matrix3d F = Eigen::Matrix3d::Zero();
+  result->ransac = ransac(est, options.epsilon_px, options.ransac, &F, &result->inlier_mask);
+  if (!result->ransac.success) {
+    result->status = Status::kEstimationFailed;
+    return;
+  }
+  result->F = F;
+  for (std::size_t i = 0; i < x_a.size(); ++i)
+    result->sampson_px[i] = std::sqrt(internal::sampson_squared(F, x_a[i], x_b[i]));
+  result->num_inliers = result->ransac.num_inliers;
+  result->status = Status::kOk;
+}
+
+EpipolarResult estimate(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d* K,
+                        const EpipolarOptions& options) {
   internal::check_matches(x_a, x_b);
+  if (K) internal::check_intrinsics(*K);
   std::string why;
   internal::check_options(options.validate(&why), why);
 
   EpipolarResult result;
-  const int n = static_cast<int>(x_a.size());
   result.inlier_mask.assign(x_a.size(), 0);
   result.sampson_px.assign(x_a.size(), std::numeric_limits<double>::infinity());
-  if (n < FundamentalEstimator::kSampleSize) {
+  if (x_a.size() < static_cast<std::size_t>(FundamentalEstimator::kSampleSize)) {
     result.status = Status::kTooFewMatches;
     return result;
   }
-  FundamentalEstimator est(x_a, x_b);
-  if (!est.valid()) {
+  FundamentalEstimator eight(x_a, x_b);
+  if (!eight.valid()) {  // no spread in one of the images
     result.status = Status::kDegenerate;
     return result;
   }
-  Eigen::Matrix3d F;
-  result.ransac = ransac(est, options.epsilon_px, options.ransac, &F, &result.inlier_mask);
-  if (!result.ransac.success) {
-    result.status = Status::kEstimationFailed;
-    return result;
-  }
-  result.F = F;
-  for (int i = 0; i < n; ++i) result.sampson_px[i] = std::sqrt(est.squared_error(F, i));
-  result.num_inliers = result.ransac.num_inliers;
-  result.status = Status::kOk;
+  if (K && options.solver == MinimalSolver::kFivePoint)
+    run_ransac(EssentialEstimator(x_a, x_b, *K), x_a, x_b, options, &result);
+  else
+    run_ransac(eight, x_a, x_b, options, &result);
   return result;
+}
+
+}  // namespace
+
+EpipolarResult estimate_fundamental(const Points2& x_a, const Points2& x_b,
+                                    const Eigen::Matrix3d& K, const EpipolarOptions& options) {
+  return estimate(x_a, x_b, &K, options);
+}
+
+EpipolarResult estimate_fundamental(const Points2& x_a, const Points2& x_b,
+                                    const EpipolarOptions& options) {
+  return estimate(x_a, x_b, nullptr, options);
 }
 
 }  // namespace mvfilter

@@ -1,6 +1,7 @@
 #include "mvfilter/motion_vector.h"
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -16,6 +17,8 @@ const char* to_string(LambdaPolicy policy) {
       return "pair-mean";
     case LambdaPolicy::kCalibrated:
       return "calibrated";
+    case LambdaPolicy::kNoiseCalibrated:
+      return "noise-calibrated";
   }
   return "unknown";
 }
@@ -35,6 +38,10 @@ bool MotionVectorOptions::validate(std::string* why) const {
     return fail("motion_vector.min_motion_px must be a finite number >= 0");
   if (!(min_epipole_distance_px >= 0.0) || !std::isfinite(min_epipole_distance_px))
     return fail("motion_vector.min_epipole_distance_px must be a finite number >= 0");
+  if (!(noise_k > 0.0) || !std::isfinite(noise_k))
+    return fail("motion_vector.noise_k must be a finite number > 0");
+  if (!(noise_floor_px > 0.0) || !std::isfinite(noise_floor_px))
+    return fail("motion_vector.noise_floor_px must be a finite number > 0");
   return true;
 }
 
@@ -53,9 +60,49 @@ bool abs_cos_alpha(const Point2& x_a_rotated, const Point2& x_b, const Eigen::Ve
   return true;
 }
 
+double estimate_noise_sigma(const std::vector<double>& sampson_px, double window_px,
+                            double floor_px) {
+  std::vector<double> d;
+  d.reserve(sampson_px.size());
+  for (double v : sampson_px)
+    if (v < window_px) d.push_back(v);
+  if (d.empty()) return floor_px;
+  const auto mid = d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2);
+  std::nth_element(d.begin(), mid, d.end());
+  // 1.4826 = 1 / Phi^-1(3/4): the MAD of a zero-mean Gaussian is 0.6745 sigma.
+  return std::max(floor_px, 1.4826 * *mid);
+}
+
+namespace {
+
+// The noise-calibrated verdict of one match (see the header). Returns false when it has no
+// rigid direction (x_a' on the epipole). *perp_ok / *along_ok say which test it passed.
+bool calibrated_test(const Point2& x_a_rot, const Point2& x_b, const Eigen::Vector3d& e,
+                     double sigma, double k, double min_epipole_distance_px, bool* perp_ok,
+                     bool* along_ok, double* lambda_i) {
+  const Eigen::Vector2d g = e.head<2>() - e.z() * x_a_rot;
+  const double g_norm = g.norm();
+  // |x_a' - e| = |g| / |e_z| for finite e.
+  if (!(g_norm > std::abs(e.z()) * min_epipole_distance_px) || g_norm == 0.0) return false;
+  const Eigen::Vector2d g_hat = g / g_norm;
+  const Eigen::Vector2d mv = x_b - x_a_rot;
+  const double perp = std::abs(mv.x() * g_hat.y() - mv.y() * g_hat.x());
+  const double along = mv.dot(g_hat);
+  const double s = (e.z() * x_b - e.head<2>()).norm() / g_norm;
+  const double sigma_perp = sigma * std::sqrt(1.0 + s * s);
+  *perp_ok = perp <= k * sigma_perp;
+  *along_ok = along >= -k * std::sqrt(2.0) * sigma;
+  const double mv_norm = mv.norm();
+  const double ratio = mv_norm > 0.0 ? k * sigma_perp / mv_norm : 1.0;
+  *lambda_i = ratio >= 1.0 ? 0.0 : std::sqrt(1.0 - ratio * ratio);
+  return true;
+}
+
+}  // namespace
+
 MotionVectorResult motion_vector_test(const CompensationResult& compensated, const Points2& x_b,
                                       const Eigen::Vector3d& epipole, const Mask& candidates,
-                                      const MotionVectorOptions& options) {
+                                      const MotionVectorOptions& options, double sigma_px) {
   internal::check_matches(compensated.x_a_rotated, x_b);
   const std::size_t n = x_b.size();
   if (compensated.valid.size() != n || (!candidates.empty() && candidates.size() != n))
@@ -64,23 +111,50 @@ MotionVectorResult motion_vector_test(const CompensationResult& compensated, con
     throw InvalidInput("motion_vector_test: the epipole must be finite and non-zero");
   std::string why;
   internal::check_options(options.validate(&why), why);
+  const bool calibrated = options.lambda_policy == LambdaPolicy::kNoiseCalibrated;
+  if (calibrated && (!(sigma_px > 0.0) || !std::isfinite(sigma_px)))
+    throw InvalidInput("motion_vector_test: kNoiseCalibrated needs a finite sigma_px > 0");
 
   MotionVectorResult r;
   r.abs_cos_alpha.assign(n, std::numeric_limits<double>::quiet_NaN());
+  r.lambda_i.assign(n, std::numeric_limits<double>::quiet_NaN());
   r.verdicts.assign(n, Verdict::kEpipolarOutlier);
   r.keep.assign(n, 0);
+  r.sigma_px = calibrated ? sigma_px : 0.0;
   double sum = 0.0;
   int determined = 0;
+  std::vector<double> lambdas;
   for (std::size_t i = 0; i < n; ++i) {
     if (!candidates.empty() && !candidates[i]) continue;
     ++r.num_tested;
+    if (!compensated.valid[i]) {
+      r.verdicts[i] = Verdict::kUndetermined;
+      continue;
+    }
     double c;
-    if (compensated.valid[i] &&
-        abs_cos_alpha(compensated.x_a_rotated[i], x_b[i], epipole, options.min_motion_px,
-                      options.min_epipole_distance_px, &c)) {
-      r.abs_cos_alpha[i] = c;
+    // |cos alpha| as the paper measures it, reported in every mode.
+    const bool has_angle = abs_cos_alpha(compensated.x_a_rotated[i], x_b[i], epipole,
+                                         calibrated ? 0.0 : options.min_motion_px,
+                                         options.min_epipole_distance_px, &c);
+    if (has_angle) r.abs_cos_alpha[i] = c;
+    if (calibrated) {
+      bool perp_ok, along_ok;
+      double lambda_i;
+      if (!calibrated_test(compensated.x_a_rotated[i], x_b[i], epipole, sigma_px, options.noise_k,
+                           options.min_epipole_distance_px, &perp_ok, &along_ok, &lambda_i)) {
+        r.verdicts[i] = Verdict::kUndetermined;
+        continue;
+      }
+      r.lambda_i[i] = lambda_i;
+      lambdas.push_back(lambda_i);
+      const bool backward = options.signed_direction && !along_ok;
+      r.verdicts[i] = perp_ok && !backward ? Verdict::kKept : Verdict::kMotionVectorOutlier;
+      r.num_backward += perp_ok && backward;
+    } else if (has_angle) {
       sum += c;
       ++determined;
+    } else {
+      r.verdicts[i] = Verdict::kUndetermined;
     }
   }
   switch (options.lambda_policy) {
@@ -94,20 +168,34 @@ MotionVectorResult motion_vector_test(const CompensationResult& compensated, con
       // Paper Sec. 3: lambda is the mean |cos alpha| of a rigid scene; here this pair's inliers.
       r.lambda = determined > 0 ? sum / determined : 0.0;
       break;
+    case LambdaPolicy::kNoiseCalibrated:
+      if (!lambdas.empty()) {
+        const auto mid = lambdas.begin() + static_cast<std::ptrdiff_t>(lambdas.size() / 2);
+        std::nth_element(lambdas.begin(), mid, lambdas.end());
+        r.lambda = *mid;
+      }
+      break;
   }
   for (std::size_t i = 0; i < n; ++i) {
     if (!candidates.empty() && !candidates[i]) continue;
-    const double c = r.abs_cos_alpha[i];
-    if (std::isnan(c)) {
-      r.verdicts[i] = Verdict::kUndetermined;
-      r.keep[i] = options.keep_undetermined ? 1 : 0;
-      ++r.num_undetermined;
-    } else if (c < r.lambda) {
-      r.verdicts[i] = Verdict::kMotionVectorOutlier;
-      ++r.num_rejected;
-    } else {
-      r.verdicts[i] = Verdict::kKept;
-      r.keep[i] = 1;
+    if (!calibrated && r.verdicts[i] != Verdict::kUndetermined) {
+      r.lambda_i[i] = r.lambda;
+      r.verdicts[i] =
+          r.abs_cos_alpha[i] < r.lambda ? Verdict::kMotionVectorOutlier : Verdict::kKept;
+    }
+    switch (r.verdicts[i]) {
+      case Verdict::kUndetermined:
+        r.keep[i] = options.keep_undetermined ? 1 : 0;
+        ++r.num_undetermined;
+        break;
+      case Verdict::kMotionVectorOutlier:
+        ++r.num_rejected;
+        break;
+      case Verdict::kKept:
+        r.keep[i] = 1;
+        break;
+      case Verdict::kEpipolarOutlier:
+        break;
     }
   }
   for (std::uint8_t k : r.keep) r.num_kept += k;

@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "internal/checks.h"
+#include "mvfilter/homography.h"
 #include "mvfilter/rotation_compensation.h"
 
 namespace mvfilter {
@@ -48,9 +49,45 @@ Status check_pair(const Points2& x_a, const Points2& x_b, const DegeneracyOption
   return Status::kOk;
 }
 
+// Near-planar scenes make E two-fold ambiguous: refine from the E pose and from each of the
+// homography's decompositions, and keep the one whose refined pose has the most epipolar
+// inliers (ties: the lower cost).
+Pose best_seed(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
+               const Mask& inliers, const Pose& from_e, const Eigen::Matrix3d& H,
+               const Options& options) {
+  std::vector<Pose> seeds = {from_e};
+  for (const Pose& p : decompose_homography(H, K)) seeds.push_back(p);
+  Pose best = from_e;
+  int best_support = -1;
+  double best_cost = std::numeric_limits<double>::infinity();
+  RefineOptions quick = options.refine;
+  quick.enabled = true;
+  for (const Pose& seed : seeds) {
+    const RefineResult r = refine_pose(x_a, x_b, inliers, K, seed, quick);
+    const Eigen::Matrix3d F = fundamental_from_essential(essential_from_pose(r.b_from_a), K);
+    int support = 0;
+    for (std::size_t i = 0; i < x_a.size(); ++i)
+      support += sampson_distance(F, x_a[i], x_b[i]) < options.epipolar.epsilon_px;
+    const double cost = r.num_points > 0 ? r.final_cost / r.num_points : best_cost;
+    if (support > best_support || (support == best_support && cost < best_cost)) {
+      best = r.b_from_a;
+      best_support = support;
+      best_cost = cost;
+    }
+  }
+  return best;
+}
+
 // Stages 2 to 5 with the RANSAC F (the first pass of the paper's pipeline).
+// Sigma is estimated from the Sampson distances below this many epsilons: wide enough that the
+// epsilon gate does not truncate the noise distribution, narrow enough to leave gross outliers out.
+constexpr double kNoiseWindow = 3.0;
+
 struct FirstPass {
   Status status = Status::kEstimationFailed;
+  double sigma_px = 0;
+  bool near_planar = false;
+  HomographyResult homography;
   EpipolarResult epipolar;
   EssentialResult essential;
   MotionVectorResult motion_vector;
@@ -63,7 +100,7 @@ FirstPass first_pass(const Points2& x_a, const Points2& x_b, const Eigen::Matrix
   pass.status = check_pair(x_a, x_b, options.degeneracy);
   if (pass.status != Status::kOk) return pass;
 
-  pass.epipolar = estimate_fundamental(x_a, x_b, options.epipolar);  // Eq. 1
+  pass.epipolar = estimate_fundamental(x_a, x_b, K, options.epipolar);  // Eq. 1
   pass.status = pass.epipolar.status;
   if (pass.status != Status::kOk) return pass;
 
@@ -74,15 +111,74 @@ FirstPass first_pass(const Points2& x_a, const Points2& x_b, const Eigen::Matrix
   pass.status = pass.essential.status;
   if (pass.status != Status::kOk) return pass;
 
+  if (options.degeneracy.model_selection) {
+    start = Clock::now();
+    pass.homography =
+        estimate_homography(x_a, x_b, K, options.epipolar.epsilon_px, options.epipolar.ransac);
+    const double support = pass.epipolar.num_inliers;
+    if (pass.homography.status == Status::kOk &&
+        pass.homography.rotation_inliers >= options.degeneracy.pure_rotation_share * support) {
+      pass.status = Status::kPureRotation;
+      pass.essential_ms += ms_since(start);
+      return pass;
+    }
+    if (pass.homography.status == Status::kOk &&
+        pass.homography.num_inliers >= options.degeneracy.planar_share * support) {
+      pass.essential.b_from_a = best_seed(x_a, x_b, K, pass.epipolar.inlier_mask,
+                                          pass.essential.b_from_a, pass.homography.H, options);
+      pass.near_planar = true;
+    }
+    pass.essential_ms += ms_since(start);
+  }
+
   start = Clock::now();
   const CompensationResult compensated = compensate_rotation(x_a, K, pass.essential.b_from_a.R);
   pass.compensation_ms = ms_since(start);  // Eq. 2
 
   start = Clock::now();
-  pass.motion_vector = motion_vector_test(compensated, x_b, K * pass.essential.b_from_a.t,
-                                          pass.epipolar.inlier_mask, options.motion_vector);
+  pass.sigma_px =
+      estimate_noise_sigma(pass.epipolar.sampson_px, kNoiseWindow * options.epipolar.epsilon_px,
+                           options.motion_vector.noise_floor_px);
+  pass.motion_vector =
+      motion_vector_test(compensated, x_b, K * pass.essential.b_from_a.t, pass.epipolar.inlier_mask,
+                         options.motion_vector, pass.sigma_px);
   pass.motion_vector_ms = ms_since(start);  // Eq. 3
   return pass;
+}
+
+// The final pass under a refined pose: Sampson distances to F(R, t), the epsilon gate (Eq. 1),
+// rotation compensation (Eq. 2) and the motion-vector test (Eq. 3), with sigma re-estimated.
+struct PosePass {
+  Eigen::Matrix3d E, F;
+  std::vector<double> sampson_px;
+  double sigma_px = 0;
+  MotionVectorResult motion_vector;
+};
+
+PosePass score_pose(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
+                    const Pose& pose, const Options& options, StageTimes* times) {
+  PosePass p;
+  const std::size_t n = x_a.size();
+  Clock::time_point start = Clock::now();
+  p.E = essential_from_pose(pose);
+  p.F = fundamental_from_essential(p.E, K);
+  p.sampson_px.resize(n);
+  Mask gate(n, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    p.sampson_px[i] = sampson_distance(p.F, x_a[i], x_b[i]);
+    gate[i] = p.sampson_px[i] < options.epipolar.epsilon_px ? 1 : 0;
+  }
+  p.sigma_px = estimate_noise_sigma(p.sampson_px, kNoiseWindow * options.epipolar.epsilon_px,
+                                    options.motion_vector.noise_floor_px);
+  times->epipolar_ms += ms_since(start);
+  start = Clock::now();
+  const CompensationResult compensated = compensate_rotation(x_a, K, pose.R);
+  times->compensation_ms += ms_since(start);
+  start = Clock::now();
+  p.motion_vector =
+      motion_vector_test(compensated, x_b, K * pose.t, gate, options.motion_vector, p.sigma_px);
+  times->motion_vector_ms += ms_since(start);
+  return p;
 }
 
 // Copies a stage-5 result into the selection's per-match outputs and final counts.
@@ -91,16 +187,23 @@ void take_verdicts(const MotionVectorResult& mv, Selection* s) {
   s->abs_cos_alpha = mv.abs_cos_alpha;
   s->inlier_mask = mv.keep;
   s->lambda = mv.lambda;
+  s->lambda_i = mv.lambda_i;
   s->counts.kept = mv.num_kept;
   s->counts.rejected_epipolar = s->counts.matches - mv.num_tested;
   s->counts.rejected_motion_vector = mv.num_rejected;
   s->counts.undetermined = mv.num_undetermined;
+  s->counts.rejected_backward = mv.num_backward;
   s->counts.final_epipolar = mv.num_tested;
 }
 
 }  // namespace
 
 bool DegeneracyOptions::validate(std::string* why) const {
+  if (!(pure_rotation_share > 0.0 && pure_rotation_share <= 1.0) ||
+      !(planar_share > 0.0 && planar_share <= 1.0)) {
+    if (why) *why = "degeneracy.pure_rotation_share and planar_share must be in (0, 1]";
+    return false;
+  }
   if (!(no_motion_px >= 0.0) || !std::isfinite(no_motion_px)) {
     if (why) *why = "degeneracy.no_motion_px must be a finite number >= 0";
     return false;
@@ -116,6 +219,8 @@ Options Options::paper() {
   Options o;
   o.epipolar.epsilon_px = 2.0;
   o.epipolar.ransac.scoring = RansacScoring::kCount;
+  o.epipolar.solver = MinimalSolver::kEightPoint;
+  o.motion_vector.lambda_policy = LambdaPolicy::kPairMean;
   o.motion_vector.lambda_policy = LambdaPolicy::kPairMean;
   o.motion_vector.min_motion_px = 0.0;
   o.motion_vector.min_epipole_distance_px = 0.0;
@@ -123,10 +228,16 @@ Options Options::paper() {
   o.refine.method = RefineMethod::kPoseOnly;
   o.refine.huber_delta_px = std::sqrt(5.991);
   o.refine.max_points = 0;
+  o.refine_rounds = 1;
+  o.degeneracy.model_selection = false;
   return o;
 }
 
 bool Options::validate(std::string* why) const {
+  if (refine_rounds < 1) {
+    if (why) *why = "refine_rounds must be >= 1";
+    return false;
+  }
   return degeneracy.validate(why) && epipolar.validate(why) && essential.validate(why) &&
          motion_vector.validate(why) && refine.validate(why);
 }
@@ -159,47 +270,58 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
   s.counts.epipolar_inliers = pass.epipolar.num_inliers;
   s.counts.in_front = pass.essential.num_in_front;
   s.status = pass.status;
+  if (s.status == Status::kPureRotation) {
+    // No epipole: the homography-consistency test, x_b within epsilon of K R K^-1 x_a.
+    s.R = pass.homography.rotation;
+    s.t = Eigen::Vector3d::Zero();
+    const Eigen::Matrix3d H = K * s.R * K.inverse();
+    for (std::size_t i = 0; i < n; ++i) {
+      const Point2 p = (H * x_a[i].homogeneous()).hnormalized();
+      const bool keep = (x_b[i] - p).norm() < options.epipolar.epsilon_px;
+      s.inlier_mask[i] = keep ? 1 : 0;
+      s.verdicts[i] = keep ? Verdict::kKept : Verdict::kEpipolarOutlier;
+      s.counts.kept += keep;
+    }
+    s.counts.rejected_epipolar = s.counts.matches - s.counts.kept;
+  }
   if (s.status != Status::kOk) {
     s.times.total_ms = ms_since(start_total);
     return s;
   }
   s.counts.motion_vector_kept = pass.motion_vector.num_kept;
 
-  // Stage 6: refine on the survivors, then the final pass under the refined geometry.
+  // Stage 6 and the final pass: refine on the survivors, re-score under the refined pose with an
+  // updated sigma, and repeat while the verdicts change (at most refine_rounds times).
   Pose pose = pass.essential.b_from_a;
-  if (options.refine.enabled) {
-    start = Clock::now();
-    s.refine = refine_pose(x_a, x_b, pass.motion_vector.keep, K, pose, options.refine);
-    s.times.refine_ms = ms_since(start);
-    s.counts.refined_points = s.refine.num_points;
-    pose = s.refine.b_from_a;
-  }
-  s.R = pose.R;
-  s.t = pose.t;
-  s.epipole = K * pose.t;
-  if (options.refine.enabled) {
-    s.E = essential_from_pose(pose);
-    s.F = fundamental_from_essential(s.E, K);
-    start = Clock::now();
-    Mask epipolar(n, 0);
-    for (std::size_t i = 0; i < n; ++i) {
-      s.sampson_px[i] = sampson_distance(s.F, x_a[i], x_b[i]);
-      epipolar[i] = s.sampson_px[i] < options.epipolar.epsilon_px ? 1 : 0;
-    }
-    s.times.epipolar_ms += ms_since(start);
-    start = Clock::now();
-    const CompensationResult compensated = compensate_rotation(x_a, K, pose.R);
-    s.times.compensation_ms += ms_since(start);
-    start = Clock::now();
-    take_verdicts(motion_vector_test(compensated, x_b, s.epipole, epipolar, options.motion_vector),
-                  &s);
-    s.times.motion_vector_ms += ms_since(start);
-  } else {
+  s.sigma_px = pass.sigma_px;
+  if (!options.refine.enabled) {
     s.F = pass.epipolar.F;
     s.E = pass.essential.E;
     s.sampson_px = pass.epipolar.sampson_px;
     take_verdicts(pass.motion_vector, &s);
+  } else {
+    Mask keep = pass.motion_vector.keep;
+    for (int round = 0; round < options.refine_rounds; ++round) {
+      start = Clock::now();
+      const RefineResult refined = refine_pose(x_a, x_b, keep, K, pose, options.refine);
+      s.times.refine_ms += ms_since(start);
+      if (round == 0 || refined.success) s.refine = refined;
+      pose = refined.b_from_a;
+      PosePass scored = score_pose(x_a, x_b, K, pose, options, &s.times);
+      s.F = scored.F;
+      s.E = scored.E;
+      s.sampson_px = std::move(scored.sampson_px);
+      s.sigma_px = scored.sigma_px;
+      take_verdicts(scored.motion_vector, &s);
+      s.refine_rounds = round + 1;
+      if (scored.motion_vector.keep == keep) break;
+      keep = scored.motion_vector.keep;
+    }
+    s.counts.refined_points = s.refine.num_points;
   }
+  s.R = pose.R;
+  s.t = pose.t;
+  s.epipole = K * pose.t;
   s.times.total_ms = ms_since(start_total);
   return s;
 }

@@ -14,6 +14,8 @@ const char* to_string(Status status) {
       return "no_motion";
     case Status::kEstimationFailed:
       return "estimation_failed";
+    case Status::kPureRotation:
+      return "pure_rotation";
   }
   return "unknown";
 }

@@ -5,6 +5,7 @@ add_executable(mvfilter_tests
   ransac_test.cc
   fundamental_test.cc
   essential_test.cc
+  five_point_test.cc
   rotation_compensation_test.cc
   motion_vector_test.cc
   refine_test.cc

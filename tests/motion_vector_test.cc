@@ -89,8 +89,49 @@ TEST(MotionVectorTest, VerdictsAndLambdaPolicies) {
 
 TEST(MotionVectorTest, InvalidCompensationIsUndetermined) {
   CompensationResult c{{Point2(0, 0)}, {0}};
-  const MotionVectorResult r = motion_vector_test(c, {Point2(10, 0)}, Eigen::Vector3d(1, 0, 0), {});
+  const MotionVectorResult r =
+      motion_vector_test(c, {Point2(10, 0)}, Eigen::Vector3d(1, 0, 0), {}, {}, 0.5);
   EXPECT_EQ(r.verdicts[0], Verdict::kUndetermined);
+}
+
+// Noise-calibrated test, e at infinity along x (sideways motion, rigid MV = +x direction).
+TEST(MotionVectorTest, NoiseCalibratedOffsetAndSign) {
+  const Eigen::Vector3d e(1, 0, 0);
+  const double sigma = 0.5, k = 3.0;  // offsets beyond k sigma sqrt(2) = 2.12 px are outliers
+  const Points2 x_a = {Point2(0, 0), Point2(0, 10), Point2(0, 20), Point2(0, 30), Point2(0, 40),
+                       Point2(0, 50)};
+  const Points2 x_b = {
+      Point2(20, 0.5),    // long MV, 0.5 px off the line: kept (the paper's angle would pass too)
+      Point2(0.4, 11.0),  // short MV, 1 px off: kept (its angle is 68 deg: the paper flags it)
+      Point2(3, 23.0),    // 3 px off: outlier
+      Point2(-12, 30),    // on the line but backwards: outlier (negative depth)
+      Point2(-1, 40),     // backwards by less than the noise: kept
+      Point2(0, 50)};     // no motion at all: kept (a point at infinity)
+  MotionVectorOptions o;  // kNoiseCalibrated
+  const MotionVectorResult r = motion_vector_test(as_compensated(x_a), x_b, e, {}, o, sigma);
+  EXPECT_EQ(r.verdicts[0], Verdict::kKept);
+  EXPECT_EQ(r.verdicts[1], Verdict::kKept);
+  EXPECT_EQ(r.verdicts[2], Verdict::kMotionVectorOutlier);
+  EXPECT_EQ(r.verdicts[3], Verdict::kMotionVectorOutlier);
+  EXPECT_EQ(r.verdicts[4], Verdict::kKept);
+  EXPECT_EQ(r.verdicts[5], Verdict::kKept);
+  EXPECT_EQ(r.num_backward, 1);
+  EXPECT_DOUBLE_EQ(r.sigma_px, sigma);
+  // lambda_i = sqrt(1 - (k sigma sqrt(2) / |MV|)^2): 0 for short motion vectors.
+  EXPECT_NEAR(r.lambda_i[0], std::sqrt(1 - std::pow(k * sigma * std::sqrt(2) / x_b[0].norm(), 2)),
+              1e-9);
+  EXPECT_EQ(r.lambda_i[1], 0.0);
+  o.signed_direction = false;
+  EXPECT_EQ(motion_vector_test(as_compensated(x_a), x_b, e, {}, o, sigma).verdicts[3],
+            Verdict::kKept);
+}
+
+TEST(EstimateNoiseSigma, IsTheScaledMedianWithAFloor) {
+  // Half-normal |N(0, 1)| has median 0.6745: 1.4826 * median recovers sigma.
+  std::vector<double> d = {0.6745, 0.6745, 0.6745, 100.0, 0.1, 2.0};
+  EXPECT_NEAR(estimate_noise_sigma(d, 10.0, 0.01), 1.0, 1e-3);  // 100 is outside the window
+  EXPECT_DOUBLE_EQ(estimate_noise_sigma({0.0, 0.0, 0.0}, 10.0, 0.1), 0.1);
+  EXPECT_DOUBLE_EQ(estimate_noise_sigma({}, 10.0, 0.2), 0.2);
 }
 
 TEST(MotionVectorOptions, Validate) {
@@ -107,7 +148,11 @@ TEST(MotionVectorOptions, Validate) {
                                   Eigen::Vector3d(1, 0, 0), {}, o),
                InvalidInput);
   EXPECT_THROW(motion_vector_test(as_compensated({Point2(0, 0)}), {Point2(1, 0)},
-                                  Eigen::Vector3d::Zero(), {}),
+                                  Eigen::Vector3d::Zero(), {}, {}, 0.5),
+               InvalidInput);
+  // The noise-calibrated test needs a noise level.
+  EXPECT_THROW(motion_vector_test(as_compensated({Point2(0, 0)}), {Point2(1, 0)},
+                                  Eigen::Vector3d(1, 0, 0), {}, MotionVectorOptions{}, 0.0),
                InvalidInput);
 }
 

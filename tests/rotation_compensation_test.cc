@@ -38,6 +38,7 @@ void expect_unit_cos(const Eigen::Vector3d& translation, const Eigen::Vector3d& 
   const CompensationResult c = compensate_rotation(scene.x_a, scene.K, scene.b_from_a.R);
   const Eigen::Vector3d e = scene.K * scene.b_from_a.t;
   MotionVectorOptions mo;
+  mo.lambda_policy = LambdaPolicy::kPairMean;  // the paper's angle
   mo.min_motion_px = 0.0;
   mo.min_epipole_distance_px = 0.0;
   const MotionVectorResult r = motion_vector_test(c, scene.x_b, e, {}, mo);

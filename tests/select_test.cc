@@ -81,9 +81,9 @@ TEST(Select, OutputsAreConsistent) {
   o.noise_px = 0.5;
   o.outlier_ratio = 0.2;
   const Scene scene = make_scene(o);
-  const Selection s = select(scene.x_a, scene.x_b, scene.K);
+  const Selection s = select(scene.x_a, scene.x_b, scene.K, Options::paper());
   ASSERT_EQ(s.status, Status::kOk);
-  const Options defaults;
+  const Options defaults = Options::paper();
   for (std::size_t i = 0; i < scene.x_a.size(); ++i) {
     const bool kept = s.inlier_mask[i];
     switch (s.verdicts[i]) {

@@ -81,7 +81,7 @@ MethodRun run_epipolar_stage(const AnnotatedPair& pair, const Options& options) 
   MethodRun run;
   run.method = "mvfilter epipolar stage";
   const Clock::time_point start = Clock::now();
-  const EpipolarResult r = estimate_fundamental(pair.x_a, pair.x_b, options.epipolar);
+  const EpipolarResult r = estimate_fundamental(pair.x_a, pair.x_b, pair.K, options.epipolar);
   run.ms = ms_since(start);
   run.status = to_string(r.status);
   run.flagged.assign(pair.x_a.size(), 1);

@@ -57,9 +57,15 @@ class FundamentalEstimator {
   bool valid_ = false;
 };
 
+enum class MinimalSolver {
+  kEightPoint,  // normalised eight-point F (the paper's); needs no K
+  kFivePoint,   // five-point E (five_point.h); uses K, 5 degrees of freedom instead of 7
+};
+
 struct EpipolarOptions {
   double epsilon_px = 1.5;  // Sampson-distance threshold epsilon of paper Eq. 1, in pixels
-  RansacOptions ransac;     // iteration control and seed
+  MinimalSolver solver = MinimalSolver::kFivePoint;  // the minimal solver inside RANSAC
+  RansacOptions ransac;                              // iteration control and seed
 
   bool validate(std::string* why) const;
 };
@@ -73,8 +79,13 @@ struct EpipolarResult {
   RansacStats ransac;
 };
 
-// Stage 2 on its own. Throws InvalidInput on a contract violation (sizes differ, non-finite
-// coordinates, invalid options); too few or degenerate points give a status.
+// Stage 2 on its own, with the solver chosen in options (the five-point solver uses K). Throws
+// InvalidInput on a contract violation (sizes differ, non-finite coordinates, invalid K or
+// options); too few or degenerate points give a status.
+EpipolarResult estimate_fundamental(const Points2& x_a, const Points2& x_b,
+                                    const Eigen::Matrix3d& K, const EpipolarOptions& options = {});
+
+// Without K: the eight-point solver whatever options.solver says.
 EpipolarResult estimate_fundamental(const Points2& x_a, const Points2& x_b,
                                     const EpipolarOptions& options = {});
 

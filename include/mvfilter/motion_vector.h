@@ -10,6 +10,20 @@
 // A match has no direction to test when |MV| < min_motion_px, or when x_b lies within
 // min_epipole_distance_px of a finite epipole (|l_12| < |e_z| * min_epipole_distance_px). It is
 // kUndetermined, and keep_undetermined decides whether it is kept.
+//
+// The noise-calibrated test (LambdaPolicy::kNoiseCalibrated, the default mode). The angle of a
+// short MV is noise, so a fixed lambda flags rigid matches. With keypoint noise sigma per
+// coordinate in both images, the rigid direction is g = e_xy - e_z x_a' (MV = g / z_b for a point
+// at depth z_b > 0 in B), and the perpendicular offset of x_b from the line (x_a', e),
+//   perp = |MV x g| / |g| = |MV| sin(alpha'),
+// is Gaussian with standard deviation sigma_perp = sigma sqrt(1 + s^2), s = |x_b - e| / |x_a' - e|
+// (s = 1 when e is at infinity). A match is an outlier when perp > k sigma_perp, i.e. when
+// |cos alpha'| < lambda_i = sqrt(1 - (k sigma_perp / |MV|)^2): the angle only decides once |MV|
+// exceeds k sigma_perp. For Gaussian noise the false-positive rate of this test is
+// 2 (1 - Phi(k)): 4.6 % at k = 2, 0.27 % at k = 3, 0.006 % at k = 4.
+// Signed direction: a rigid point in front of both cameras moves along +g (away from the epipole
+// for forward motion, towards it for backward motion). MV . g / |g| < -k sqrt(2) sigma means
+// negative depth, so the match is an outlier too; |cos alpha| throws this sign away.
 #ifndef MVFILTER_MOTION_VECTOR_H_
 #define MVFILTER_MOTION_VECTOR_H_
 
@@ -23,20 +37,24 @@
 namespace mvfilter {
 
 enum class LambdaPolicy {
-  kFixed,       // lambda = MotionVectorOptions::lambda
-  kPairMean,    // lambda = mean |cos alpha| over this pair's determined epipolar inliers
-  kCalibrated,  // lambda = MotionVectorOptions::calibrated_lambda, from calibrate_lambda()
+  kFixed,            // lambda = MotionVectorOptions::lambda
+  kPairMean,         // lambda = mean |cos alpha| over this pair's determined epipolar inliers
+  kCalibrated,       // lambda = MotionVectorOptions::calibrated_lambda, from calibrate_lambda()
+  kNoiseCalibrated,  // per-match lambda_i from the pair's noise sigma and |MV| (see above)
 };
 
 const char* to_string(LambdaPolicy policy);
 
 struct MotionVectorOptions {
-  LambdaPolicy lambda_policy = LambdaPolicy::kPairMean;
+  LambdaPolicy lambda_policy = LambdaPolicy::kNoiseCalibrated;
   double lambda = 0.95;                  // threshold on |cos alpha| for kFixed, in [0, 1]
   double calibrated_lambda = -1.0;       // for kCalibrated, in [0, 1]; -1 = not calibrated
   double min_motion_px = 0.5;            // |MV| below this is undetermined, pixels (>= 0)
   double min_epipole_distance_px = 1.0;  // x_b this close to a finite e is undetermined, pixels
   bool keep_undetermined = true;         // keep the matches that cannot be tested
+  double noise_k = 3.0;                  // kNoiseCalibrated: offsets beyond k sigma are outliers
+  double noise_floor_px = 0.1;           // kNoiseCalibrated: sigma never below this, pixels
+  bool signed_direction = true;          // kNoiseCalibrated: also reject backward motion vectors
 
   bool validate(std::string* why) const;
 };
@@ -50,18 +68,29 @@ struct MotionVectorResult {
   std::vector<double> abs_cos_alpha;  // per match; NaN where not tested or undetermined
   std::vector<Verdict> verdicts;      // kEpipolarOutlier where not a candidate
   Mask keep;                          // 1 = kept by this stage
-  double lambda = 0.0;                // the threshold that was applied
+  std::vector<double> lambda_i;       // per match: the |cos| threshold applied; NaN if untested
+  double lambda = 0.0;                // the threshold applied (kNoiseCalibrated: median lambda_i)
+  double sigma_px = 0.0;              // the noise sigma used by kNoiseCalibrated
   int num_tested = 0;                 // candidates
   int num_kept = 0;
   int num_rejected = 0;
   int num_undetermined = 0;
+  int num_backward = 0;  // rejected for a motion vector pointing the wrong way along the line
 };
 
+// Robust keypoint noise sigma per coordinate, pixels, from Sampson distances (whose standard
+// deviation is sigma for rigid matches): 1.4826 * median(d) over the matches with d < window_px,
+// never below floor_px. Returns floor_px when no distance is in the window.
+double estimate_noise_sigma(const std::vector<double>& sampson_px, double window_px,
+                            double floor_px);
+
 // Stage 5 on its own, over the matches with candidates[i] = 1 (an empty mask means all).
+// sigma_px is the keypoint noise for LambdaPolicy::kNoiseCalibrated (ignored otherwise).
 // Throws InvalidInput on a contract violation.
 MotionVectorResult motion_vector_test(const CompensationResult& compensated, const Points2& x_b,
                                       const Eigen::Vector3d& epipole, const Mask& candidates,
-                                      const MotionVectorOptions& options = {});
+                                      const MotionVectorOptions& options = {},
+                                      double sigma_px = 0.0);
 
 }  // namespace mvfilter
 

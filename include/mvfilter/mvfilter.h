@@ -5,7 +5,9 @@
 #define MVFILTER_MVFILTER_H_
 
 #include "mvfilter/essential.h"
+#include "mvfilter/five_point.h"
 #include "mvfilter/fundamental.h"
+#include "mvfilter/homography.h"
 #include "mvfilter/matching.h"
 #include "mvfilter/motion_vector.h"
 #include "mvfilter/ransac.h"

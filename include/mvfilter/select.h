@@ -6,6 +6,7 @@
 //   C''        = { c in C' : |cos alpha(x_b - x_a', line(x_b, e = K t))| >= lambda }  (Eq. 3)
 //   R*, t*     = Huber reprojection refinement over C''                        (Eq. 5)
 //   final      = the epipolar and motion-vector tests again, with F(R*, t*)    (Eq. 4)
+//                (default mode: repeated with an updated noise sigma until the verdicts settle)
 //
 // Stage 1 (ORB matching) is in matching.h; select() takes the matched points.
 #ifndef MVFILTER_SELECT_H_
@@ -31,6 +32,13 @@ struct DegeneracyOptions {
   double no_motion_px = 0.5;
   // Points whose smaller principal spread is below this are collinear or identical, pixels.
   double min_spread_px = 1e-3;
+  // Homography versus epipolar model selection: detect pure rotation, and seed the pose from
+  // the homography's decompositions when the scene is near-planar (the paper has neither).
+  bool model_selection = true;
+  // Pure rotation when K R K^-1 transfers at least this share of the epipolar inliers.
+  double pure_rotation_share = 0.9;
+  // Near-planar when the homography holds at least this share of the epipolar inliers.
+  double planar_share = 0.7;
 
   bool validate(std::string* why) const;
 };
@@ -41,6 +49,9 @@ struct Options {
   EssentialOptions essential;         // stage 3: cheirality
   MotionVectorOptions motion_vector;  // stage 5: lambda policy and undetermined matches
   RefineOptions refine;               // stage 6: Huber refinement
+  // Refine, re-score with an updated noise sigma, and repeat while the verdicts change, at most
+  // this many times (>= 1; the paper refines once).
+  int refine_rounds = 3;
 
   // The paper's pipeline as published: classic inlier-counting RANSAC, lambda = the mean |cos
   // alpha| of the pair's epipolar inliers, no minimum motion-vector length, and the pose-only
@@ -63,6 +74,7 @@ struct StageCounts {
   int rejected_epipolar = 0;   // final verdict counts
   int rejected_motion_vector = 0;
   int undetermined = 0;
+  int rejected_backward = 0;  // of rejected_motion_vector: motion vector pointing backwards
 };
 
 struct StageTimes {  // wall time, milliseconds
@@ -86,7 +98,10 @@ struct Selection {
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();    // b_from_a rotation, after refinement
   Eigen::Vector3d t = Eigen::Vector3d::Zero();        // b_from_a unit translation
   Eigen::Vector3d epipole = Eigen::Vector3d::Zero();  // K t, homogeneous, in image B
-  double lambda = 0.0;  // the motion-vector threshold applied in the final pass
+  std::vector<double> lambda_i;  // size N, per-match |cos| threshold; NaN where untested
+  double lambda = 0.0;    // the motion-vector threshold applied (noise-calibrated: median lambda_i)
+  double sigma_px = 0.0;  // keypoint noise sigma estimated from the final Sampson distances
+  int refine_rounds = 0;  // refine / re-score rounds run
 
   RansacStats ransac;
   RefineResult refine;

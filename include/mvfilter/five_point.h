@@ -1,0 +1,54 @@
+// Stage 2, calibrated variant: the essential matrix from five correspondences (Nister 2004, in
+// the action-matrix form of Stewenius et al. 2006), and its RANSAC adapter.
+//
+// With n = K^-1 [x; 1], each correspondence gives n_b^T E n_a = 0, so E lies in the 4-dimensional
+// null space of the 5x9 design matrix: E = x E1 + y E2 + z E3 + E4. The cubic constraints
+// det(E) = 0 and 2 E E^T E - tr(E E^T) E = 0 are ten equations in the 20 monomials of degree <= 3
+// in (x, y, z). Eliminating the ten cubic monomials leaves each of them a combination of the ten
+// monomials of degree <= 2, which gives the 10x10 matrix of multiplication by x; its real
+// eigenvectors are the (up to ten) solutions.
+#ifndef MVFILTER_FIVE_POINT_H_
+#define MVFILTER_FIVE_POINT_H_
+
+#include <Eigen/Core>
+#include <vector>
+
+#include "mvfilter/types.h"
+
+namespace mvfilter {
+
+// Essential matrices (unit Frobenius norm) consistent with five normalised correspondences
+// (n = K^-1 [x; 1]). Appends up to 10 solutions to *solutions.
+void five_point(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5],
+                std::vector<Eigen::Matrix3d>* solutions);
+
+// The RANSAC adapter (see ransac.h). Models are fundamental matrices in pixels,
+// F = K^-T E K^-1 with unit norm, so that errors are Sampson distances in pixels as for the
+// eight-point estimator; E = K^T F K recovers the essential matrix. Refits are Gauss-Newton on
+// the essential manifold (5 parameters) over the inliers' Sampson distances.
+class EssentialEstimator {
+ public:
+  using Model = Eigen::Matrix3d;
+  static constexpr int kSampleSize = 5;
+  static constexpr int kMaxModels = 10;
+
+  // The point lists must outlive the estimator.
+  EssentialEstimator(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K);
+
+  int num_data() const { return static_cast<int>(x_a_.size()); }
+  void solve_minimal(const int* sample, std::vector<Model>* models) const;
+  double squared_error(const Model& F, int i) const;
+  bool refit(const std::vector<int>& inliers, Model* F) const;
+
+ private:
+  Eigen::Matrix3d to_pixels(const Eigen::Matrix3d& E) const;
+  const Points2& x_a_;
+  const Points2& x_b_;
+  std::vector<Eigen::Vector3d> n_a_, n_b_;
+  Eigen::Matrix3d K_, K_inv_;
+  mutable std::vector<Eigen::Matrix3d> scratch_;  // minimal solutions, reused across samples
+};
+
+}  // namespace mvfilter
+
+#endif  // MVFILTER_FIVE_POINT_H_
