@@ -51,7 +51,8 @@ Status check_pair(const Points2& x_a, const Points2& x_b, const DegeneracyOption
 
 // Near-planar scenes make E two-fold ambiguous: refine from the E pose and from each of the
 // homography's decompositions, and keep the one whose refined pose has the most epipolar
-// inliers (ties: the lower cost).
+// inliers in front of both cameras (ties: the lower cost). The depth test matters: a Sampson
+// distance cannot tell t from -t.
 Pose best_seed(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
                const Mask& inliers, const Pose& from_e, const Eigen::Matrix3d& H,
                const Options& options) {
@@ -62,12 +63,19 @@ Pose best_seed(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
   double best_cost = std::numeric_limits<double>::infinity();
   RefineOptions quick = options.refine;
   quick.enabled = true;
+  const Eigen::Matrix3d K_inv = K.inverse();
   for (const Pose& seed : seeds) {
     const RefineResult r = refine_pose(x_a, x_b, inliers, K, seed, quick);
     const Eigen::Matrix3d F = fundamental_from_essential(essential_from_pose(r.b_from_a), K);
     int support = 0;
-    for (std::size_t i = 0; i < x_a.size(); ++i)
-      support += sampson_distance(F, x_a[i], x_b[i]) < options.epipolar.epsilon_px;
+    for (std::size_t i = 0; i < x_a.size(); ++i) {
+      if (!(sampson_distance(F, x_a[i], x_b[i]) < options.epipolar.epsilon_px)) continue;
+      Eigen::Vector3d X;
+      double za, zb;
+      support += triangulate_midpoint(r.b_from_a, K_inv * x_a[i].homogeneous(),
+                                      K_inv * x_b[i].homogeneous(), &X, &za, &zb) &&
+                 za > 0.0 && zb > 0.0;
+    }
     const double cost = r.num_points > 0 ? r.final_cost / r.num_points : best_cost;
     if (support > best_support || (support == best_support && cost < best_cost)) {
       best = r.b_from_a;
