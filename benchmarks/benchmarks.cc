@@ -1,0 +1,272 @@
+// Google Benchmark suite: mvfilter end to end, per stage, and OpenCV on identical data.
+//
+// Every benchmark of a family sees the same synthetic pair (fixed seed): a rigid scene at 0.5 px
+// keypoint noise plus random mismatches. Each reports the inlier precision and recall it achieved
+// as user counters, so that speed is never bought with accuracy. OpenCV runs on one thread.
+#include <benchmark/benchmark.h>
+#include <mvfilter/mvfilter.h>
+
+#include <Eigen/Core>
+#include <map>
+#include <memory>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/core/eigen.hpp>
+#include <opencv2/imgproc.hpp>
+#include <tuple>
+
+#include "synthetic.h"
+
+namespace {
+
+using mvfilter::synthetic::Scene;
+
+constexpr double kThresholdPx = 1.5;  // the same pixel threshold for every method
+constexpr double kConfidence = 0.999;
+
+const Scene& scene(int matches, int outlier_pct) {
+  static std::map<std::pair<int, int>, Scene> cache;
+  const auto key = std::make_pair(matches, outlier_pct);
+  auto it = cache.find(key);
+  if (it == cache.end()) {
+    mvfilter::synthetic::SceneOptions o;
+    o.num_points = matches;
+    o.noise_px = 0.5;
+    o.outlier_ratio = outlier_pct / 100.0;
+    o.seed = 12345;
+    it = cache.emplace(key, mvfilter::synthetic::make_scene(o)).first;
+  }
+  return it->second;
+}
+
+// Inlier precision and recall of a keep mask against the truth.
+void report(benchmark::State& state, const Scene& s, const mvfilter::Mask& keep) {
+  long kept = 0, kept_good = 0, good = 0;
+  for (std::size_t i = 0; i < s.x_a.size(); ++i) {
+    const bool inlier = !s.is_outlier[i];
+    good += inlier;
+    kept += keep[i] != 0;
+    kept_good += inlier && keep[i];
+  }
+  state.counters["precision"] = kept ? static_cast<double>(kept_good) / kept : 0.0;
+  state.counters["recall"] = good ? static_cast<double>(kept_good) / good : 0.0;
+}
+
+std::vector<cv::Point2d> to_cv(const mvfilter::Points2& p) {
+  std::vector<cv::Point2d> out;
+  for (const auto& q : p) out.emplace_back(q.x(), q.y());
+  return out;
+}
+
+void Sizes(benchmark::internal::Benchmark* b) {
+  for (int m : {250, 1000, 2000, 5000, 20000})
+    for (int o : {10, 30, 50}) b->Args({m, o});
+  b->Unit(benchmark::kMillisecond);
+}
+
+void run_select(benchmark::State& state, const mvfilter::Options& options) {
+  const Scene& s = scene(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)));
+  mvfilter::Selection sel;
+  for (auto _ : state) {
+    sel = mvfilter::select(s.x_a, s.x_b, s.K, options);
+    benchmark::DoNotOptimize(sel.inlier_mask.data());
+  }
+  report(state, s, sel.inlier_mask);
+  state.counters["us_per_match"] = benchmark::Counter(
+      static_cast<double>(s.x_a.size()),
+      benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+}
+
+void BM_Select(benchmark::State& state) { run_select(state, mvfilter::Options{}); }
+BENCHMARK(BM_Select)->Apply(Sizes);
+
+void BM_SelectPaper(benchmark::State& state) { run_select(state, mvfilter::Options::paper()); }
+BENCHMARK(BM_SelectPaper)->Apply(Sizes);
+
+void run_opencv_f(benchmark::State& state, int method) {
+  cv::setNumThreads(1);
+  const Scene& s = scene(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)));
+  const auto a = to_cv(s.x_a), b = to_cv(s.x_b);
+  cv::Mat mask;
+  for (auto _ : state) {
+    cv::Mat F = cv::findFundamentalMat(a, b, method, kThresholdPx, kConfidence, mask);
+    benchmark::DoNotOptimize(F.data);
+  }
+  mvfilter::Mask keep(s.x_a.size(), 0);
+  for (std::size_t i = 0; i < keep.size() && !mask.empty(); ++i)
+    keep[i] = mask.at<unsigned char>(static_cast<int>(i));
+  report(state, s, keep);
+}
+
+void BM_OpenCV_FM_RANSAC(benchmark::State& state) { run_opencv_f(state, cv::FM_RANSAC); }
+BENCHMARK(BM_OpenCV_FM_RANSAC)->Apply(Sizes);
+void BM_OpenCV_USAC_MAGSAC(benchmark::State& state) { run_opencv_f(state, cv::USAC_MAGSAC); }
+BENCHMARK(BM_OpenCV_USAC_MAGSAC)->Apply(Sizes);
+void BM_OpenCV_USAC_ACCURATE(benchmark::State& state) { run_opencv_f(state, cv::USAC_ACCURATE); }
+BENCHMARK(BM_OpenCV_USAC_ACCURATE)->Apply(Sizes);
+
+void BM_OpenCV_FindEssentialMat(benchmark::State& state) {
+  cv::setNumThreads(1);
+  const Scene& s = scene(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)));
+  const auto a = to_cv(s.x_a), b = to_cv(s.x_b);
+  cv::Mat K;
+  cv::eigen2cv(s.K, K);
+  cv::Mat mask;
+  for (auto _ : state) {
+    cv::Mat E = cv::findEssentialMat(a, b, K, cv::RANSAC, kConfidence, kThresholdPx, mask);
+    cv::Mat R, t;
+    if (E.rows == 3) cv::recoverPose(E, a, b, K, R, t, mask);
+    benchmark::DoNotOptimize(R.data);
+  }
+  mvfilter::Mask keep(s.x_a.size(), 0);
+  for (std::size_t i = 0; i < keep.size() && !mask.empty(); ++i)
+    keep[i] = mask.at<unsigned char>(static_cast<int>(i)) != 0;
+  report(state, s, keep);
+}
+BENCHMARK(BM_OpenCV_FindEssentialMat)->Apply(Sizes);
+
+// ---- per stage, on the 2000-match, 30 % outlier pair ----------------------------------------
+
+void BM_EightPointSolve(benchmark::State& state) {
+  const Scene& s = scene(2000, 30);
+  mvfilter::FundamentalEstimator est(s.x_a, s.x_b);
+  std::vector<Eigen::Matrix3d> models;
+  models.reserve(1);
+  const int sample[8] = {1, 2, 3, 4, 5, 6, 7, 8};
+  for (auto _ : state) {
+    models.clear();
+    est.solve_minimal(sample, &models);
+    benchmark::DoNotOptimize(models.data());
+  }
+}
+BENCHMARK(BM_EightPointSolve);
+
+void BM_FivePointSolve(benchmark::State& state) {
+  const Scene& s = scene(2000, 30);
+  mvfilter::EssentialEstimator est(s.x_a, s.x_b, s.K);
+  std::vector<Eigen::Matrix3d> models;
+  models.reserve(10);
+  const int sample[5] = {1, 2, 3, 4, 5};
+  for (auto _ : state) {
+    models.clear();
+    est.solve_minimal(sample, &models);
+    benchmark::DoNotOptimize(models.data());
+  }
+}
+BENCHMARK(BM_FivePointSolve);
+
+template <typename Estimator>
+void run_ransac(benchmark::State& state, const Estimator& est, const Scene& s) {
+  Eigen::Matrix3d F;
+  mvfilter::Mask mask;
+  for (auto _ : state) {
+    mvfilter::ransac(est, kThresholdPx, mvfilter::RansacOptions{}, &F, &mask);
+    benchmark::DoNotOptimize(F.data());
+  }
+  report(state, s, mask);
+}
+
+void BM_RansacEightPoint(benchmark::State& state) {
+  const Scene& s = scene(2000, 30);
+  run_ransac(state, mvfilter::FundamentalEstimator(s.x_a, s.x_b), s);
+}
+BENCHMARK(BM_RansacEightPoint)->Unit(benchmark::kMillisecond);
+
+void BM_RansacFivePoint(benchmark::State& state) {
+  const Scene& s = scene(2000, 30);
+  run_ransac(state, mvfilter::EssentialEstimator(s.x_a, s.x_b, s.K), s);
+}
+BENCHMARK(BM_RansacFivePoint)->Unit(benchmark::kMillisecond);
+
+void BM_DecomposeEssential(benchmark::State& state) {
+  const Scene& s = scene(2000, 30);
+  mvfilter::Mask inliers(s.x_a.size());
+  for (std::size_t i = 0; i < inliers.size(); ++i) inliers[i] = !s.is_outlier[i];
+  for (auto _ : state) {
+    const auto r = mvfilter::recover_pose(s.F, s.K, s.x_a, s.x_b, inliers);
+    benchmark::DoNotOptimize(r.num_in_front);
+  }
+}
+BENCHMARK(BM_DecomposeEssential)->Unit(benchmark::kMicrosecond);
+
+void BM_CompensateAndMotionVector(benchmark::State& state) {
+  const Scene& s = scene(2000, 30);
+  for (auto _ : state) {
+    const auto c = mvfilter::compensate_rotation(s.x_a, s.K, s.b_from_a.R);
+    const auto r = mvfilter::motion_vector_test(c, s.x_b, s.K * s.b_from_a.t, {}, {}, 0.5);
+    benchmark::DoNotOptimize(r.num_kept);
+  }
+}
+BENCHMARK(BM_CompensateAndMotionVector)->Unit(benchmark::kMicrosecond);
+
+void BM_Refine(benchmark::State& state) {
+  const Scene& s = scene(2000, 30);
+  mvfilter::Mask inliers(s.x_a.size());
+  for (std::size_t i = 0; i < inliers.size(); ++i) inliers[i] = !s.is_outlier[i];
+  mvfilter::Pose start = s.b_from_a;
+  start.R = mvfilter::synthetic::rotation_from_axis_angle(Eigen::Vector3d(0.003, -0.002, 0.001)) *
+            start.R;
+  for (auto _ : state) {
+    const auto r = mvfilter::refine_pose(s.x_a, s.x_b, inliers, s.K, start);
+    benchmark::DoNotOptimize(r.final_cost);
+  }
+}
+BENCHMARK(BM_Refine)->Unit(benchmark::kMillisecond);
+
+// ---- images: ORB matching and one frame of a 640x480 video ----------------------------------
+
+cv::Mat texture(int width, int height, std::uint64_t seed) {
+  cv::Mat img(height, width, CV_8UC1);
+  cv::RNG rng(seed);
+  rng.fill(img, cv::RNG::UNIFORM, 0, 255);
+  cv::GaussianBlur(img, img, cv::Size(0, 0), 2.0);
+  return img;
+}
+
+struct VideoPair {
+  cv::Mat a, b;
+  VideoPair() {
+    const cv::Mat big = texture(700, 540, 5);
+    a = big(cv::Rect(20, 20, 640, 480)).clone();
+    b = big(cv::Rect(26, 23, 640, 480)).clone();  // the camera moved 6 px sideways, 3 px down
+  }
+};
+const VideoPair& video() {
+  static const VideoPair v;
+  return v;
+}
+
+void BM_OrbMatch(benchmark::State& state) {
+  cv::setNumThreads(1);
+  const VideoPair& v = video();
+  std::size_t matches = 0;
+  for (auto _ : state) {
+    const auto m = mvfilter::match_orb(v.a, v.b);
+    matches = m.x_a.size();
+    benchmark::DoNotOptimize(m.x_a.data());
+  }
+  state.counters["matches"] = static_cast<double>(matches);
+}
+BENCHMARK(BM_OrbMatch)->Unit(benchmark::kMillisecond);
+
+void BM_Pipeline640(benchmark::State& state) {
+  cv::setNumThreads(1);
+  const VideoPair& v = video();
+  Eigen::Matrix3d K;
+  K << 520, 0, 320, 0, 520, 240, 0, 0, 1;
+  const mvfilter::OrbFeatures previous = mvfilter::detect_orb(v.a);  // the last frame's features
+  int kept = 0;
+  for (auto _ : state) {
+    const mvfilter::OrbFeatures current = mvfilter::detect_orb(v.b);
+    const mvfilter::MatchResult m = mvfilter::match_features(previous, current);
+    const mvfilter::Selection s = mvfilter::select(m.x_a, m.x_b, K);
+    kept = s.counts.kept;
+    benchmark::DoNotOptimize(s.inlier_mask.data());
+  }
+  state.counters["kept"] = kept;
+}
+BENCHMARK(BM_Pipeline640)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
