@@ -121,9 +121,16 @@ FirstPass first_pass(const Points2& x_a, const Points2& x_b, const Eigen::Matrix
 
   if (options.degeneracy.model_selection) {
     start = Clock::now();
-    pass.homography =
-        estimate_homography(x_a, x_b, K, options.epipolar.epsilon_px, options.epipolar.ransac);
     const double support = pass.epipolar.num_inliers;
+    // Only a homography holding planar_share of the epipolar support matters: draw enough
+    // samples to find one that good, not the cap that a non-planar scene would run into.
+    RansacOptions h_ransac = options.epipolar.ransac;
+    h_ransac.max_iterations = ransac_required_iterations(
+        options.degeneracy.planar_share * support / static_cast<double>(x_a.size()),
+        HomographyEstimator::kSampleSize, h_ransac.confidence, h_ransac.min_iterations,
+        h_ransac.max_iterations);
+    pass.homography =
+        estimate_homography(x_a, x_b, K, options.epipolar.epsilon_px, h_ransac);
     if (pass.homography.status == Status::kOk &&
         pass.homography.rotation_inliers >= options.degeneracy.pure_rotation_share * support) {
       pass.status = Status::kPureRotation;
