@@ -11,6 +11,7 @@ add_executable(mvfilter_tests
   refine_test.cc
   select_test.cc
   matching_test.cc
+  thread_test.cc
 )
 target_link_libraries(mvfilter_tests PRIVATE mvfilter::mvfilter mvfilter_synthetic GTest::gtest GTest::gtest_main
                                              opencv_imgproc)
@@ -22,13 +23,24 @@ add_test(NAME install_consumer
                  -DBINARY_DIR=${PROJECT_BINARY_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/install_consumer.cmake)
 
 if(MVFILTER_BUILD_EXAMPLES)
-  add_executable(mvfilter_tools_tests tools_test.cc real_data_test.cc)
+  add_executable(mvfilter_tools_tests tools_test.cc real_data_test.cc fuzz/corpus_test.cc)
   target_link_libraries(mvfilter_tools_tests PRIVATE mvfilter_tools GTest::gtest GTest::gtest_main)
   target_compile_definitions(mvfilter_tools_tests PRIVATE
     MVFILTER_EVALUATE="$<TARGET_FILE:mvfilter_evaluate>"
     MVFILTER_MATCH="$<TARGET_FILE:mvfilter_match>"
     MVFILTER_RENDER="$<TARGET_FILE:mvfilter_render>"
-    MVFILTER_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data")
+    MVFILTER_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data"
+    MVFILTER_FUZZ_CORPUS="${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus")
+  target_include_directories(mvfilter_tools_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/fuzz)
   add_dependencies(mvfilter_tools_tests mvfilter_evaluate mvfilter_match mvfilter_render)
   gtest_discover_tests(mvfilter_tools_tests DISCOVERY_TIMEOUT 60)
+endif()
+
+# libFuzzer targets (clang): scripts/fuzz builds and runs them.
+if(MVFILTER_FUZZ)
+  foreach(target parse select)
+    add_executable(mvfilter_${target}_fuzzer fuzz/${target}_fuzzer.cc)
+    target_link_libraries(mvfilter_${target}_fuzzer PRIVATE mvfilter_tools)
+    target_link_options(mvfilter_${target}_fuzzer PRIVATE -fsanitize=fuzzer)
+  endforeach()
 endif()

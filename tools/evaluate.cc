@@ -28,7 +28,8 @@ const char* kUsage =
     "  --json   write per-pair verdicts and the summary as JSON\n"
     "  --draw   write <pair>_matches.png and <pair>_cos_hist.png per pair into DIR\n"
     "  --epsilon  Sampson threshold in pixels for every method (default: the mode's)\n"
-    "  --lambda   fixed motion-vector threshold on |cos alpha| (default: the mode's policy)\n";
+    "  --lambda   fixed motion-vector threshold on |cos alpha| (default: the mode's policy)\n"
+    "  --targets  also print the default mode's accuracy targets (issue 4) with PASS or FAIL\n";
 
 std::string pct(double v) {
   char buf[16];
@@ -105,7 +106,7 @@ void write_json(const std::string& path, const std::string& mode, const Options&
 
 int run(int argc, char** argv) {
   const Args args(argc, argv, {"--mode", "--json", "--draw", "--epsilon", "--lambda", "--seed"},
-                  {"--no-refine", "--quiet", "--help"});
+                  {"--no-refine", "--quiet", "--help", "--targets"});
   if (args.has("--help")) {
     std::fputs(kUsage, stdout);
     return kExitOk;
@@ -227,6 +228,36 @@ int run(int argc, char** argv) {
     std::printf("recall >=2px: outliers whose true epipolar offset is at least %.0f px.\n",
                 kDetectableOffsetPx);
 
+  if (args.has("--targets")) {
+    // summaries[0] is the --mode method; summaries[4] is OpenCV USAC_MAGSAC.
+    const MethodSummary& m = summaries[0];
+    const double magsac_rot = median(summaries[4].rotation_errors_deg);
+    const auto nonrigid = m.per_kind.find("nonrigid");
+    struct Target {
+      const char* name;
+      double value, bound;
+      bool at_least;
+    };
+    const Target targets[] = {
+        {"outlier precision", m.total.precision(), 0.96, true},
+        {"outlier recall", m.total.recall(), 0.65, true},
+        {"recall, true epipolar offset >= 2 px", m.detectable.recall(), 0.95, true},
+        {"FP rate", m.total.fp_rate(), 0.01, false},
+        {"non-rigid recall",
+         nonrigid == m.per_kind.end() ? std::nan("") : nonrigid->second.recall(), 0.45, true},
+        {"median rotation error, deg", median(m.rotation_errors_deg), 0.5 * magsac_rot, false},
+    };
+    std::printf("\nTargets for %s (issue 4), micro-averaged over %zu pairs:\n\n", m.method.c_str(),
+                pairs.size());
+    std::printf("| figure | measured | target | |\n|---|---|---|---|\n");
+    for (const Target& t : targets) {
+      const bool pass = t.at_least ? t.value >= t.bound : t.value <= t.bound;
+      std::printf("| %s | %.3f | %s %.3f | %s |\n", t.name, t.value, t.at_least ? ">=" : "<=",
+                  t.bound, std::isnan(t.value) ? "n/a" : pass ? "PASS" : "FAIL");
+    }
+    std::printf("\n(median rotation error target: half of OpenCV USAC_MAGSAC's %.3f deg)\n",
+                magsac_rot);
+  }
   if (args.has("--json"))
     write_json(args.get("--json"), mode, options, pairs, main_runs, summaries);
   return kExitOk;
