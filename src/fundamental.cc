@@ -79,6 +79,18 @@ bool hartley_normalization(const Points2& points, Eigen::Matrix3d* T) {
   return true;
 }
 
+bool normalize_pairs(const Points2& x_a, const Points2& x_b, Eigen::Matrix3d* T_a,
+                     Eigen::Matrix3d* T_b, Points2* n_a, Points2* n_b) {
+  if (!hartley_normalization(x_a, T_a) || !hartley_normalization(x_b, T_b)) return false;
+  n_a->resize(x_a.size());
+  n_b->resize(x_b.size());
+  for (std::size_t i = 0; i < x_a.size(); ++i) {
+    (*n_a)[i] = (*T_a * x_a[i].homogeneous()).head<2>();
+    (*n_b)[i] = (*T_b * x_b[i].homogeneous()).head<2>();
+  }
+  return true;
+}
+
 double sampson_distance(const Eigen::Matrix3d& F, const Point2& x_a, const Point2& x_b) {
   return std::sqrt(internal::sampson_squared(F, x_a, x_b));
 }
@@ -96,14 +108,7 @@ bool eight_point(const Points2& x_a, const Points2& x_b, Eigen::Matrix3d* F) {
 
 FundamentalEstimator::FundamentalEstimator(const Points2& x_a, const Points2& x_b)
     : x_a_(x_a), x_b_(x_b) {
-  valid_ = hartley_normalization(x_a, &T_a_) && hartley_normalization(x_b, &T_b_);
-  if (!valid_) return;
-  n_a_.resize(x_a.size());
-  n_b_.resize(x_b.size());
-  for (std::size_t i = 0; i < x_a.size(); ++i) {
-    n_a_[i] = (T_a_ * x_a[i].homogeneous()).head<2>();
-    n_b_[i] = (T_b_ * x_b[i].homogeneous()).head<2>();
-  }
+  valid_ = normalize_pairs(x_a, x_b, &T_a_, &T_b_, &n_a_, &n_b_);
 }
 
 void FundamentalEstimator::solve_minimal(const int* sample, std::vector<Model>* models) const {

@@ -27,14 +27,7 @@ Eigen::Matrix3d from_row_major(const Eigen::Matrix<double, 9, 1>& h) {
 
 HomographyEstimator::HomographyEstimator(const Points2& x_a, const Points2& x_b)
     : x_a_(x_a), x_b_(x_b) {
-  valid_ = hartley_normalization(x_a, &T_a_) && hartley_normalization(x_b, &T_b_);
-  if (!valid_) return;
-  n_a_.resize(x_a.size());
-  n_b_.resize(x_b.size());
-  for (std::size_t i = 0; i < x_a.size(); ++i) {
-    n_a_[i] = (T_a_ * x_a[i].homogeneous()).head<2>();
-    n_b_[i] = (T_b_ * x_b[i].homogeneous()).head<2>();
-  }
+  valid_ = normalize_pairs(x_a, x_b, &T_a_, &T_b_, &n_a_, &n_b_);
 }
 
 void HomographyEstimator::solve_minimal(const int* sample, std::vector<Model>* models) const {

@@ -129,8 +129,7 @@ FirstPass first_pass(const Points2& x_a, const Points2& x_b, const Eigen::Matrix
         options.degeneracy.planar_share * support / static_cast<double>(x_a.size()),
         HomographyEstimator::kSampleSize, h_ransac.confidence, h_ransac.min_iterations,
         h_ransac.max_iterations);
-    pass.homography =
-        estimate_homography(x_a, x_b, K, options.epipolar.epsilon_px, h_ransac);
+    pass.homography = estimate_homography(x_a, x_b, K, options.epipolar.epsilon_px, h_ransac);
     if (pass.homography.status == Status::kOk &&
         pass.homography.rotation_inliers >= options.degeneracy.pure_rotation_share * support) {
       pass.status = Status::kPureRotation;

@@ -1,6 +1,7 @@
 #include "mvfilter/five_point.h"
 
 #include <gtest/gtest.h>
+
 #include <Eigen/Dense>
 
 #include "mvfilter/essential.h"

@@ -98,8 +98,8 @@ TEST(MotionVectorTest, InvalidCompensationIsUndetermined) {
 TEST(MotionVectorTest, NoiseCalibratedOffsetAndSign) {
   const Eigen::Vector3d e(1, 0, 0);
   const double sigma = 0.5, k = 3.0;  // offsets beyond k sigma sqrt(2) = 2.12 px are outliers
-  const Points2 x_a = {Point2(0, 0), Point2(0, 10), Point2(0, 20), Point2(0, 30), Point2(0, 40),
-                       Point2(0, 50)};
+  const Points2 x_a = {Point2(0, 0),  Point2(0, 10), Point2(0, 20),
+                       Point2(0, 30), Point2(0, 40), Point2(0, 50)};
   const Points2 x_b = {
       Point2(20, 0.5),    // long MV, 0.5 px off the line: kept (the paper's angle would pass too)
       Point2(0.4, 11.0),  // short MV, 1 px off: kept (its angle is 68 deg: the paper flags it)

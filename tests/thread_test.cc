@@ -1,9 +1,9 @@
 // select() from 8 threads on different data gives exactly the serial results: no global mutable
 // state, one RNG per call.
+#include <gtest/gtest.h>
+
 #include <thread>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "mvfilter/select.h"
 #include "synthetic.h"

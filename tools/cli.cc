@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
+
+#include "annotated_pair.h"
 
 namespace mvfilter {
 namespace tools {
@@ -40,6 +43,24 @@ double Args::number(const std::string& flag, double fallback) const {
   if (s.empty() || *end != '\0' || !std::isfinite(v) || errno == ERANGE)
     throw UsageError(flag + " needs a finite number, got '" + s + "'");
   return v;
+}
+
+int run_tool(const char* name, const char* usage, int (*run)(int, char**), int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const UsageError& e) {
+    std::fprintf(stderr, "%s: %s\n%s", name, e.what(), usage);
+    return kExitBadInput;
+  } catch (const FormatError& e) {
+    std::fprintf(stderr, "%s: %s\n", name, e.what());
+    return kExitBadInput;
+  } catch (const InvalidInput& e) {
+    std::fprintf(stderr, "%s: %s\n", name, e.what());
+    return kExitBadInput;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: %s\n", name, e.what());
+    return kExitFailure;
+  }
 }
 
 Options options_from_args(const Args& args) {

@@ -36,6 +36,11 @@ struct Args {
   double number(const std::string& flag, double fallback) const;
 };
 
+// The main() of every tool: runs `run`, and maps exceptions to exit codes with one line on
+// stderr ("NAME: message"): UsageError (and the usage text), FormatError and InvalidInput give 2,
+// anything else 1.
+int run_tool(const char* name, const char* usage, int (*run)(int, char**), int argc, char** argv);
+
 // Options for --mode default|paper and the common stage flags: --epsilon PX, --lambda X,
 // --seed N, --no-refine.
 Options options_from_args(const Args& args);

@@ -252,8 +252,11 @@ int run(int argc, char** argv) {
     std::printf("| figure | measured | target | |\n|---|---|---|---|\n");
     for (const Target& t : targets) {
       const bool pass = t.at_least ? t.value >= t.bound : t.value <= t.bound;
-      std::printf("| %s | %.3f | %s %.3f | %s |\n", t.name, t.value, t.at_least ? ">=" : "<=",
-                  t.bound, std::isnan(t.value) ? "n/a" : pass ? "PASS" : "FAIL");
+      std::printf("| %s | %.3f | %s %.3f | %s |\n", t.name, t.value,
+                  t.at_least ? ">=" : "<=", t.bound,
+                  std::isnan(t.value) ? "n/a"
+                  : pass              ? "PASS"
+                                      : "FAIL");
     }
     std::printf("\n(median rotation error target: half of OpenCV USAC_MAGSAC's %.3f deg)\n",
                 magsac_rot);
@@ -268,20 +271,6 @@ int run(int argc, char** argv) {
 }  // namespace mvfilter
 
 int main(int argc, char** argv) {
-  using namespace mvfilter::tools;
-  try {
-    return run(argc, argv);
-  } catch (const UsageError& e) {
-    std::fprintf(stderr, "mvfilter_evaluate: %s\n%s", e.what(), kUsage);
-    return kExitBadInput;
-  } catch (const FormatError& e) {
-    std::fprintf(stderr, "mvfilter_evaluate: %s\n", e.what());
-    return kExitBadInput;
-  } catch (const mvfilter::InvalidInput& e) {
-    std::fprintf(stderr, "mvfilter_evaluate: %s\n", e.what());
-    return kExitBadInput;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "mvfilter_evaluate: %s\n", e.what());
-    return kExitFailure;
-  }
+  return mvfilter::tools::run_tool("mvfilter_evaluate", mvfilter::tools::kUsage,
+                                   mvfilter::tools::run, argc, argv);
 }

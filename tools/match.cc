@@ -152,20 +152,6 @@ int run(int argc, char** argv) {
 }  // namespace mvfilter
 
 int main(int argc, char** argv) {
-  using namespace mvfilter::tools;
-  try {
-    return run(argc, argv);
-  } catch (const UsageError& e) {
-    std::fprintf(stderr, "mvfilter_match: %s\n%s", e.what(), kUsage);
-    return kExitBadInput;
-  } catch (const FormatError& e) {
-    std::fprintf(stderr, "mvfilter_match: %s\n", e.what());
-    return kExitBadInput;
-  } catch (const mvfilter::InvalidInput& e) {
-    std::fprintf(stderr, "mvfilter_match: %s\n", e.what());
-    return kExitBadInput;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "mvfilter_match: %s\n", e.what());
-    return kExitFailure;
-  }
+  return mvfilter::tools::run_tool("mvfilter_match", mvfilter::tools::kUsage, mvfilter::tools::run,
+                                   argc, argv);
 }

@@ -423,17 +423,6 @@ int run(int argc, char** argv) {
 }  // namespace mvfilter
 
 int main(int argc, char** argv) {
-  using namespace mvfilter::tools;
-  try {
-    return run(argc, argv);
-  } catch (const UsageError& e) {
-    std::fprintf(stderr, "mvfilter_render: %s\n%s", e.what(), kUsage);
-    return kExitBadInput;
-  } catch (const FormatError& e) {
-    std::fprintf(stderr, "mvfilter_render: %s\n", e.what());
-    return kExitBadInput;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "mvfilter_render: %s\n", e.what());
-    return kExitFailure;
-  }
+  return mvfilter::tools::run_tool("mvfilter_render", mvfilter::tools::kUsage, mvfilter::tools::run,
+                                   argc, argv);
 }

@@ -32,6 +32,11 @@ double sampson_distance(const Eigen::Matrix3d& F, const Point2& x_a, const Point
 // Returns false when the points have no spread.
 bool hartley_normalization(const Points2& points, Eigen::Matrix3d* T);
 
+// Hartley-normalises both images' points: *T_a, *T_b and the normalised copies *n_a, *n_b.
+// Returns false when either image's points have no spread.
+bool normalize_pairs(const Points2& x_a, const Points2& x_b, Eigen::Matrix3d* T_a,
+                     Eigen::Matrix3d* T_b, Points2* n_a, Points2* n_b);
+
 // The RANSAC adapter for the eight-point solver (see ransac.h for the concept). It normalises all
 // points once; minimal models are denormalised so that errors are Sampson distances in pixels.
 class FundamentalEstimator {

@@ -1,10 +1,10 @@
 // Replays the fuzz corpora (tests/fuzz/corpus/*) through the fuzz targets' code in a normal
 // build, so that every input libFuzzer ever found stays a regression test.
+#include <gtest/gtest.h>
+
 #include <filesystem>
 #include <fstream>
 #include <iterator>
-
-#include <gtest/gtest.h>
 
 #include "fuzz_inputs.h"
 

@@ -26,7 +26,8 @@ inline void parse_input(const std::uint8_t* data, std::size_t size) {
   tools::AnnotatedPair pair;
   try {
     tools::parse_matches_csv(csv, "fuzz.csv", &pair);
-    if (pair.x_a.size() != pair.x_b.size() || pair.x_a.size() != pair.outlier.size()) __builtin_trap();
+    if (pair.x_a.size() != pair.x_b.size() || pair.x_a.size() != pair.outlier.size())
+      __builtin_trap();
   } catch (const tools::FormatError&) {
   }
   try {
