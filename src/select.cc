@@ -49,6 +49,28 @@ Status check_pair(const Points2& x_a, const Points2& x_b, const DegeneracyOption
   return Status::kOk;
 }
 
+// Whether an epipolar model's support could come from random matches. A random x_b falls within
+// epsilon of a given epipolar line with probability p ~ 2 epsilon L / A, with A the area of the
+// B points' bounding box and L its diagonal (the longest line through it). Beyond the minimal
+// sample (which a model always fits), the support must exceed the binomial mean of the other
+// n - s matches by significance_sigmas standard deviations, plus the sample size again for the
+// maximum that RANSAC takes over many random models.
+bool significant_support(const Points2& x_b, int support, const Options& options) {
+  Eigen::Vector2d lo = x_b[0], hi = x_b[0];
+  for (const Point2& p : x_b) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  const Eigen::Vector2d extent = (hi - lo).cwiseMax(Eigen::Vector2d::Constant(1.0));
+  const double p =
+      std::min(1.0, 2.0 * options.epipolar.epsilon_px * extent.norm() / (extent.x() * extent.y()));
+  const int s = options.epipolar.solver == MinimalSolver::kFivePoint ? 5 : 8;
+  const double others = static_cast<double>(x_b.size()) - s;
+  const double bound =
+      others * p + options.degeneracy.significance_sigmas * std::sqrt(others * p * (1 - p)) + s;
+  return support - s > bound;
+}
+
 // Near-planar scenes make E two-fold ambiguous: refine from the E pose and from each of the
 // homography's decompositions, and keep the one whose refined pose has the most epipolar
 // inliers in front of both cameras (ties: the lower cost). The depth test matters: a Sampson
@@ -111,6 +133,11 @@ FirstPass first_pass(const Points2& x_a, const Points2& x_b, const Eigen::Matrix
   pass.epipolar = estimate_fundamental(x_a, x_b, K, options.epipolar);  // Eq. 1
   pass.status = pass.epipolar.status;
   if (pass.status != Status::kOk) return pass;
+  if (options.degeneracy.significance_sigmas > 0.0 &&
+      !significant_support(x_b, pass.epipolar.num_inliers, options)) {
+    pass.status = Status::kEstimationFailed;  // random matches: no geometry to speak of
+    return pass;
+  }
 
   Clock::time_point start = Clock::now();
   pass.essential =
@@ -213,6 +240,10 @@ void take_verdicts(const MotionVectorResult& mv, Selection* s) {
 }  // namespace
 
 bool DegeneracyOptions::validate(std::string* why) const {
+  if (!(significance_sigmas >= 0.0) || !std::isfinite(significance_sigmas)) {
+    if (why) *why = "degeneracy.significance_sigmas must be a finite number >= 0";
+    return false;
+  }
   if (!(pure_rotation_share > 0.0 && pure_rotation_share <= 1.0) ||
       !(planar_share > 0.0 && planar_share <= 1.0)) {
     if (why) *why = "degeneracy.pure_rotation_share and planar_share must be in (0, 1]";
@@ -244,6 +275,7 @@ Options Options::paper() {
   o.refine.max_points = 0;
   o.refine_rounds = 1;
   o.degeneracy.model_selection = false;
+  o.degeneracy.significance_sigmas = 0.0;
   return o;
 }
 

@@ -222,6 +222,25 @@ TEST(Select, UnluckyDataGivesAStatus) {
   EXPECT_EQ(select(Points2{}, Points2{}, scene.K).status, Status::kTooFewMatches);
 }
 
+TEST(Select, RandomMatchesGiveNoGeometry) {
+  // 100 % random matches: whatever model RANSAC settles on, its support is what chance gives.
+  for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+    SceneOptions o;
+    o.num_points = 300;
+    o.outlier_ratio = 1.0;
+    o.seed = seed;
+    const Scene scene = make_scene(o);
+    const Selection s = select(scene.x_a, scene.x_b, scene.K);
+    EXPECT_EQ(s.status, Status::kEstimationFailed) << "seed " << seed << ", kept " << s.counts.kept;
+    EXPECT_EQ(s.counts.kept, 0);
+  }
+  // A small but real rigid set still passes: 20 noise-free matches.
+  SceneOptions o;
+  o.num_points = 20;
+  const Scene scene = make_scene(o);
+  EXPECT_EQ(select(scene.x_a, scene.x_b, scene.K).status, Status::kOk);
+}
+
 TEST(CalibrateLambda, RigidPairsGiveTheirMeanAbsCos) {
   std::vector<RigidPair> noise_free, noisy;
   for (std::uint64_t seed = 1; seed <= 3; ++seed) {

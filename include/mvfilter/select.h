@@ -39,6 +39,9 @@ struct DegeneracyOptions {
   double pure_rotation_share = 0.9;
   // Near-planar when the homography holds at least this share of the epipolar inliers.
   double planar_share = 0.7;
+  // Reject a model whose support random matches could give: it must beat their binomial mean by
+  // this many standard deviations (see select.cc); 0 = no test (the paper has none).
+  double significance_sigmas = 5.0;
 
   bool validate(std::string* why) const;
 };
