@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "internal/checks.h"
+#include "internal/statistics.h"
 
 namespace mvfilter {
 
@@ -67,10 +68,8 @@ double estimate_noise_sigma(const std::vector<double>& sampson_px, double window
   for (double v : sampson_px)
     if (v < window_px) d.push_back(v);
   if (d.empty()) return floor_px;
-  const auto mid = d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2);
-  std::nth_element(d.begin(), mid, d.end());
   // 1.4826 = 1 / Phi^-1(3/4): the MAD of a zero-mean Gaussian is 0.6745 sigma.
-  return std::max(floor_px, 1.4826 * *mid);
+  return std::max(floor_px, 1.4826 * internal::median_in_place(&d, 0.0));
 }
 
 namespace {
@@ -169,11 +168,7 @@ MotionVectorResult motion_vector_test(const CompensationResult& compensated, con
       r.lambda = determined > 0 ? sum / determined : 0.0;
       break;
     case LambdaPolicy::kNoiseCalibrated:
-      if (!lambdas.empty()) {
-        const auto mid = lambdas.begin() + static_cast<std::ptrdiff_t>(lambdas.size() / 2);
-        std::nth_element(lambdas.begin(), mid, lambdas.end());
-        r.lambda = *mid;
-      }
+      r.lambda = internal::median_in_place(&lambdas, 0.0);
       break;
   }
   for (std::size_t i = 0; i < n; ++i) {

@@ -7,6 +7,8 @@
 #include <limits>
 
 #include "internal/checks.h"
+#include "internal/statistics.h"
+#include "mvfilter/five_point.h"
 #include "mvfilter/homography.h"
 #include "mvfilter/rotation_compensation.h"
 
@@ -34,9 +36,7 @@ double min_spread(const Points2& x) {
 double median_motion(const Points2& x_a, const Points2& x_b) {
   std::vector<double> d(x_a.size());
   for (std::size_t i = 0; i < x_a.size(); ++i) d[i] = (x_b[i] - x_a[i]).norm();
-  const auto mid = d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2);
-  std::nth_element(d.begin(), mid, d.end());
-  return *mid;
+  return internal::median_in_place(&d, 0.0);
 }
 
 // The data outcomes that make estimation pointless, checked before RANSAC.
@@ -64,7 +64,9 @@ bool significant_support(const Points2& x_b, int support, const Options& options
   const Eigen::Vector2d extent = (hi - lo).cwiseMax(Eigen::Vector2d::Constant(1.0));
   const double p =
       std::min(1.0, 2.0 * options.epipolar.epsilon_px * extent.norm() / (extent.x() * extent.y()));
-  const int s = options.epipolar.solver == MinimalSolver::kFivePoint ? 5 : 8;
+  const int s = options.epipolar.solver == MinimalSolver::kFivePoint
+                    ? EssentialEstimator::kSampleSize
+                    : FundamentalEstimator::kSampleSize;
   const double others = static_cast<double>(x_b.size()) - s;
   const double bound =
       others * p + options.degeneracy.significance_sigmas * std::sqrt(others * p * (1 - p)) + s;
@@ -108,15 +110,14 @@ Pose best_seed(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
   return best;
 }
 
-// Stages 2 to 5 with the RANSAC F (the first pass of the paper's pipeline).
 // Sigma is estimated from the Sampson distances below this many epsilons: wide enough that the
 // epsilon gate does not truncate the noise distribution, narrow enough to leave gross outliers out.
 constexpr double kNoiseWindow = 3.0;
 
+// Stages 2 to 5 with the RANSAC F (the first pass of the paper's pipeline).
 struct FirstPass {
   Status status = Status::kEstimationFailed;
   double sigma_px = 0;
-  bool near_planar = false;
   HomographyResult homography;
   EpipolarResult epipolar;
   EssentialResult essential;
@@ -167,7 +168,6 @@ FirstPass first_pass(const Points2& x_a, const Points2& x_b, const Eigen::Matrix
         pass.homography.num_inliers >= options.degeneracy.planar_share * support) {
       pass.essential.b_from_a = best_seed(x_a, x_b, K, pass.epipolar.inlier_mask,
                                           pass.essential.b_from_a, pass.homography.H, options);
-      pass.near_planar = true;
     }
     pass.essential_ms += ms_since(start);
   }
@@ -265,7 +265,6 @@ Options Options::paper() {
   o.epipolar.epsilon_px = 2.0;
   o.epipolar.ransac.scoring = RansacScoring::kCount;
   o.epipolar.solver = MinimalSolver::kEightPoint;
-  o.motion_vector.lambda_policy = LambdaPolicy::kPairMean;
   o.motion_vector.lambda_policy = LambdaPolicy::kPairMean;
   o.motion_vector.min_motion_px = 0.0;
   o.motion_vector.min_epipole_distance_px = 0.0;

@@ -144,11 +144,17 @@ cv::Mat draw_cos_histogram(const std::vector<double>& abs_cos, const std::vector
   return img;
 }
 
-void write_png_atomic(const std::string& path, const cv::Mat& image) {
+void write_image_atomic(const std::string& path, const std::string& ext, const cv::Mat& image) {
   std::vector<unsigned char> buffer;
-  if (!cv::imencode(".png", image, buffer))
-    throw std::runtime_error(path + ": PNG encoding failed");
+  const std::vector<int> params =
+      ext == ".jpg" ? std::vector<int>{cv::IMWRITE_JPEG_QUALITY, 90} : std::vector<int>{};
+  if (!cv::imencode(ext, image, buffer, params))
+    throw std::runtime_error(path + ": " + ext + " encoding failed");
   write_file_atomic(path, std::string(buffer.begin(), buffer.end()));
+}
+
+void write_png_atomic(const std::string& path, const cv::Mat& image) {
+  write_image_atomic(path, ".png", image);
 }
 
 }  // namespace tools

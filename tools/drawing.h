@@ -26,6 +26,10 @@ cv::Mat draw_cos_histogram(const std::vector<double>& abs_cos, const std::vector
 // Encodes as PNG and writes through a temporary file and a rename.
 void write_png_atomic(const std::string& path, const cv::Mat& image);
 
+// Encodes by the extension `ext` (".png", ".jpg" at quality 90, ...) and writes through a
+// temporary file and a rename.
+void write_image_atomic(const std::string& path, const std::string& ext, const cv::Mat& image);
+
 }  // namespace tools
 }  // namespace mvfilter
 

@@ -399,16 +399,9 @@ int run(int argc, char** argv) {
         texture_name.c_str());
     write_file_atomic((dir / "scene.txt").string(), info);
     if (i < images_for) {
-      const char* ext = args.has("--jpeg") ? ".jpg" : ".png";
-      std::vector<unsigned char> buf;
-      const std::vector<int> params =
-          args.has("--jpeg") ? std::vector<int>{cv::IMWRITE_JPEG_QUALITY, 90} : std::vector<int>{};
-      cv::imencode(ext, a, buf, params);
-      write_file_atomic((dir / (std::string("a") + ext)).string(),
-                        std::string(buf.begin(), buf.end()));
-      cv::imencode(ext, b, buf, params);
-      write_file_atomic((dir / (std::string("b") + ext)).string(),
-                        std::string(buf.begin(), buf.end()));
+      const std::string ext = args.has("--jpeg") ? ".jpg" : ".png";
+      write_image_atomic((dir / ("a" + ext)).string(), ext, a);
+      write_image_atomic((dir / ("b" + ext)).string(), ext, b);
     }
     std::fprintf(
         stderr, "%s: %s, %.1f deg, %zu matches: %d rigid, %d mismatch, %d nonrigid, %d tool (%s)\n",
