@@ -168,6 +168,7 @@ FirstPass first_pass(const Points2& x_a, const Points2& x_b, const Eigen::Matrix
         pass.homography.num_inliers >= options.degeneracy.planar_share * support) {
       pass.essential.b_from_a = best_seed(x_a, x_b, K, pass.epipolar.inlier_mask,
                                           pass.essential.b_from_a, pass.homography.H, options);
+      pass.essential.E = essential_from_pose(pass.essential.b_from_a);  // E agrees with R, t
     }
     pass.essential_ms += ms_since(start);
   }
