@@ -7,6 +7,7 @@
 #include <cmath>
 
 #include "internal/sampson.h"
+#include "internal/sampson_fit.h"
 #include "mvfilter/essential.h"
 
 namespace mvfilter {
@@ -49,19 +50,23 @@ struct Poly {
   std::array<double, kMonomials> c{};
 };
 
-Poly operator*(const Poly& p, const Poly& q) {
+// Products of the low-degree polynomials that occur: the entries of E are linear (coefficients at
+// kX..kOne only), their products quadratic (degree <= 2: the last ten slots). Multiplying only
+// those slots is ten times cheaper than the general 20 x 20 product.
+template <int kFirst>
+Poly times_linear(const Poly& p, const Poly& linear) {
   const ProductTable& t = products();
   Poly r;
-  for (int i = 0; i < kMonomials; ++i) {
+  for (int i = kFirst; i < kMonomials; ++i) {
     if (p.c[i] == 0.0) continue;
-    for (int j = 0; j < kMonomials; ++j) {
-      if (q.c[j] == 0.0) continue;
-      const int k = t.index[i][j];
-      if (k >= 0) r.c[k] += p.c[i] * q.c[j];
-    }
+    for (int j = kX; j <= kOne; ++j) r.c[t.index[i][j]] += p.c[i] * linear.c[j];
   }
   return r;
 }
+// linear * linear, and quadratic * linear.
+Poly ll(const Poly& a, const Poly& b) { return times_linear<kX>(a, b); }
+Poly ql(const Poly& q, const Poly& l) { return times_linear<10>(q, l); }
+
 Poly operator+(const Poly& p, const Poly& q) {
   Poly r;
   for (int i = 0; i < kMonomials; ++i) r.c[i] = p.c[i] + q.c[i];
@@ -103,19 +108,20 @@ void five_point(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5],
     }
   // The ten constraints.
   Eigen::Matrix<double, 10, kMonomials> A;
-  const Poly det = E[0][0] * (E[1][1] * E[2][2] - E[1][2] * E[2][1]) -
-                   E[0][1] * (E[1][0] * E[2][2] - E[1][2] * E[2][0]) +
-                   E[0][2] * (E[1][0] * E[2][1] - E[1][1] * E[2][0]);
+  const Poly det = ql(ll(E[1][1], E[2][2]) - ll(E[1][2], E[2][1]), E[0][0]) -
+                   ql(ll(E[1][0], E[2][2]) - ll(E[1][2], E[2][0]), E[0][1]) +
+                   ql(ll(E[1][0], E[2][1]) - ll(E[1][1], E[2][0]), E[0][2]);
   for (int m = 0; m < kMonomials; ++m) A(0, m) = det.c[m];
   Poly EEt[3][3];
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c)
-      EEt[r][c] = E[r][0] * E[c][0] + E[r][1] * E[c][1] + E[r][2] * E[c][2];
+      EEt[r][c] = ll(E[r][0], E[c][0]) + ll(E[r][1], E[c][1]) + ll(E[r][2], E[c][2]);
   const Poly trace = EEt[0][0] + EEt[1][1] + EEt[2][2];
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) {
       const Poly eq =
-          2.0 * (EEt[r][0] * E[0][c] + EEt[r][1] * E[1][c] + EEt[r][2] * E[2][c]) - trace * E[r][c];
+          2.0 * (ql(EEt[r][0], E[0][c]) + ql(EEt[r][1], E[1][c]) + ql(EEt[r][2], E[2][c])) -
+          ql(trace, E[r][c]);
       for (int m = 0; m < kMonomials; ++m) A(1 + 3 * r + c, m) = eq.c[m];
     }
   // Each cubic monomial as a combination of the basis: cubic = -C * basis.
@@ -133,17 +139,29 @@ void five_point(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5],
   M(7, 1) = 1.0;
   M(8, 2) = 1.0;
   M(9, 6) = 1.0;
-  const Eigen::EigenSolver<Eigen::Matrix<double, 10, 10>> eig(M);
+  // Eigenvalues only; each real one is x of a solution, and (y, z) follow linearly: with
+  // b = (x^2, xy, xz, y^2, yz, z^2, x, y, z, 1) and u = (y, z, y^2, yz, z^2), rows 0..5 of
+  // (M - x I) b = 0 are six linear equations in the five unknowns u (least squares).
+  const Eigen::EigenSolver<Eigen::Matrix<double, 10, 10>> eig(M, false);
   if (eig.info() != Eigen::Success) return;
-  // eigenvectors() returns a new matrix: keep it, do not take a block of the temporary.
-  const Eigen::Matrix<std::complex<double>, 10, 10> V = eig.eigenvectors();
   for (int k = 0; k < 10; ++k) {
     // A complex root has no real essential matrix; 1e-8 of the magnitude is round-off.
     const std::complex<double> lambda = eig.eigenvalues()(k);
     if (std::abs(lambda.imag()) > 1e-8 * (1.0 + std::abs(lambda.real()))) continue;
-    const auto v = V.col(k);
-    if (std::abs(v(9)) < 1e-12) continue;
-    const double x = (v(6) / v(9)).real(), y = (v(7) / v(9)).real(), z = (v(8) / v(9)).real();
+    const double x = lambda.real();
+    Eigen::Matrix<double, 6, 10> D = M.topRows<6>();
+    for (int i = 0; i < 6; ++i) D(i, i) -= x;
+    // b = c0 + B u: c0 holds x^2 (slot 0), x (slot 6) and 1 (slot 9).
+    const Eigen::Matrix<double, 6, 1> rhs = -(D.col(0) * x * x + D.col(6) * x + D.col(9));
+    Eigen::Matrix<double, 6, 5> A;
+    A.col(0) = D.col(1) * x + D.col(7);  // y: slots xy and y
+    A.col(1) = D.col(2) * x + D.col(8);  // z: slots xz and z
+    A.col(2) = D.col(3);                 // y^2
+    A.col(3) = D.col(4);                 // yz
+    A.col(4) = D.col(5);                 // z^2
+    const Eigen::Matrix<double, 5, 1> u = A.colPivHouseholderQr().solve(rhs);
+    if (!u.allFinite()) continue;
+    const double y = u(0), z = u(1);
     Eigen::Matrix3d Ek;
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 3; ++c)
@@ -189,63 +207,19 @@ double EssentialEstimator::squared_error(const Model& F, int i) const {
 
 bool EssentialEstimator::refit(const std::vector<int>& inliers, Model* F) const {
   if (inliers.size() < 6) return false;
-  // Gauss-Newton on the essential manifold, E = [t]x R with R <- R exp([w]x) and t moved in the
-  // tangent plane of the unit sphere (5 parameters), minimising the sum of squared Sampson
-  // distances in pixels of the inliers. Starts from *F; a linear eight-point E when *F is unset.
+  // Levenberg-Marquardt on the essential manifold (internal/sampson_fit.h), minimising the sum of
+  // squared Sampson distances in pixels of the inliers, from *F.
   Eigen::Matrix3d E0 = K_.transpose() * *F * K_;
   if (!E0.allFinite() || E0.norm() == 0.0) return false;
   const std::array<Pose, 4> candidates = decompose_essential(project_to_essential(E0));
-  Pose pose = candidates[0];
-  auto residuals = [&](const Pose& p, Eigen::VectorXd* r) {
-    const Eigen::Matrix3d Fp = to_pixels(essential_from_pose(p));
-    r->resize(static_cast<Eigen::Index>(inliers.size()));
-    for (std::size_t k = 0; k < inliers.size(); ++k) {
-      const int i = inliers[k];
-      const Eigen::Vector3d a = x_a_[i].homogeneous(), b = x_b_[i].homogeneous();
-      const double g = internal::sampson_gradient_squared(Fp, x_a_[i], x_b_[i]);
-      (*r)(static_cast<Eigen::Index>(k)) = g > 0.0 ? b.dot(Fp * a) / std::sqrt(g) : 0.0;
-    }
-  };
-  auto retract = [](const Pose& p, const Eigen::Matrix<double, 5, 1>& d) {
-    Pose q;
-    const Eigen::Vector3d w = d.head<3>();
-    const double angle = w.norm();
-    q.R = angle > 0.0 ? p.R * Eigen::AngleAxisd(angle, w / angle).toRotationMatrix() : p.R;
-    // Tangent basis of the sphere at t.
-    Eigen::Vector3d u = p.t.unitOrthogonal(), v = p.t.cross(u);
-    q.t = (p.t + d(3) * u + d(4) * v).normalized();
-    return q;
-  };
-  Eigen::VectorXd r0, r1;
-  residuals(pose, &r0);
-  double cost = r0.squaredNorm();
-  const double start_cost = cost;
-  constexpr int kIterations = 5;
-  constexpr double kStep = 1e-6;  // central-difference step, radians / unit-sphere length
-  for (int it = 0; it < kIterations; ++it) {
-    Eigen::MatrixXd J(r0.size(), 5);
-    for (int j = 0; j < 5; ++j) {
-      Eigen::Matrix<double, 5, 1> d = Eigen::Matrix<double, 5, 1>::Zero();
-      d(j) = kStep;
-      Eigen::VectorXd rp, rm;
-      residuals(retract(pose, d), &rp);
-      residuals(retract(pose, -d), &rm);
-      J.col(j) = (rp - rm) / (2 * kStep);
-    }
-    const Eigen::Matrix<double, 5, 5> H = J.transpose() * J;
-    const Eigen::Matrix<double, 5, 1> delta = -H.ldlt().solve(J.transpose() * r0);
-    if (!delta.allFinite()) break;
-    const Pose next = retract(pose, delta);
-    residuals(next, &r1);
-    const double next_cost = r1.squaredNorm();
-    if (!(next_cost < cost)) break;
-    const bool converged = cost - next_cost < 1e-10 * cost;
-    pose = next;
-    r0.swap(r1);
-    cost = next_cost;
-    if (converged) break;
-  }
-  if (!(cost <= start_cost)) return false;
+  internal::SampsonFitOptions fit;
+  fit.max_iterations = 5;
+  // RANSAC refits alternate with re-selecting the inliers, so a cost settled to 1e-4 is enough;
+  // the refinement stage polishes the final pose.
+  fit.function_tolerance = 1e-4;
+  const internal::SampsonFitResult r = internal::fit_sampson(
+      x_a_, x_b_, inliers.data(), static_cast<int>(inliers.size()), K_inv_, candidates[0], fit);
+  const Pose& pose = r.pose;
   *F = to_pixels(essential_from_pose(pose));
   return F->allFinite();
 }

@@ -9,6 +9,8 @@
 #include <vector>
 
 #include "internal/checks.h"
+#include "internal/sampson.h"
+#include "internal/sampson_fit.h"
 
 namespace mvfilter {
 namespace {
@@ -85,6 +87,49 @@ double huber_cost(double s, double delta) {
   return 0.5 * rho;
 }
 
+// The default method: Huber-robust Sampson distances on the essential manifold, two rounds with
+// the rejection of ORB-SLAM's scheme in between. result->b_from_a holds the start on entry.
+void refine_sampson(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K_inv,
+                    const std::vector<std::size_t>& chosen, const RefineOptions& options,
+                    RefineResult* result) {
+  std::vector<int> index(chosen.begin(), chosen.end());
+  internal::SampsonFitOptions fit;
+  fit.huber_delta_px = options.huber_delta_px;
+  fit.max_iterations = options.max_iterations;
+  fit.function_tolerance = options.function_tolerance;
+  const Pose start = result->b_from_a;
+  internal::SampsonFitResult r = internal::fit_sampson(
+      x_a, x_b, index.data(), static_cast<int>(index.size()), K_inv, start, fit);
+  int iterations = r.iterations;
+  if (options.rejection_px > 0.0) {
+    const Eigen::Matrix3d F = internal::pixel_fundamental(r.pose, K_inv);
+    const double limit_sq = options.rejection_px * options.rejection_px;
+    std::vector<int> kept;
+    kept.reserve(index.size());
+    for (int i : index)
+      if (internal::sampson_squared(F, x_a[i], x_b[i]) <= limit_sq) kept.push_back(i);
+    // Something to drop and enough left to hold the pose: solve again on the rest, from the start
+    // pose so that the two rounds' costs compare.
+    if (kept.size() < index.size() && kept.size() >= 5) {
+      index.swap(kept);
+      r = internal::fit_sampson(x_a, x_b, index.data(), static_cast<int>(index.size()), K_inv,
+                                r.pose, fit);
+      iterations += r.iterations;
+      const internal::SampsonFitResult at_start = internal::fit_sampson(
+          x_a, x_b, index.data(), static_cast<int>(index.size()), K_inv, start,
+          internal::SampsonFitOptions{fit.huber_delta_px, 0, fit.function_tolerance});
+      r.initial_cost = at_start.initial_cost;
+    }
+  }
+  result->iterations = iterations;
+  result->num_rejected = result->num_points - static_cast<int>(index.size());
+  result->num_points = static_cast<int>(index.size());
+  result->initial_cost = r.initial_cost;
+  result->final_cost = std::min(r.final_cost, r.initial_cost);
+  result->success = r.pose.R.allFinite() && r.pose.t.allFinite() && r.final_cost <= r.initial_cost;
+  if (result->success) result->b_from_a = r.pose;
+}
+
 }  // namespace
 
 bool RefineOptions::validate(std::string* why) const {
@@ -143,6 +188,11 @@ RefineResult refine_pose(const Points2& x_a, const Points2& x_b, const Mask& use
   result.num_points = static_cast<int>(points.size());
   // Five pose parameters need at least five points; fewer leave the pose as it is.
   if (points.size() < 5 || !options.enabled) return result;
+
+  if (options.method == RefineMethod::kSampson) {
+    refine_sampson(x_a, x_b, K_inv, index, options, &result);
+    return result;
+  }
 
   Eigen::Quaterniond q(initial.R);
   q.normalize();

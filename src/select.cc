@@ -110,6 +110,49 @@ Pose best_seed(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
   return best;
 }
 
+// Model selection asks whether one homography holds most of the epipolar support. Those matches
+// are epipolar inliers, so the search runs on an even subsample of at most this many of them,
+// drawing the samples that finding planar_share of them needs; the winner is then counted on all
+// matches. (The share is a proportion: 512 points estimate it to within about 2 %.)
+constexpr int kModelSelectionPoints = 512;
+
+HomographyResult homography_on_support(const Points2& x_a, const Points2& x_b,
+                                       const Eigen::Matrix3d& K, const Mask& support,
+                                       const Options& options) {
+  std::vector<int> chosen;
+  for (std::size_t i = 0; i < support.size(); ++i)
+    if (support[i]) chosen.push_back(static_cast<int>(i));
+  const std::size_t stride = (chosen.size() + kModelSelectionPoints - 1) / kModelSelectionPoints;
+  Points2 sub_a, sub_b;
+  for (std::size_t k = 0; k < chosen.size(); k += std::max<std::size_t>(stride, 1)) {
+    sub_a.push_back(x_a[chosen[k]]);
+    sub_b.push_back(x_b[chosen[k]]);
+  }
+  RansacOptions h_ransac = options.epipolar.ransac;
+  h_ransac.max_iterations = ransac_required_iterations(
+      options.degeneracy.planar_share, HomographyEstimator::kSampleSize, h_ransac.confidence,
+      h_ransac.min_iterations, h_ransac.max_iterations);
+  HomographyResult h = estimate_homography(sub_a, sub_b, K, options.epipolar.epsilon_px, h_ransac);
+  if (h.status != Status::kOk) return h;
+  // Counts over all matches, as the caller compares them with the full epipolar support.
+  const Eigen::Matrix3d H_rot = K * h.rotation * K.inverse();
+  const double tau_sq = options.epipolar.epsilon_px * options.epipolar.epsilon_px;
+  auto transfer_sq = [&](const Eigen::Matrix3d& H, std::size_t i) {
+    const Eigen::Vector3d p = H * x_a[i].homogeneous();
+    return std::abs(p.z()) > 0.0 ? (x_b[i] - p.head<2>() / p.z()).squaredNorm()
+                                 : std::numeric_limits<double>::infinity();
+  };
+  h.inlier_mask.assign(x_a.size(), 0);
+  h.num_inliers = h.rotation_inliers = 0;
+  for (std::size_t i = 0; i < x_a.size(); ++i) {
+    if (!(transfer_sq(h.H, i) < tau_sq)) continue;
+    h.inlier_mask[i] = 1;
+    ++h.num_inliers;
+    h.rotation_inliers += transfer_sq(H_rot, i) < tau_sq;
+  }
+  return h;
+}
+
 // Sigma is estimated from the Sampson distances below this many epsilons: wide enough that the
 // epsilon gate does not truncate the noise distribution, narrow enough to leave gross outliers out.
 constexpr double kNoiseWindow = 3.0;
@@ -150,14 +193,7 @@ FirstPass first_pass(const Points2& x_a, const Points2& x_b, const Eigen::Matrix
   if (options.degeneracy.model_selection) {
     start = Clock::now();
     const double support = pass.epipolar.num_inliers;
-    // Only a homography holding planar_share of the epipolar support matters: draw enough
-    // samples to find one that good, not the cap that a non-planar scene would run into.
-    RansacOptions h_ransac = options.epipolar.ransac;
-    h_ransac.max_iterations = ransac_required_iterations(
-        options.degeneracy.planar_share * support / static_cast<double>(x_a.size()),
-        HomographyEstimator::kSampleSize, h_ransac.confidence, h_ransac.min_iterations,
-        h_ransac.max_iterations);
-    pass.homography = estimate_homography(x_a, x_b, K, options.epipolar.epsilon_px, h_ransac);
+    pass.homography = homography_on_support(x_a, x_b, K, pass.epipolar.inlier_mask, options);
     if (pass.homography.status == Status::kOk &&
         pass.homography.rotation_inliers >= options.degeneracy.pure_rotation_share * support) {
       pass.status = Status::kPureRotation;
@@ -265,6 +301,11 @@ Options Options::paper() {
   Options o;
   o.epipolar.epsilon_px = 2.0;
   o.epipolar.ransac.scoring = RansacScoring::kCount;
+  // The library's RANSAC speed-ups stay out of the paper's method: every model scored in full,
+  // LO on all inliers.
+  o.epipolar.ransac.sprt = false;
+  o.epipolar.ransac.local_optimization_points = 0;
+  o.epipolar.ransac.local_optimization_rounds = o.epipolar.ransac.refit_rounds;
   o.epipolar.solver = MinimalSolver::kEightPoint;
   o.motion_vector.lambda_policy = LambdaPolicy::kPairMean;
   o.motion_vector.min_motion_px = 0.0;

@@ -63,7 +63,8 @@ TEST_P(SelectAtOutlierRatio, RemovesTheOutliersAndRecoversThePose) {
       EXPECT_GE(sc.outlier_recall, kMinOutlierRecall) << "seed " << seed << " paper " << paper;
       EXPECT_GE(sc.kept_precision, kMinKeptPrecision) << "seed " << seed << " paper " << paper;
       EXPECT_GE(sc.inlier_kept, kMinInlierKeptFraction) << "seed " << seed << " paper " << paper;
-      EXPECT_LT(rotation_error_deg(s.R, scene.b_from_a.R), kMaxRotErrDeg) << "seed " << seed;
+      EXPECT_LT(rotation_error_deg(s.R, scene.b_from_a.R), kMaxRotErrDeg)
+          << "seed " << seed << " paper " << paper;
       EXPECT_NEAR(s.t.norm(), 1.0, 1e-12);
       EXPECT_EQ(s.inlier_mask.size(), scene.x_a.size());
       EXPECT_EQ(s.counts.kept + s.counts.rejected_epipolar + s.counts.rejected_motion_vector +

@@ -31,6 +31,8 @@ class EssentialEstimator {
   using Model = Eigen::Matrix3d;
   static constexpr int kSampleSize = 5;
   static constexpr int kMaxModels = 10;
+  static constexpr double kSolveCost =
+      2000.0;  // SPRT: about 15 us against about 7 ns per Sampson distance
 
   // The point lists must outlive the estimator.
   EssentialEstimator(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K);

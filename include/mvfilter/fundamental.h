@@ -44,6 +44,8 @@ class FundamentalEstimator {
   using Model = Eigen::Matrix3d;
   static constexpr int kSampleSize = 8;
   static constexpr int kMaxModels = 1;
+  static constexpr double kSolveCost =
+      300.0;  // SPRT: about 2 us against about 7 ns per Sampson distance
 
   // The point lists must outlive the estimator.
   FundamentalEstimator(const Points2& x_a, const Points2& x_b);

@@ -23,6 +23,8 @@ class HomographyEstimator {
   using Model = Eigen::Matrix3d;
   static constexpr int kSampleSize = 4;
   static constexpr int kMaxModels = 1;
+  static constexpr double kSolveCost =
+      100.0;  // SPRT: about 1 us against about 10 ns per transfer error
 
   HomographyEstimator(const Points2& x_a, const Points2& x_b);  // lists must outlive it
   bool valid() const { return valid_; }

@@ -12,6 +12,9 @@
 //   // Least-squares fit on a set of inliers, starting from *model (the current best); false when
 //   // the set is degenerate.
 //   bool refit(const std::vector<int>& inliers, Model* model) const;
+//   // Optional: the cost of one solve_minimal call in squared_error calls (SPRT uses it; 100 if
+//   // absent).
+//   static constexpr double kSolveCost;
 //
 // Scoring is MSAC (Torr & Zisserman 2000): sum_i min(r_i^2, tau^2), lower is better, or plain
 // inlier counting. The iteration count adapts to the inlier ratio w of the best model so far:
@@ -19,6 +22,15 @@
 // Local optimisation refits a model on all its inliers by least squares, repeatedly while the
 // inlier set changes and the score does not get worse: on every new best (LO-RANSAC) when
 // local_optimization is set, and on the final model when final_refit is set.
+//
+// SPRT (Matas & Chum 2005; Chum & Matas 2008): a model is verified point by point in a random
+// order, and dropped as soon as the likelihood ratio of "bad model" (a point is consistent with
+// probability delta) over "good model" (probability epsilon, the best model's inlier ratio)
+// exceeds A. A is the optimum of the paper's cost model, A = K1 + 1 + log A with
+// K1 = t_M C, C = (1 - delta) log((1 - delta) / (1 - epsilon)) + delta log(delta / epsilon),
+// and t_M the solver's cost in point verifications. A good model is wrongly dropped with
+// probability about 1 / A, which the iteration count allows for. delta is the mean consistency
+// rate seen in dropped models. Until a best model exists, every model is scored in full.
 #ifndef MVFILTER_RANSAC_H_
 #define MVFILTER_RANSAC_H_
 
@@ -48,6 +60,12 @@ struct RansacOptions {
   bool final_refit = true;         // least-squares refit on all inliers of the best model
   int refit_rounds = 10;           // at most this many refit / re-select rounds (>= 1)
   bool local_optimization = true;  // run the refit rounds on every new best model (LO-RANSAC)
+  // Each LO refit uses at most this many of the inliers, evenly spread (0 = all). The point of LO
+  // is a model near the optimum to judge later samples by; a few hundred inliers give that, and
+  // the final refit still uses every inlier.
+  int local_optimization_points = 256;
+  int local_optimization_rounds = 3;  // refit rounds per LO (the final refit: refit_rounds)
+  bool sprt = true;  // early rejection of bad models by the sequential probability ratio test
 
   bool validate(std::string* why) const;
 };
@@ -76,6 +94,56 @@ inline int ransac_required_iterations(double inlier_ratio, int sample_size, doub
 }
 
 namespace internal {
+
+template <typename E, typename = void>
+struct SolveCost {
+  static constexpr double value = 100.0;
+};
+template <typename E>
+struct SolveCost<E, std::void_t<decltype(E::kSolveCost)>> {
+  static constexpr double value = E::kSolveCost;
+};
+
+// The SPRT state: log of the likelihood-ratio steps and of the decision threshold A.
+class Sprt {
+ public:
+  explicit Sprt(double solve_cost) : solve_cost_(solve_cost) {}
+  bool active() const { return active_; }
+  double log_a() const { return log_a_; }
+  double inlier_step() const { return inlier_step_; }
+  double outlier_step() const { return outlier_step_; }
+  // Probability that an all-inlier model survives the test.
+  double pass_probability() const { return active_ ? 1.0 - 1.0 / std::exp(log_a_) : 1.0; }
+  void set_epsilon(double epsilon) {
+    epsilon_ = epsilon;
+    update();
+  }
+  // A model dropped after `seen` points, `consistent` of them within the threshold.
+  void record_rejection(int seen, int consistent) {
+    seen_ += seen;
+    consistent_ += consistent;
+    delta_ = std::clamp(static_cast<double>(consistent_) / static_cast<double>(seen_), 0.01, 0.5);
+    update();
+  }
+
+ private:
+  void update() {
+    active_ = epsilon_ > 1.5 * delta_ && epsilon_ < 1.0;
+    if (!active_) return;
+    inlier_step_ = std::log(delta_ / epsilon_);                   // < 0
+    outlier_step_ = std::log((1.0 - delta_) / (1.0 - epsilon_));  // > 0
+    const double c = (1.0 - delta_) * outlier_step_ + delta_ * inlier_step_;
+    const double k1 = solve_cost_ * c;
+    double a = k1 + 1.0;
+    for (int k = 0; k < 10; ++k) a = k1 + 1.0 + std::log(a);
+    log_a_ = std::log(std::max(a, 2.0));
+  }
+  double solve_cost_;
+  double epsilon_ = 0.0, delta_ = 0.05;
+  long seen_ = 0, consistent_ = 0;
+  bool active_ = false;
+  double log_a_ = 0.0, inlier_step_ = 0.0, outlier_step_ = 0.0;
+};
 
 // Draws `k` distinct indices from [0, n) into `out` without allocating.
 template <typename Rng>
@@ -118,23 +186,66 @@ double score_model(const Estimator& est, const typename Estimator::Model& model,
   return cost;
 }
 
+// Like score_model, in the order `order`, with the SPRT: returns +inf when the model is dropped
+// (and records the rejection) or cannot beat `bail_out`.
+template <typename Estimator>
+double score_model_sprt(const Estimator& est, const typename Estimator::Model& model, double tau_sq,
+                        RansacScoring scoring, double bail_out, const std::vector<int>& order,
+                        Sprt* sprt, int* num_inliers) {
+  const int n = est.num_data();
+  double cost = 0.0, log_lambda = 0.0;
+  int inliers = 0;
+  for (int k = 0; k < n; ++k) {
+    const double r2 = est.squared_error(model, order[static_cast<std::size_t>(k)]);
+    if (r2 < tau_sq) {
+      ++inliers;
+      cost += scoring == RansacScoring::kMsac ? r2 : -1.0;
+      log_lambda += sprt->inlier_step();
+    } else {
+      cost += scoring == RansacScoring::kMsac ? tau_sq : 0.0;
+      log_lambda += sprt->outlier_step();
+    }
+    if (log_lambda > sprt->log_a()) {
+      sprt->record_rejection(k + 1, inliers);
+      *num_inliers = inliers;
+      return std::numeric_limits<double>::infinity();
+    }
+    if (scoring == RansacScoring::kMsac && cost > bail_out) {
+      *num_inliers = inliers;
+      return std::numeric_limits<double>::infinity();
+    }
+  }
+  *num_inliers = inliers;
+  return cost;
+}
+
 // Iterated least squares from *model: refit on its inliers, take the new inliers, until they stop
 // changing or the cost stops falling. Returns true when *model was improved. `inliers` and
 // `previous` are scratch buffers with capacity num_data(), so the rounds do not allocate.
+// `max_points` > 0 caps the inliers each refit sees (an even subsample, in `subset`).
 template <typename Estimator>
 bool local_optimize(const Estimator& est, double tau_sq, const RansacOptions& options,
-                    typename Estimator::Model* model, double* cost, int* num_inliers,
-                    std::vector<int>& inliers, std::vector<int>& previous) {
+                    int max_rounds, int max_points, typename Estimator::Model* model, double* cost,
+                    int* num_inliers, std::vector<int>& inliers, std::vector<int>& previous,
+                    std::vector<int>& subset) {
   const int n = est.num_data();
   previous.clear();
   bool improved = false;
-  for (int round = 0; round < options.refit_rounds; ++round) {
+  for (int round = 0; round < max_rounds; ++round) {
     inliers.clear();
     for (int i = 0; i < n; ++i)
       if (est.squared_error(*model, i) < tau_sq) inliers.push_back(i);
     if (inliers == previous) break;
+    const std::vector<int>* fit_on = &inliers;
+    if (max_points > 0 && static_cast<int>(inliers.size()) > max_points) {
+      subset.clear();
+      const double step = static_cast<double>(inliers.size()) / max_points;
+      for (int k = 0; k < max_points; ++k)
+        subset.push_back(inliers[static_cast<std::size_t>(k * step)]);
+      fit_on = &subset;
+    }
     typename Estimator::Model refit = *model;
-    if (!est.refit(inliers, &refit)) break;
+    if (!est.refit(*fit_on, &refit)) break;
     int refit_inliers = 0;
     const double refit_cost = score_model(est, refit, tau_sq, options.scoring,
                                           std::numeric_limits<double>::infinity(), &refit_inliers);
@@ -167,9 +278,19 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
   std::vector<Model> models;
   models.reserve(Estimator::kMaxModels);
   int sample[kSample];
-  std::vector<int> lo_inliers, lo_previous;  // local-optimisation scratch, allocated once
+  std::vector<int> lo_inliers, lo_previous, lo_subset;  // LO scratch, allocated once
   lo_inliers.reserve(static_cast<std::size_t>(n));
   lo_previous.reserve(static_cast<std::size_t>(n));
+  lo_subset.reserve(static_cast<std::size_t>(std::max(options.local_optimization_points, 0)));
+  // The SPRT verifies points in a random order, so that structure in the input order (a sorted
+  // list, a region of outliers) does not bias it.
+  std::vector<int> order;
+  internal::Sprt sprt(internal::SolveCost<Estimator>::value);
+  if (options.sprt) {
+    order.resize(static_cast<std::size_t>(n));
+    for (int i = 0; i < n; ++i) order[static_cast<std::size_t>(i)] = i;
+    std::shuffle(order.begin(), order.end(), rng);
+  }
 
   double best_cost = std::numeric_limits<double>::infinity();
   int best_inliers = 0;
@@ -184,7 +305,10 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
     for (const Model& m : models) {
       int inliers = 0;
       const double cost =
-          internal::score_model(est, m, tau_sq, options.scoring, best_cost, &inliers);
+          options.sprt && sprt.active()
+              ? internal::score_model_sprt(est, m, tau_sq, options.scoring, best_cost, order, &sprt,
+                                           &inliers)
+              : internal::score_model(est, m, tau_sq, options.scoring, best_cost, &inliers);
       if (cost < best_cost) {
         best_cost = cost;
         best_inliers = inliers;
@@ -193,11 +317,15 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
         // LO-RANSAC (Chum et al. 2003): polish each new best, so that later samples are judged
         // against a model near the optimum of its basin. New bests are rare (O(log n)).
         if (options.local_optimization && inliers >= kSample)
-          internal::local_optimize(est, tau_sq, options, &best, &best_cost, &best_inliers,
-                                   lo_inliers, lo_previous);
+          internal::local_optimize(est, tau_sq, options, options.local_optimization_rounds,
+                                   options.local_optimization_points, &best, &best_cost,
+                                   &best_inliers, lo_inliers, lo_previous, lo_subset);
         inliers = best_inliers;
-        needed = ransac_required_iterations(static_cast<double>(inliers) / n, kSample,
-                                            options.confidence, options.min_iterations,
+        if (options.sprt) sprt.set_epsilon(static_cast<double>(inliers) / n);
+        // A good sample is found and survives the SPRT with probability w^k (1 - 1/A).
+        const double w =
+            static_cast<double>(inliers) / n * std::pow(sprt.pass_probability(), 1.0 / kSample);
+        needed = ransac_required_iterations(w, kSample, options.confidence, options.min_iterations,
                                             options.max_iterations);
       }
     }
@@ -205,8 +333,9 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
   stats.iterations = it;
   if (!have_best || best_inliers < kSample) return stats;
 
-  if (options.final_refit && internal::local_optimize(est, tau_sq, options, &best, &best_cost,
-                                                      &best_inliers, lo_inliers, lo_previous))
+  if (options.final_refit &&
+      internal::local_optimize(est, tau_sq, options, options.refit_rounds, 0, &best, &best_cost,
+                               &best_inliers, lo_inliers, lo_previous, lo_subset))
     stats.refit_accepted = true;
 
   for (int i = 0; i < n; ++i) (*inlier_mask)[i] = est.squared_error(best, i) < tau_sq ? 1 : 0;
@@ -226,6 +355,9 @@ inline bool RansacOptions::validate(std::string* why) const {
   if (!(confidence > 0.0 && confidence < 1.0)) return fail("ransac.confidence must be in (0, 1)");
   if (min_iterations < 1) return fail("ransac.min_iterations must be >= 1");
   if (refit_rounds < 1) return fail("ransac.refit_rounds must be >= 1");
+  if (local_optimization_rounds < 1) return fail("ransac.local_optimization_rounds must be >= 1");
+  if (local_optimization_points < 0)
+    return fail("ransac.local_optimization_points must be >= 0 (0 = all)");
   if (max_iterations < min_iterations)
     return fail("ransac.max_iterations must be >= ransac.min_iterations");
   return true;

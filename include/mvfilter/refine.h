@@ -1,23 +1,27 @@
-// Stage 6: Huber-robust refinement of the relative pose by reprojection error (paper Eq. 5).
+// Stage 6: Huber-robust refinement of the relative pose (paper Eq. 5), three methods.
 //
-// Two-view bundle adjustment: camera A is fixed at the origin, camera B's pose b_from_a has five
-// degrees of freedom (a unit quaternion for R and t on the unit sphere, so the translation scale
-// stays fixed), and each surviving match has a 3D point X_j in camera A's frame, initialised by
-// midpoint triangulation and parametrised by inverse depth, X_j = (u_j, v_j, 1) / rho_j, so that
-// distant points stay well conditioned. The cost is
+// kSampson (default): the pose alone, five degrees of freedom (R, and t on the unit sphere),
+// minimising sum_j rho(r_j^2) over the Sampson distances r_j of the survivors to
+// F = K^-T [t]x R K^-1, by Levenberg-Marquardt with an analytic Jacobian. The Sampson distance is
+// the first-order approximation of the two-view reprojection error with both images' points
+// adjusted (HZ Sec. 11.4.3), so this is the maximum-likelihood pose under Gaussian keypoint noise
+// to first order, without a 3D point per match: a 5x5 solve per iteration and about a hundred
+// flops per match. On the synthetic scenes it matches the bundle adjustment's rotation error (see
+// docs/default-mode.md) at a small fraction of its cost.
+//
+// kTwoViewBundle: the gold standard (HZ Sec. 11.4.1) in Ceres. Camera A is fixed at the origin,
+// each match has a 3D point in camera A's frame, initialised by midpoint triangulation and
+// parametrised by inverse depth, X_j = (u_j, v_j, 1) / rho_j, and the cost is
 //   sum_j rho(|x_a,j - pi(K X_j)|^2) + rho(|x_b,j - pi(K (R X_j + t))|^2),
-// with Huber's rho(s) = s for s <= delta^2 and 2 delta sqrt(s) - delta^2 otherwise (delta in
-// pixels), minimised by Levenberg-Marquardt with the points eliminated by the Schur complement.
-// Points that still reproject worse than rejection_px after the first solve are dropped and the
-// problem is solved once more.
-// Points that still reproject worse than rejection_px after the first solve are dropped and the
-// problem is solved once more.
+// minimised with the points eliminated by the Schur complement.
 //
-// Why not the paper's pose-only form: Eq. 5 reprojects points X_j that were triangulated with the
-// very pose being refined, so those points already agree with it and the pose hardly moves;
-// measurement noise in image A is never accounted for. Adjusting the points too is the maximum
-// likelihood estimate under Gaussian keypoint noise (the "gold standard", HZ Sec. 11.4.1), and the
-// Schur complement keeps it a 5x5 solve per iteration.
+// kPoseOnly: the paper's Eq. 5. Points stay at their triangulation and only the pose moves. Those
+// points were triangulated with the very pose being refined, so they already agree with it and
+// the pose hardly moves; noise in image A is never accounted for. It is kept for paper mode.
+//
+// Huber's rho(s) = s for s <= delta^2 and 2 delta sqrt(s) - delta^2 otherwise (delta in pixels).
+// All three solve twice: matches whose error still exceeds rejection_px after the first solve
+// (Sampson distance, or reprojection error in either image) are dropped, as ORB-SLAM does.
 #ifndef MVFILTER_REFINE_H_
 #define MVFILTER_REFINE_H_
 
@@ -30,13 +34,14 @@
 namespace mvfilter {
 
 enum class RefineMethod {
-  kTwoViewBundle,  // pose and points (default; see above for why)
+  kSampson,        // pose by Huber-robust Sampson distances (default; see above for why)
+  kTwoViewBundle,  // pose and points by reprojection error (Ceres)
   kPoseOnly,       // the paper's Eq. 5: points fixed at their triangulation, only the pose moves
 };
 
 struct RefineOptions {
-  bool enabled = true;                                 // run the refinement stage at all
-  RefineMethod method = RefineMethod::kTwoViewBundle;  // what moves: pose and points, or pose
+  bool enabled = true;                           // run the refinement stage at all
+  RefineMethod method = RefineMethod::kSampson;  // the cost and what moves
   double huber_delta_px = 1.0;  // Huber scale delta, pixels: beyond it residuals count linearly
   int max_iterations = 10;      // Levenberg-Marquardt iterations per round
   double function_tolerance = 1e-6;  // relative cost decrease that stops the solver

@@ -1,0 +1,146 @@
+#include "internal/sampson_fit.h"
+
+#include <Eigen/Dense>
+#include <Eigen/Geometry>
+#include <cmath>
+
+#include "internal/geometry.h"
+#include "internal/sampson.h"
+
+namespace mvfilter {
+namespace internal {
+namespace {
+
+// Half of Huber's rho for a squared residual s (plain s / 2 when delta <= 0), and the IRLS weight.
+double half_rho(double s, double delta) {
+  if (delta <= 0.0 || s <= delta * delta) return 0.5 * s;
+  return delta * std::sqrt(s) - 0.5 * delta * delta;
+}
+double irls_weight(double s, double delta) {
+  if (delta <= 0.0 || s <= delta * delta) return 1.0;
+  return delta / std::sqrt(s);
+}
+
+Pose retract(const Pose& p, const Eigen::Matrix<double, 5, 1>& d, const Eigen::Vector3d& u,
+             const Eigen::Vector3d& v) {
+  Pose q;
+  const Eigen::Vector3d w = d.head<3>();
+  const double angle = w.norm();
+  q.R = angle > 0.0 ? Eigen::Matrix3d(p.R * Eigen::AngleAxisd(angle, w / angle).toRotationMatrix())
+                    : p.R;
+  q.t = (p.t + d(3) * u + d(4) * v).normalized();
+  return q;
+}
+
+double total_cost(const Points2& x_a, const Points2& x_b, const int* index, int count,
+                  const Eigen::Matrix3d& F, double delta) {
+  double cost = 0.0;
+  for (int k = 0; k < count; ++k) {
+    const int i = index[k];
+    double num, den;
+    sampson_parts(F, x_a[i], x_b[i], &num, &den);
+    if (den > 0.0) cost += half_rho(num * num / den, delta);
+  }
+  return cost;
+}
+
+}  // namespace
+
+Eigen::Matrix3d pixel_fundamental(const Pose& pose, const Eigen::Matrix3d& K_inv) {
+  return K_inv.transpose() * skew(pose.t) * pose.R * K_inv;
+}
+
+SampsonFitResult fit_sampson(const Points2& x_a, const Points2& x_b, const int* index, int count,
+                             const Eigen::Matrix3d& K_inv, const Pose& start,
+                             const SampsonFitOptions& options) {
+  SampsonFitResult result;
+  result.pose = start;
+  result.pose.t.normalize();
+  const double delta = options.huber_delta_px;
+  Eigen::Matrix3d F = pixel_fundamental(result.pose, K_inv);
+  double cost = total_cost(x_a, x_b, index, count, F, delta);
+  result.initial_cost = result.final_cost = cost;
+  if (count < 5 || !std::isfinite(cost)) return result;
+
+  double mu = 1e-4;  // Levenberg-Marquardt damping, relative to the diagonal
+  for (int it = 0; it < options.max_iterations; ++it) {
+    const Pose& p = result.pose;
+    const Eigen::Vector3d u = p.t.unitOrthogonal(), v = p.t.cross(u);
+    // dF/dtheta: columns are vec(K^-T dE K^-1) for the five parameters, row-major vec.
+    Eigen::Matrix3d dE[5];
+    const Eigen::Matrix3d tR = skew(p.t) * p.R;
+    for (int j = 0; j < 3; ++j) dE[j] = tR * skew(Eigen::Vector3d::Unit(j));
+    dE[3] = skew(u) * p.R;
+    dE[4] = skew(v) * p.R;
+    Eigen::Matrix<double, 9, 5> D;
+    for (int j = 0; j < 5; ++j) {
+      const Eigen::Matrix3d dF = K_inv.transpose() * dE[j] * K_inv;
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 3; ++c) D(3 * r + c, j) = dF(r, c);
+    }
+
+    Eigen::Matrix<double, 5, 5> H = Eigen::Matrix<double, 5, 5>::Zero();
+    Eigen::Matrix<double, 5, 1> g = Eigen::Matrix<double, 5, 1>::Zero();
+    for (int k = 0; k < count; ++k) {
+      const int i = index[k];
+      const double a[3] = {x_a[i].x(), x_a[i].y(), 1.0};
+      const double b[3] = {x_b[i].x(), x_b[i].y(), 1.0};
+      const double fa0 = F(0, 0) * a[0] + F(0, 1) * a[1] + F(0, 2);
+      const double fa1 = F(1, 0) * a[0] + F(1, 1) * a[1] + F(1, 2);
+      const double fa2 = F(2, 0) * a[0] + F(2, 1) * a[1] + F(2, 2);
+      const double fb0 = F(0, 0) * b[0] + F(1, 0) * b[1] + F(2, 0);
+      const double fb1 = F(0, 1) * b[0] + F(1, 1) * b[1] + F(2, 1);
+      const double e = b[0] * fa0 + b[1] * fa1 + fa2;
+      const double gg = fa0 * fa0 + fa1 * fa1 + fb0 * fb0 + fb1 * fb1;
+      if (!(gg > 0.0)) continue;
+      const double s = std::sqrt(gg);
+      const double r = e / s;
+      const double w = irls_weight(r * r, delta);
+      // dr/dF_rc = (b_r a_c - r / (2 s) dg/dF_rc) / s, with
+      // dg/dF_rc = 2 (Fa)_r a_c [r < 2] + 2 (F^T b)_c b_r [c < 2].
+      const double fa[2] = {fa0, fa1}, fb[2] = {fb0, fb1};
+      const double c1 = r / s;
+      Eigen::Matrix<double, 1, 9> JF;
+      for (int rr = 0; rr < 3; ++rr)
+        for (int cc = 0; cc < 3; ++cc) {
+          double dg = 0.0;
+          if (rr < 2) dg += fa[rr] * a[cc];
+          if (cc < 2) dg += fb[cc] * b[rr];
+          JF(3 * rr + cc) = (b[rr] * a[cc] - c1 * dg) / s;
+        }
+      const Eigen::Matrix<double, 1, 5> J = JF * D;
+      H.noalias() += w * J.transpose() * J;
+      g.noalias() += (w * r) * J.transpose();
+    }
+
+    bool stepped = false;
+    for (int attempt = 0; attempt < 6 && !stepped; ++attempt) {
+      Eigen::Matrix<double, 5, 5> A = H;
+      A.diagonal() += mu * H.diagonal().cwiseMax(1e-12 * H.diagonal().maxCoeff());
+      const Eigen::Matrix<double, 5, 1> step = -A.ldlt().solve(g);
+      if (!step.allFinite()) break;
+      const Pose next = retract(p, step, u, v);
+      const Eigen::Matrix3d F_next = pixel_fundamental(next, K_inv);
+      const double next_cost = total_cost(x_a, x_b, index, count, F_next, delta);
+      if (next_cost < cost) {
+        const bool converged = cost - next_cost <= options.function_tolerance * cost;
+        result.pose = next;
+        F = F_next;
+        cost = next_cost;
+        mu = std::max(mu * 0.1, 1e-10);
+        ++result.iterations;
+        stepped = true;
+        if (converged) it = options.max_iterations;
+      } else {
+        mu *= 10.0;
+      }
+    }
+    if (!stepped) break;
+  }
+  result.final_cost = cost;
+  result.improved = result.iterations > 0;
+  return result;
+}
+
+}  // namespace internal
+}  // namespace mvfilter
