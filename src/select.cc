@@ -129,6 +129,8 @@ HomographyResult homography_on_support(const Points2& x_a, const Points2& x_b,
     sub_b.push_back(x_b[chosen[k]]);
   }
   RansacOptions h_ransac = options.epipolar.ransac;
+  h_ransac.local_optimization = false;  // a decision, not an estimate: the final refit suffices
+  h_ransac.final_refit = true;
   h_ransac.max_iterations = ransac_required_iterations(
       options.degeneracy.planar_share, HomographyEstimator::kSampleSize, h_ransac.confidence,
       h_ransac.min_iterations, h_ransac.max_iterations);
@@ -174,7 +176,10 @@ FirstPass first_pass(const Points2& x_a, const Points2& x_b, const Eigen::Matrix
   pass.status = check_pair(x_a, x_b, options.degeneracy);
   if (pass.status != Status::kOk) return pass;
 
-  pass.epipolar = estimate_fundamental(x_a, x_b, K, options.epipolar);  // Eq. 1
+  // Without stage 6, RANSAC's own final refit is the only polish the geometry gets.
+  EpipolarOptions epipolar = options.epipolar;
+  if (!options.refine.enabled) epipolar.ransac.final_refit = true;
+  pass.epipolar = estimate_fundamental(x_a, x_b, K, epipolar);  // Eq. 1
   pass.status = pass.epipolar.status;
   if (pass.status != Status::kOk) return pass;
   if (options.degeneracy.significance_sigmas > 0.0 &&
@@ -304,6 +309,7 @@ Options Options::paper() {
   // The library's RANSAC speed-ups stay out of the paper's method: every model scored in full,
   // LO on all inliers.
   o.epipolar.ransac.sprt = false;
+  o.epipolar.ransac.final_refit = true;
   o.epipolar.ransac.local_optimization_points = 0;
   o.epipolar.ransac.local_optimization_rounds = o.epipolar.ransac.refit_rounds;
   o.epipolar.solver = MinimalSolver::kEightPoint;

@@ -219,23 +219,38 @@ double score_model_sprt(const Estimator& est, const typename Estimator::Model& m
   return cost;
 }
 
+// Cost of `model` over all data (no bail-out), its inlier indices into *inliers.
+template <typename Estimator>
+double score_and_collect(const Estimator& est, const typename Estimator::Model& model,
+                         double tau_sq, RansacScoring scoring, std::vector<int>* inliers) {
+  const int n = est.num_data();
+  inliers->clear();
+  double cost = 0.0;
+  for (int i = 0; i < n; ++i) {
+    const double r2 = est.squared_error(model, i);
+    if (r2 < tau_sq) {
+      inliers->push_back(i);
+      cost += scoring == RansacScoring::kMsac ? r2 : -1.0;
+    } else {
+      cost += scoring == RansacScoring::kMsac ? tau_sq : 0.0;
+    }
+  }
+  return cost;
+}
+
 // Iterated least squares from *model: refit on its inliers, take the new inliers, until they stop
-// changing or the cost stops falling. Returns true when *model was improved. `inliers` and
-// `previous` are scratch buffers with capacity num_data(), so the rounds do not allocate.
+// changing or the cost stops falling. Returns true when *model was improved. `inliers`, `next`
+// and `subset` are scratch buffers with capacity num_data(), so the rounds do not allocate; one
+// pass over the data per round scores a refit and collects its inliers at once.
 // `max_points` > 0 caps the inliers each refit sees (an even subsample, in `subset`).
 template <typename Estimator>
 bool local_optimize(const Estimator& est, double tau_sq, const RansacOptions& options,
                     int max_rounds, int max_points, typename Estimator::Model* model, double* cost,
-                    int* num_inliers, std::vector<int>& inliers, std::vector<int>& previous,
+                    int* num_inliers, std::vector<int>& inliers, std::vector<int>& next,
                     std::vector<int>& subset) {
-  const int n = est.num_data();
-  previous.clear();
+  score_and_collect(est, *model, tau_sq, options.scoring, &inliers);
   bool improved = false;
   for (int round = 0; round < max_rounds; ++round) {
-    inliers.clear();
-    for (int i = 0; i < n; ++i)
-      if (est.squared_error(*model, i) < tau_sq) inliers.push_back(i);
-    if (inliers == previous) break;
     const std::vector<int>* fit_on = &inliers;
     if (max_points > 0 && static_cast<int>(inliers.size()) > max_points) {
       subset.clear();
@@ -246,15 +261,15 @@ bool local_optimize(const Estimator& est, double tau_sq, const RansacOptions& op
     }
     typename Estimator::Model refit = *model;
     if (!est.refit(*fit_on, &refit)) break;
-    int refit_inliers = 0;
-    const double refit_cost = score_model(est, refit, tau_sq, options.scoring,
-                                          std::numeric_limits<double>::infinity(), &refit_inliers);
+    const double refit_cost = score_and_collect(est, refit, tau_sq, options.scoring, &next);
     if (!(refit_cost <= *cost)) break;
     *model = refit;
     *cost = refit_cost;
-    *num_inliers = refit_inliers;
+    *num_inliers = static_cast<int>(next.size());
     improved = true;
-    previous.swap(inliers);
+    const bool settled = next == inliers;
+    inliers.swap(next);
+    if (settled) break;
   }
   return improved;
 }
@@ -296,6 +311,7 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
   int best_inliers = 0;
   Model best{};
   bool have_best = false;
+  int polished_inliers = 0;  // inliers of the best model after its last LO
   int needed = options.max_iterations;
   int it = 0;
   for (; it < needed && it < options.max_iterations; ++it) {
@@ -316,10 +332,14 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
         have_best = true;
         // LO-RANSAC (Chum et al. 2003): polish each new best, so that later samples are judged
         // against a model near the optimum of its basin. New bests are rare (O(log n)).
-        if (options.local_optimization && inliers >= kSample)
+        // LO only on a new best with more inliers than the last polished one: a raw model that
+        // edges out a polished one on cost alone rarely leads anywhere new.
+        if (options.local_optimization && inliers >= kSample && inliers > polished_inliers) {
           internal::local_optimize(est, tau_sq, options, options.local_optimization_rounds,
                                    options.local_optimization_points, &best, &best_cost,
                                    &best_inliers, lo_inliers, lo_previous, lo_subset);
+          polished_inliers = best_inliers;
+        }
         inliers = best_inliers;
         if (options.sprt) sprt.set_epsilon(static_cast<double>(inliers) / n);
         // A good sample is found and survives the SPRT with probability w^k (1 - 1/A).

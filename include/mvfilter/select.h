@@ -47,8 +47,15 @@ struct DegeneracyOptions {
 };
 
 struct Options {
-  DegeneracyOptions degeneracy;       // checks before any estimation
-  EpipolarOptions epipolar;           // stage 2: RANSAC F and epsilon
+  DegeneracyOptions degeneracy;  // checks before any estimation
+  // Stage 2: RANSAC F and epsilon. Without RANSAC's final least-squares refit: stage 6 refits the
+  // pose on all survivors with a robust cost, so it would be done twice (paper() keeps it, and
+  // select() runs it when refine.enabled is false).
+  EpipolarOptions epipolar = [] {
+    EpipolarOptions e;
+    e.ransac.final_refit = false;
+    return e;
+  }();
   EssentialOptions essential;         // stage 3: cheirality
   MotionVectorOptions motion_vector;  // stage 5: lambda policy and undetermined matches
   RefineOptions refine;               // stage 6: Huber refinement
