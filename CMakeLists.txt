@@ -39,6 +39,7 @@ find_package(Ceres REQUIRED)
 
 add_library(mvfilter
   src/internal/checks.cc
+  src/internal/real_eigenvalues.cc
   src/internal/sampson_fit.cc
   src/matching.cc
   src/fundamental.cc

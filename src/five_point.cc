@@ -6,9 +6,10 @@
 #include <array>
 #include <cmath>
 
-#include "internal/sampson.h"
+#include "internal/real_eigenvalues.h"
 #include "internal/sampson_fit.h"
 #include "mvfilter/essential.h"
+#include "mvfilter/sampson.h"
 
 namespace mvfilter {
 namespace {
@@ -139,16 +140,13 @@ void five_point(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5],
   M(7, 1) = 1.0;
   M(8, 2) = 1.0;
   M(9, 6) = 1.0;
-  // Eigenvalues only; each real one is x of a solution, and (y, z) follow linearly: with
+  // Real eigenvalues only; each is x of a solution, and (y, z) follow linearly: with
   // b = (x^2, xy, xz, y^2, yz, z^2, x, y, z, 1) and u = (y, z, y^2, yz, z^2), rows 0..5 of
   // (M - x I) b = 0 are six linear equations in the five unknowns u (least squares).
-  const Eigen::EigenSolver<Eigen::Matrix<double, 10, 10>> eig(M, false);
-  if (eig.info() != Eigen::Success) return;
-  for (int k = 0; k < 10; ++k) {
-    // A complex root has no real essential matrix; 1e-8 of the magnitude is round-off.
-    const std::complex<double> lambda = eig.eigenvalues()(k);
-    if (std::abs(lambda.imag()) > 1e-8 * (1.0 + std::abs(lambda.real()))) continue;
-    const double x = lambda.real();
+  double real_roots[10];
+  const int num_real = internal::real_eigenvalues(M, real_roots);
+  for (int k = 0; k < num_real; ++k) {
+    const double x = real_roots[k];
     Eigen::Matrix<double, 6, 10> D = M.topRows<6>();
     for (int i = 0; i < 6; ++i) D(i, i) -= x;
     // b = c0 + B u: c0 holds x^2 (slot 0), x (slot 6) and 1 (slot 9).
@@ -159,7 +157,7 @@ void five_point(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5],
     A.col(2) = D.col(3);                 // y^2
     A.col(3) = D.col(4);                 // yz
     A.col(4) = D.col(5);                 // z^2
-    const Eigen::Matrix<double, 5, 1> u = A.colPivHouseholderQr().solve(rhs);
+    const Eigen::Matrix<double, 5, 1> u = A.householderQr().solve(rhs);
     if (!u.allFinite()) continue;
     const double y = u(0), z = u(1);
     Eigen::Matrix3d Ek;
@@ -199,10 +197,6 @@ void EssentialEstimator::solve_minimal(const int* sample, std::vector<Model>* mo
   scratch_.clear();
   five_point(a, b, &scratch_);
   for (const Eigen::Matrix3d& E : scratch_) models->push_back(to_pixels(E));
-}
-
-double EssentialEstimator::squared_error(const Model& F, int i) const {
-  return internal::sampson_squared(F, x_a_[i], x_b_[i]);
 }
 
 bool EssentialEstimator::refit(const std::vector<int>& inliers, Model* F) const {

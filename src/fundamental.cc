@@ -4,8 +4,8 @@
 #include <cmath>
 
 #include "internal/checks.h"
-#include "internal/sampson.h"
 #include "mvfilter/five_point.h"
+#include "mvfilter/sampson.h"
 
 namespace mvfilter {
 namespace {
@@ -121,10 +121,6 @@ void FundamentalEstimator::solve_minimal(const int* sample, std::vector<Model>* 
   const Eigen::Matrix<double, 9, 1> f = Q.col(8);
   if (!f.allFinite()) return;
   models->push_back(denormalize(enforce_rank2(from_row_major(f)), T_a_, T_b_));
-}
-
-double FundamentalEstimator::squared_error(const Model& F, int i) const {
-  return internal::sampson_squared(F, x_a_[i], x_b_[i]);
 }
 
 bool FundamentalEstimator::refit(const std::vector<int>& inliers, Model* F) const {

@@ -9,8 +9,8 @@
 #include <vector>
 
 #include "internal/checks.h"
-#include "internal/sampson.h"
 #include "internal/sampson_fit.h"
+#include "mvfilter/sampson.h"
 
 namespace mvfilter {
 namespace {

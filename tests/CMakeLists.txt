@@ -12,10 +12,13 @@ add_executable(mvfilter_tests
   select_test.cc
   matching_test.cc
   thread_test.cc
+  internal_test.cc
 )
 target_link_libraries(mvfilter_tests PRIVATE mvfilter::mvfilter mvfilter_synthetic GTest::gtest GTest::gtest_main
                                              opencv_imgproc)
 target_compile_options(mvfilter_tests PRIVATE -Wall -Wextra)
+# internal_test.cc checks the library's private numerical kernels.
+target_include_directories(mvfilter_tests PRIVATE ${PROJECT_SOURCE_DIR}/src)
 gtest_discover_tests(mvfilter_tests DISCOVERY_TIMEOUT 60)
 
 add_test(NAME install_consumer

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "mvfilter/ransac.h"
+#include "mvfilter/sampson.h"
 #include "mvfilter/types.h"
 
 namespace mvfilter {
@@ -53,7 +54,9 @@ class FundamentalEstimator {
 
   int num_data() const { return static_cast<int>(x_a_.size()); }
   void solve_minimal(const int* sample, std::vector<Model>* models) const;
-  double squared_error(const Model& F, int i) const;
+  double squared_error(const Model& F, int i) const {  // inline: the scoring loops' hot path
+    return internal::sampson_squared(F, x_a_[i], x_b_[i]);
+  }
   bool refit(const std::vector<int>& inliers, Model* F) const;
 
  private:

@@ -30,7 +30,9 @@
 // K1 = t_M C, C = (1 - delta) log((1 - delta) / (1 - epsilon)) + delta log(delta / epsilon),
 // and t_M the solver's cost in point verifications. A good model is wrongly dropped with
 // probability about 1 / A, which the iteration count allows for. delta is the mean consistency
-// rate seen in dropped models. Until a best model exists, every model is scored in full.
+// rate seen in dropped models, initially 0.05. epsilon is at least 0.1 (a prior: a structure
+// explaining fewer matches than that is not one RANSAC could confirm anyway), so that the test
+// works from the first sample on.
 #ifndef MVFILTER_RANSAC_H_
 #define MVFILTER_RANSAC_H_
 
@@ -107,15 +109,16 @@ struct SolveCost<E, std::void_t<decltype(E::kSolveCost)>> {
 // The SPRT state: log of the likelihood-ratio steps and of the decision threshold A.
 class Sprt {
  public:
-  explicit Sprt(double solve_cost) : solve_cost_(solve_cost) {}
+  explicit Sprt(double solve_cost) : solve_cost_(solve_cost) { update(); }
   bool active() const { return active_; }
   double log_a() const { return log_a_; }
   double inlier_step() const { return inlier_step_; }
   double outlier_step() const { return outlier_step_; }
+  double delta() const { return delta_; }  // consistency rate of bad models
   // Probability that an all-inlier model survives the test.
   double pass_probability() const { return active_ ? 1.0 - 1.0 / std::exp(log_a_) : 1.0; }
   void set_epsilon(double epsilon) {
-    epsilon_ = epsilon;
+    epsilon_ = std::max(epsilon, kMinEpsilon);
     update();
   }
   // A model dropped after `seen` points, `consistent` of them within the threshold.
@@ -139,7 +142,8 @@ class Sprt {
     log_a_ = std::log(std::max(a, 2.0));
   }
   double solve_cost_;
-  double epsilon_ = 0.0, delta_ = 0.05;
+  static constexpr double kMinEpsilon = 0.1;
+  double epsilon_ = kMinEpsilon, delta_ = 0.05;
   long seen_ = 0, consistent_ = 0;
   bool active_ = false;
   double log_a_ = 0.0, inlier_step_ = 0.0, outlier_step_ = 0.0;
@@ -332,9 +336,11 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
         have_best = true;
         // LO-RANSAC (Chum et al. 2003): polish each new best, so that later samples are judged
         // against a model near the optimum of its basin. New bests are rare (O(log n)).
-        // LO only on a new best with more inliers than the last polished one: a raw model that
-        // edges out a polished one on cost alone rarely leads anywhere new.
-        if (options.local_optimization && inliers >= kSample && inliers > polished_inliers) {
+        // LO only on a new best with clearly more inliers (10 %) than the last polished one, and
+        // more than twice what a bad model explains (delta n): polishing a chance model or one
+        // that barely edges out a polished one leads nowhere, so LO runs a few times per call.
+        if (options.local_optimization && inliers >= kSample && inliers > 2.0 * sprt.delta() * n &&
+            inliers > polished_inliers + polished_inliers / 10) {
           internal::local_optimize(est, tau_sq, options, options.local_optimization_rounds,
                                    options.local_optimization_points, &best, &best_cost,
                                    &best_inliers, lo_inliers, lo_previous, lo_subset);

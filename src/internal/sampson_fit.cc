@@ -5,7 +5,7 @@
 #include <cmath>
 
 #include "internal/geometry.h"
-#include "internal/sampson.h"
+#include "mvfilter/sampson.h"
 
 namespace mvfilter {
 namespace internal {

@@ -1,6 +1,7 @@
-// The Sampson distance (HZ Eq. 11.9), written out for the RANSAC scoring loops.
-#ifndef MVFILTER_INTERNAL_SAMPSON_H_
-#define MVFILTER_INTERNAL_SAMPSON_H_
+// The Sampson distance (HZ Eq. 11.9), written out inline for the RANSAC scoring loops (the
+// estimators in fundamental.h and five_point.h score with it).
+#ifndef MVFILTER_SAMPSON_H_
+#define MVFILTER_SAMPSON_H_
 
 #include <Eigen/Core>
 #include <limits>
@@ -40,4 +41,4 @@ inline double sampson_squared(const Eigen::Matrix3d& F, const Eigen::Vector2d& a
 }  // namespace internal
 }  // namespace mvfilter
 
-#endif  // MVFILTER_INTERNAL_SAMPSON_H_
+#endif  // MVFILTER_SAMPSON_H_
