@@ -2,6 +2,7 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <cstdint>
 
 #include "internal/checks.h"
 #include "internal/geometry.h"
@@ -102,23 +103,33 @@ EssentialResult recover_pose(const Eigen::Matrix3d& F, const Eigen::Matrix3d& K,
     n_b.push_back(K_inv * x_b[i].homogeneous());
     index.push_back(i);
   }
+  // Flipping t flips the midpoint (X -> -X, both depths change sign), so one triangulation per
+  // rotation decides both (R, t) and (R, -t): two per match instead of four.
   const double max_depth_sq = options.max_depth * options.max_depth;
-  auto in_front = [&](const Pose& pose, std::size_t k) {
-    Eigen::Vector3d X;
-    double za, zb;
-    return triangulate_midpoint(pose, n_a[k], n_b[k], &X, &za, &zb) && za > 0.0 && zb > 0.0 &&
-           X.squaredNorm() < max_depth_sq;
-  };
-  int best = -1;
-  for (int c = 0; c < 4; ++c) {
-    for (std::size_t k = 0; k < index.size(); ++k) result.votes[c] += in_front(candidates[c], k);
-    if (best < 0 || result.votes[c] > result.votes[best]) best = c;
+  std::vector<std::uint8_t> side(index.size() * 2, 0);  // per match and rotation: 1 = +t, 2 = -t
+  for (std::size_t k = 0; k < index.size(); ++k) {
+    for (int r = 0; r < 2; ++r) {
+      Eigen::Vector3d X;
+      double za, zb;
+      if (!triangulate_midpoint(candidates[2 * r], n_a[k], n_b[k], &X, &za, &zb) ||
+          !(X.squaredNorm() < max_depth_sq))
+        continue;
+      std::uint8_t& v = side[2 * k + static_cast<std::size_t>(r)];
+      if (za > 0.0 && zb > 0.0) v = 1;
+      if (za < 0.0 && zb < 0.0) v = 2;
+      if (v) ++result.votes[2 * r + v - 1];
+    }
   }
+  int best = 0;
+  for (int c = 1; c < 4; ++c)
+    if (result.votes[c] > result.votes[best]) best = c;
   if (result.votes[best] == 0) return result;
   result.b_from_a = candidates[best];
   result.num_in_front = result.votes[best];
+  const std::size_t r = static_cast<std::size_t>(best / 2);
+  const std::uint8_t want = static_cast<std::uint8_t>(best % 2 + 1);
   for (std::size_t k = 0; k < index.size(); ++k)
-    result.in_front[index[k]] = in_front(result.b_from_a, k) ? 1 : 0;
+    result.in_front[index[k]] = side[2 * k + r] == want ? 1 : 0;
   result.status = Status::kOk;
   return result;
 }

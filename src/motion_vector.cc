@@ -53,7 +53,7 @@ bool abs_cos_alpha(const Point2& x_a_rotated, const Point2& x_b, const Eigen::Ve
   if (!(mv_norm > min_motion_px) || mv_norm == 0.0) return false;
   // l = x_b x e; (l_1, l_2) is the line's normal, |(l_1, l_2)| = |e_z| * |x_b - e| for finite e.
   const Eigen::Vector3d l = x_b.homogeneous().cross(e);
-  const double n_norm = std::hypot(l.x(), l.y());
+  const double n_norm = std::sqrt(l.x() * l.x() + l.y() * l.y());  // no overflow below 1e150
   if (!(n_norm > std::abs(e.z()) * min_epipole_distance_px) || n_norm == 0.0) return false;
   // |MV . d| with d = (l_2, -l_1).
   const double c = std::abs(mv.x() * l.y() - mv.y() * l.x()) / (mv_norm * n_norm);
