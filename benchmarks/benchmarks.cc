@@ -249,16 +249,37 @@ void BM_OrbMatch(benchmark::State& state) {
 }
 BENCHMARK(BM_OrbMatch)->Unit(benchmark::kMillisecond);
 
+// Matching alone, 2000 x 2000 features: brute force (radius 0) and the video window (20 px).
+void BM_MatchFeatures(benchmark::State& state) {
+  const VideoPair& v = video();
+  static const mvfilter::OrbFeatures a = mvfilter::detect_orb(v.a), b = mvfilter::detect_orb(v.b);
+  cv::setNumThreads(1);
+  mvfilter::MatchingOptions o;
+  o.search_radius_px = static_cast<double>(state.range(0));
+  std::size_t matches = 0;
+  for (auto _ : state) {
+    const auto m = mvfilter::match_features(a, b, o);
+    matches = m.x_a.size();
+    benchmark::DoNotOptimize(m.x_a.data());
+  }
+  state.counters["matches"] = static_cast<double>(matches);
+}
+BENCHMARK(BM_MatchFeatures)->Arg(0)->Arg(20)->Unit(benchmark::kMillisecond);
+
 void BM_Pipeline640(benchmark::State& state) {
   cv::setNumThreads(1);
   const VideoPair& v = video();
   Eigen::Matrix3d K;
   K << 520, 0, 320, 0, 520, 240, 0, 0, 1;
+  // Video: features move a few pixels between frames, so matching searches a window around each
+  // feature's previous position (20 px here; the frames move 6.7 px).
+  mvfilter::MatchingOptions matching;
+  matching.search_radius_px = 20.0;
   const mvfilter::OrbFeatures previous = mvfilter::detect_orb(v.a);  // the last frame's features
   int kept = 0;
   for (auto _ : state) {
     const mvfilter::OrbFeatures current = mvfilter::detect_orb(v.b);
-    const mvfilter::MatchResult m = mvfilter::match_features(previous, current);
+    const mvfilter::MatchResult m = mvfilter::match_features(previous, current, matching);
     const mvfilter::Selection s = mvfilter::select(m.x_a, m.x_b, K);
     kept = s.counts.kept;
     benchmark::DoNotOptimize(s.inlier_mask.data());

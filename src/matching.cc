@@ -1,10 +1,122 @@
 #include "mvfilter/matching.h"
 
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <limits>
 #include <opencv2/imgproc.hpp>
 
 #include "internal/checks.h"
 
 namespace mvfilter {
+namespace {
+
+// The two nearest descriptors per query: index and distance of the best, distance of the second
+// (INT_MAX when there is none).
+struct Nearest {
+  int best = -1;
+  int best_distance = std::numeric_limits<int>::max();
+  int second_distance = std::numeric_limits<int>::max();
+  void offer(int index, int distance) {
+    if (distance < best_distance) {
+      second_distance = best_distance;
+      best_distance = distance;
+      best = index;
+    } else if (distance < second_distance) {
+      second_distance = distance;
+    }
+  }
+};
+
+int hamming(const std::uint8_t* a, const std::uint8_t* b, int bytes) {
+  int d = 0;
+  int k = 0;
+  for (; k + 8 <= bytes; k += 8) {
+    std::uint64_t x, y;
+    std::memcpy(&x, a + k, 8);
+    std::memcpy(&y, b + k, 8);
+    d += __builtin_popcountll(x ^ y);
+  }
+  for (; k < bytes; ++k) d += __builtin_popcount(static_cast<unsigned>(a[k] ^ b[k]));
+  return d;
+}
+
+// Candidates come from within the radius; rivals for the ratio test from within this many radii.
+// Without them, a window holds too few rivals and the ratio test passes more duplicate detections
+// of one corner (other pyramid levels, a few pixels off); with 2 radii its precision matched the
+// brute-force search's on the test textures.
+constexpr double kRivalReach = 2.0;
+
+// For each query keypoint, the two nearest train descriptors among the train keypoints within
+// `radius` pixels (the second also among rivals up to kRivalReach radii), found through a grid of
+// radius-sized cells over the train keypoints.
+std::vector<Nearest> windowed_nearest(const OrbFeatures& query, const OrbFeatures& train,
+                                      double radius) {
+  const auto& tk = train.keypoints;
+  float min_x = tk[0].pt.x, min_y = tk[0].pt.y, max_x = min_x, max_y = min_y;
+  for (const cv::KeyPoint& k : tk) {
+    min_x = std::min(min_x, k.pt.x);
+    min_y = std::min(min_y, k.pt.y);
+    max_x = std::max(max_x, k.pt.x);
+    max_y = std::max(max_y, k.pt.y);
+  }
+  const double cell = radius;
+  const int cols = static_cast<int>(std::min(4096.0, (max_x - min_x) / cell)) + 1;
+  const int rows = static_cast<int>(std::min(4096.0, (max_y - min_y) / cell)) + 1;
+  auto cell_of = [&](double v, double lo, int count) {
+    return std::clamp(static_cast<int>(std::floor((v - lo) / cell)), 0, count - 1);
+  };
+  // Counting sort of the train keypoints into cells: start[c] .. start[c + 1] in `order`.
+  std::vector<int> start(static_cast<std::size_t>(rows * cols) + 1, 0), order(tk.size());
+  std::vector<int> cell_index(tk.size());
+  for (std::size_t j = 0; j < tk.size(); ++j) {
+    cell_index[j] = cell_of(tk[j].pt.y, min_y, rows) * cols + cell_of(tk[j].pt.x, min_x, cols);
+    ++start[static_cast<std::size_t>(cell_index[j]) + 1];
+  }
+  for (std::size_t c = 1; c < start.size(); ++c) start[c] += start[c - 1];
+  std::vector<int> fill(start.begin(), start.end() - 1);
+  for (std::size_t j = 0; j < tk.size(); ++j)
+    order[static_cast<std::size_t>(fill[static_cast<std::size_t>(cell_index[j])]++)] =
+        static_cast<int>(j);
+
+  const int bytes = query.descriptors.cols;
+  const double r2 = radius * radius;
+  const double reach = kRivalReach * radius, rival_r2 = reach * reach;
+  std::vector<Nearest> nearest(query.keypoints.size());
+  for (std::size_t i = 0; i < query.keypoints.size(); ++i) {
+    const cv::Point2f& p = query.keypoints[i].pt;
+    if (p.x + radius < min_x || p.x - radius > max_x || p.y + radius < min_y ||
+        p.y - radius > max_y)
+      continue;
+    const int c0 = cell_of(p.x - reach, min_x, cols), c1 = cell_of(p.x + reach, min_x, cols);
+    const int r0 = cell_of(p.y - reach, min_y, rows), r1 = cell_of(p.y + reach, min_y, rows);
+    Nearest rival;  // the best candidate between radius and reach
+    const std::uint8_t* d = query.descriptors.ptr<std::uint8_t>(static_cast<int>(i));
+    for (int r = r0; r <= r1; ++r)
+      for (int c = c0; c <= c1; ++c) {
+        const std::size_t cell_id = static_cast<std::size_t>(r * cols + c);
+        for (int k = start[cell_id]; k < start[cell_id + 1]; ++k) {
+          const int j = order[static_cast<std::size_t>(k)];
+          const float dx = tk[static_cast<std::size_t>(j)].pt.x - p.x;
+          const float dy = tk[static_cast<std::size_t>(j)].pt.y - p.y;
+          const float d2 = dx * dx + dy * dy;
+          if (d2 > rival_r2) continue;
+          const int distance = hamming(d, train.descriptors.ptr<std::uint8_t>(j), bytes);
+          if (d2 <= r2)
+            nearest[i].offer(j, distance);
+          else
+            rival.offer(j, distance);
+        }
+      }
+    // A rival beyond the window still counts for the ratio test, as in the brute-force search.
+    if (rival.best >= 0 && rival.best_distance < nearest[i].second_distance)
+      nearest[i].second_distance = rival.best_distance;
+  }
+  return nearest;
+}
+
+}  // namespace
 
 bool MatchingOptions::validate(std::string* why) const {
   auto fail = [why](const char* msg) {
@@ -16,6 +128,8 @@ bool MatchingOptions::validate(std::string* why) const {
   if (num_levels < 1) return fail("matching.num_levels must be >= 1");
   if (fast_threshold < 1) return fail("matching.fast_threshold must be >= 1");
   if (!(ratio > 0.0 && ratio <= 1.0)) return fail("matching.ratio must be in (0, 1]");
+  if (!(search_radius_px >= 0.0) || !std::isfinite(search_radius_px))
+    return fail("matching.search_radius_px must be a finite number >= 0 (0 = all of B)");
   return true;
 }
 
@@ -55,28 +169,51 @@ MatchResult match_features(const OrbFeatures& a, const OrbFeatures& b,
   if (a.descriptors.rows != result.num_keypoints_a || b.descriptors.rows != result.num_keypoints_b)
     throw InvalidInput("match_features: descriptor rows differ from the keypoint count");
 
-  cv::BFMatcher matcher(cv::NORM_HAMMING, false);
-  std::vector<std::vector<cv::DMatch>> knn;
-  matcher.knnMatch(a.descriptors, b.descriptors, knn, 2);
-  std::vector<int> best_a_for_b;
-  if (options.cross_check) {
-    std::vector<cv::DMatch> back;
-    matcher.match(b.descriptors, a.descriptors, back);
-    best_a_for_b.assign(b.keypoints.size(), -1);
-    for (const cv::DMatch& m : back) best_a_for_b[m.queryIdx] = m.trainIdx;
+  if (a.descriptors.type() != CV_8U || b.descriptors.type() != CV_8U ||
+      a.descriptors.cols != b.descriptors.cols)
+    throw InvalidInput("match_features: descriptors must be 8-bit rows of one length");
+
+  // The two nearest neighbours in B of each A feature, and (cross check) the nearest in A of each
+  // B feature.
+  std::vector<Nearest> forward, backward;
+  if (options.search_radius_px > 0.0) {
+    forward = windowed_nearest(a, b, options.search_radius_px);
+    if (options.cross_check) backward = windowed_nearest(b, a, options.search_radius_px);
+  } else {
+    cv::BFMatcher matcher(cv::NORM_HAMMING, false);
+    std::vector<std::vector<cv::DMatch>> knn;
+    matcher.knnMatch(a.descriptors, b.descriptors, knn, 2);
+    forward.resize(a.keypoints.size());
+    for (const std::vector<cv::DMatch>& m : knn)
+      for (const cv::DMatch& d : m)
+        forward[static_cast<std::size_t>(d.queryIdx)].offer(d.trainIdx,
+                                                            static_cast<int>(d.distance));
+    if (options.cross_check) {
+      std::vector<cv::DMatch> back;
+      matcher.match(b.descriptors, a.descriptors, back);
+      backward.resize(b.keypoints.size());
+      for (const cv::DMatch& m : back)
+        backward[static_cast<std::size_t>(m.queryIdx)].offer(m.trainIdx,
+                                                             static_cast<int>(m.distance));
+    }
   }
-  for (const std::vector<cv::DMatch>& m : knn) {
-    if (m.empty()) continue;
-    // With a single candidate in B there is no second neighbour to compare against.
-    if (m.size() > 1 && !(m[0].distance < options.ratio * m[1].distance)) continue;
-    if (options.cross_check && best_a_for_b[m[0].trainIdx] != m[0].queryIdx) continue;
-    const cv::Point2f& pa = a.keypoints[m[0].queryIdx].pt;
-    const cv::Point2f& pb = b.keypoints[m[0].trainIdx].pt;
+  for (std::size_t i = 0; i < forward.size(); ++i) {
+    const Nearest& m = forward[i];
+    if (m.best < 0) continue;
+    // With a single candidate there is no second neighbour to compare against.
+    if (m.second_distance != std::numeric_limits<int>::max() &&
+        !(m.best_distance < options.ratio * m.second_distance))
+      continue;
+    if (options.cross_check &&
+        backward[static_cast<std::size_t>(m.best)].best != static_cast<int>(i))
+      continue;
+    const cv::Point2f& pa = a.keypoints[i].pt;
+    const cv::Point2f& pb = b.keypoints[static_cast<std::size_t>(m.best)].pt;
     result.x_a.emplace_back(pa.x, pa.y);
     result.x_b.emplace_back(pb.x, pb.y);
-    result.distances.push_back(m[0].distance);
-    result.index_a.push_back(m[0].queryIdx);
-    result.index_b.push_back(m[0].trainIdx);
+    result.distances.push_back(static_cast<float>(m.best_distance));
+    result.index_a.push_back(static_cast<int>(i));
+    result.index_b.push_back(m.best);
   }
   return result;
 }

@@ -54,6 +54,42 @@ TEST(MatchOrb, CrossCheckKeepsASubset) {
   EXPECT_LE(match_orb(a, b, o).x_a.size(), plain);
 }
 
+// The windowed search (video) finds the same shift, only within its radius, and keeps nearly
+// every correct match of the brute-force search. Its share of correct matches may fall a little
+// below brute force's (measured 0.954 against 0.964 on three textures): the extra wrong ones are
+// duplicate detections of a corner a few pixels off (Hamming distance < 16), not mismatches.
+constexpr double kWindowPx = 20.0;
+constexpr double kMinWindowedShareOfBruteForce = 0.98;
+constexpr double kMaxPrecisionLoss = 0.02;
+
+TEST(MatchFeatures, WindowedSearchMatchesBruteForceOnSmallMotion) {
+  const cv::Mat a = texture(640, 480, 11);
+  const cv::Mat M = (cv::Mat_<double>(2, 3) << 1, 0, 6, 0, 1, 3);
+  cv::Mat b;
+  cv::warpAffine(a, b, M, a.size());
+  const OrbFeatures fa = detect_orb(a), fb = detect_orb(b);
+  MatchingOptions windowed;
+  windowed.search_radius_px = kWindowPx;
+  const MatchResult brute = match_features(fa, fb);
+  const MatchResult near = match_features(fa, fb, windowed);
+  auto correct = [](const MatchResult& r) {
+    int n = 0;
+    for (std::size_t i = 0; i < r.x_a.size(); ++i)
+      n += (r.x_b[i] - r.x_a[i] - Point2(6, 3)).norm() < kShiftTolPx;
+    return n;
+  };
+  for (std::size_t i = 0; i < near.x_a.size(); ++i)
+    EXPECT_LE((near.x_b[i] - near.x_a[i]).norm(), kWindowPx + 1e-4);
+  EXPECT_GE(correct(near), kMinWindowedShareOfBruteForce * correct(brute));
+  const double brute_precision = static_cast<double>(correct(brute)) / brute.x_a.size();
+  EXPECT_GT(static_cast<double>(correct(near)) / near.x_a.size(),
+            brute_precision - kMaxPrecisionLoss);
+  windowed.cross_check = true;
+  EXPECT_LE(match_features(fa, fb, windowed).x_a.size(), near.x_a.size());
+  windowed.search_radius_px = -1.0;
+  EXPECT_THROW(match_features(fa, fb, windowed), InvalidInput);
+}
+
 TEST(MatchOrb, BlankImagesGiveNoMatchesAndBadInputThrows) {
   const cv::Mat blank(240, 320, CV_8UC1, cv::Scalar(128));
   const MatchResult r = match_orb(blank, blank);

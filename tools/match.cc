@@ -21,7 +21,7 @@ namespace {
 const char* kUsage =
     "usage: mvfilter_match A B --K K.txt [--out matches.csv] [--json FILE] [--draw out.png]\n"
     "                      [--mode default|paper] [--features N] [--ratio R] [--fast T]\n"
-    "                      [--mask MASK.png] [--scale S]\n"
+    "                      [--mask MASK.png] [--scale S] [--radius PX]\n"
     "                      [--epsilon PX] [--lambda X] [--seed N] [--no-refine]\n"
     "  --out   matches.csv in the annotated-pair format, outlier = the library's verdict\n"
     "  --json  status, R, t, F, counts and the per-match outlier list\n"
@@ -30,7 +30,9 @@ const char* kUsage =
     "  --mask  detect features only where MASK (grey, same size) is > 127, eroded by 15 px so\n"
     "          that the rim of an endoscope's field of view gives no corners\n"
     "  --scale detect and match on the images resized by S in (0, 1] (for HD video); the\n"
-    "          matches are reported, and select() runs, in the original pixels\n";
+    "          matches are reported, and select() runs, in the original pixels\n"
+    "  --radius match only within PX pixels of each feature's position in A (consecutive video\n"
+    "          frames; in the pixels features are detected in); default: all of B\n";
 
 cv::Mat read_image(const std::string& path) {
   if (!std::filesystem::exists(path)) throw FormatError(path, 0, "no such file");
@@ -48,7 +50,7 @@ std::string histogram_path(const std::string& draw) {
 int run(int argc, char** argv) {
   const Args args(argc, argv,
                   {"--K", "--out", "--json", "--draw", "--mode", "--features", "--ratio", "--fast",
-                   "--mask", "--scale", "--epsilon", "--lambda", "--seed"},
+                   "--mask", "--scale", "--radius", "--epsilon", "--lambda", "--seed"},
                   {"--no-refine", "--help"});
   if (args.has("--help")) {
     std::fputs(kUsage, stdout);
@@ -61,6 +63,7 @@ int run(int argc, char** argv) {
   matching.num_features = static_cast<int>(args.number("--features", matching.num_features));
   matching.ratio = args.number("--ratio", matching.ratio);
   matching.fast_threshold = static_cast<int>(args.number("--fast", matching.fast_threshold));
+  matching.search_radius_px = args.number("--radius", matching.search_radius_px);
   std::string why;
   if (!matching.validate(&why)) throw UsageError(why);
 

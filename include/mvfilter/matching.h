@@ -1,9 +1,14 @@
 // Stage 1: ORB features and matches between two images (Rublee et al. 2011).
 //
-// OpenCV's ORB detector and descriptor, a brute-force Hamming k = 2 nearest-neighbour search
-// from A to B, and Lowe's ratio test: a match is kept when its best distance is below `ratio`
-// times the second best. The Hamming distances come back too; a smaller distance is a more
-// reliable match, so later stages can use them as a quality order.
+// OpenCV's ORB detector and descriptor, a Hamming k = 2 nearest-neighbour search from A to B, and
+// Lowe's ratio test: a match is kept when its best distance is below `ratio` times the second
+// best. The search is brute force over all of B, or, with search_radius_px > 0 (consecutive video
+// frames, where features move little), over the B keypoints within that radius of the A
+// keypoint's position, found through a grid of radius-sized cells: about 2000 x 40 distances for
+// 2000 features instead of 2000 x 2000. The ratio test then compares the two best candidates in
+// the window, as tracking front ends do (ORB-SLAM's search by projection). The Hamming distances
+// come back too; a smaller distance is a more reliable match, so later stages can use them as a
+// quality order.
 #ifndef MVFILTER_MATCHING_H_
 #define MVFILTER_MATCHING_H_
 
@@ -23,6 +28,8 @@ struct MatchingOptions {
   int fast_threshold = 10;    // FAST corner threshold, grey levels: low, for smooth tissue
   double ratio = 0.8;         // Lowe's ratio-test bound, in (0, 1]
   bool cross_check = false;   // also require B's best match to be the same point of A
+  // > 0: candidates in B lie within this many pixels of the A keypoint (video); 0 = all of B.
+  double search_radius_px = 0.0;
 
   bool validate(std::string* why) const;
 };
