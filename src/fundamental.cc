@@ -1,7 +1,10 @@
 #include "mvfilter/fundamental.h"
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <random>
 
 #include "internal/checks.h"
 #include "mvfilter/five_point.h"
@@ -158,6 +161,10 @@ bool EpipolarOptions::validate(std::string* why) const {
     if (why) *why = "epipolar.epsilon_px must be a finite number > 0";
     return false;
   }
+  if (max_ransac_points != 0 && max_ransac_points < FundamentalEstimator::kSampleSize) {
+    if (why) *why = "epipolar.max_ransac_points must be 0 (all) or >= 8";
+    return false;
+  }
   return ransac.validate(why);
 }
 
@@ -167,16 +174,41 @@ template <typename Estimator>
 void run_ransac(const Estimator& est, const Points2& x_a, const Points2& x_b,
                 const EpipolarOptions& options, EpipolarResult* result) {
   Eigen::Matrix3d F = Eigen::Matrix3d::Zero();
-  result->ransac = ransac(est, options.epsilon_px, options.ransac, &F, &result->inlier_mask);
+  Mask sample_mask;
+  result->ransac = ransac(est, options.epsilon_px, options.ransac, &F, &sample_mask);
   if (!result->ransac.success) {
     result->status = Status::kEstimationFailed;
     return;
   }
+  // The model is scored on every match, whether RANSAC saw all of them or a subsample.
   result->F = F;
-  for (std::size_t i = 0; i < x_a.size(); ++i)
+  const double eps = options.epsilon_px;
+  result->num_inliers = 0;
+  for (std::size_t i = 0; i < x_a.size(); ++i) {
     result->sampson_px[i] = std::sqrt(internal::sampson_squared(F, x_a[i], x_b[i]));
-  result->num_inliers = result->ransac.num_inliers;
+    result->inlier_mask[i] = result->sampson_px[i] < eps ? 1 : 0;
+    result->num_inliers += result->inlier_mask[i];
+  }
   result->status = Status::kOk;
+}
+
+// A uniform random subsample of max_points of the matches (seeded), for RANSAC on huge inputs.
+void subsample(const Points2& x_a, const Points2& x_b, int max_points, std::uint64_t seed,
+               Points2* sub_a, Points2* sub_b) {
+  std::vector<int> index(x_a.size());
+  for (std::size_t i = 0; i < index.size(); ++i) index[i] = static_cast<int>(i);
+  std::mt19937_64 rng(seed ^ 0x9e3779b97f4a7c15ULL);
+  for (int k = 0; k < max_points; ++k) {  // partial Fisher-Yates
+    std::uniform_int_distribution<std::size_t> pick(static_cast<std::size_t>(k), index.size() - 1);
+    std::swap(index[static_cast<std::size_t>(k)], index[pick(rng)]);
+  }
+  std::sort(index.begin(), index.begin() + max_points);  // keep the input order
+  sub_a->resize(static_cast<std::size_t>(max_points));
+  sub_b->resize(static_cast<std::size_t>(max_points));
+  for (int k = 0; k < max_points; ++k) {
+    (*sub_a)[static_cast<std::size_t>(k)] = x_a[static_cast<std::size_t>(index[k])];
+    (*sub_b)[static_cast<std::size_t>(k)] = x_b[static_cast<std::size_t>(index[k])];
+  }
 }
 
 EpipolarResult estimate(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d* K,
@@ -193,13 +225,22 @@ EpipolarResult estimate(const Points2& x_a, const Points2& x_b, const Eigen::Mat
     result.status = Status::kTooFewMatches;
     return result;
   }
-  FundamentalEstimator eight(x_a, x_b);
+  // RANSAC draws and scores on at most max_ransac_points matches, so its time does not grow
+  // with N; the winner is then scored on all of them.
+  Points2 sub_a, sub_b;
+  const bool sampled = options.max_ransac_points > 0 &&
+                       x_a.size() > static_cast<std::size_t>(options.max_ransac_points);
+  if (sampled) subsample(x_a, x_b, options.max_ransac_points, options.ransac.seed, &sub_a, &sub_b);
+  const Points2& r_a = sampled ? sub_a : x_a;
+  const Points2& r_b = sampled ? sub_b : x_b;
+  result.ransac_points = static_cast<int>(r_a.size());
+  FundamentalEstimator eight(r_a, r_b);
   if (!eight.valid()) {  // no spread in one of the images
     result.status = Status::kDegenerate;
     return result;
   }
   if (K && options.solver == MinimalSolver::kFivePoint)
-    run_ransac(EssentialEstimator(x_a, x_b, *K), x_a, x_b, options, &result);
+    run_ransac(EssentialEstimator(r_a, r_b, *K), x_a, x_b, options, &result);
   else
     run_ransac(eight, x_a, x_b, options, &result);
   return result;

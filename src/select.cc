@@ -33,6 +33,26 @@ double min_spread(const Points2& x) {
   return std::sqrt(std::max(smallest, 0.0));
 }
 
+// Smaller principal spread of the viewing rays K^-1 [x; 1], in pixels at the focal length: the
+// directions projected onto the plane orthogonal to their mean, times f. Far from the principal
+// point (1e9 px, say) a wide pixel spread is a bundle of all but parallel rays, which carries
+// no two-view geometry.
+double min_ray_spread(const Points2& x, const Eigen::Matrix3d& K) {
+  const Eigen::Matrix3d K_inv = K.inverse();
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const Point2& p : x) mean += (K_inv * p.homogeneous()).normalized();
+  if (!(mean.norm() > 0.0)) return 0.0;
+  mean.normalize();
+  const Eigen::Vector3d u = mean.unitOrthogonal(), v = mean.cross(u);
+  Points2 tangent;
+  tangent.reserve(x.size());
+  for (const Point2& p : x) {
+    const Eigen::Vector3d d = (K_inv * p.homogeneous()).normalized();
+    tangent.emplace_back(d.dot(u), d.dot(v));
+  }
+  return min_spread(tangent) * K(0, 0);
+}
+
 double median_motion(const Points2& x_a, const Points2& x_b) {
   std::vector<double> d(x_a.size());
   for (std::size_t i = 0; i < x_a.size(); ++i) d[i] = (x_b[i] - x_a[i]).norm();
@@ -40,10 +60,14 @@ double median_motion(const Points2& x_a, const Points2& x_b) {
 }
 
 // The data outcomes that make estimation pointless, checked before RANSAC.
-Status check_pair(const Points2& x_a, const Points2& x_b, const DegeneracyOptions& options) {
+Status check_pair(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
+                  const DegeneracyOptions& options) {
   if (x_a.size() < static_cast<std::size_t>(FundamentalEstimator::kSampleSize))
     return Status::kTooFewMatches;
   if (!(min_spread(x_a) >= options.min_spread_px) || !(min_spread(x_b) >= options.min_spread_px))
+    return Status::kDegenerate;
+  if (!(min_ray_spread(x_a, K) >= options.min_spread_px) ||
+      !(min_ray_spread(x_b, K) >= options.min_spread_px))
     return Status::kDegenerate;
   if (median_motion(x_a, x_b) < options.no_motion_px) return Status::kNoMotion;
   return Status::kOk;
@@ -116,6 +140,13 @@ Pose best_seed(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
 // matches. (The share is a proportion: 512 points estimate it to within about 2 %.)
 constexpr int kModelSelectionPoints = 512;
 
+// A transfer error |x_b - H x_a| is a 2D residual with noise from both images (variance 2 sigma^2
+// per coordinate); the Sampson distance is a 1D one with variance sigma^2. The same 95 % acceptance
+// under Gaussian noise needs a transfer threshold sqrt(2 chi2_2(0.95) / chi2_1(0.95)) =
+// sqrt(2 * 5.991 / 3.841) = 1.766 times epsilon; with epsilon itself, a pure rotation at 0.5 px
+// noise would pass only 89 % of its matches.
+constexpr double kTransferPerSampson = 1.766;
+
 HomographyResult homography_on_support(const Points2& x_a, const Points2& x_b,
                                        const Eigen::Matrix3d& K, const Mask& support,
                                        const Options& options) {
@@ -134,11 +165,12 @@ HomographyResult homography_on_support(const Points2& x_a, const Points2& x_b,
   h_ransac.max_iterations = ransac_required_iterations(
       options.degeneracy.planar_share, HomographyEstimator::kSampleSize, h_ransac.confidence,
       h_ransac.min_iterations, h_ransac.max_iterations);
-  HomographyResult h = estimate_homography(sub_a, sub_b, K, options.epipolar.epsilon_px, h_ransac);
+  const double tau = kTransferPerSampson * options.epipolar.epsilon_px;
+  HomographyResult h = estimate_homography(sub_a, sub_b, K, tau, h_ransac);
   if (h.status != Status::kOk) return h;
   // Counts over all matches, as the caller compares them with the full epipolar support.
   const Eigen::Matrix3d H_rot = K * h.rotation * K.inverse();
-  const double tau_sq = options.epipolar.epsilon_px * options.epipolar.epsilon_px;
+  const double tau_sq = tau * tau;
   auto transfer_sq = [&](const Eigen::Matrix3d& H, std::size_t i) {
     const Eigen::Vector3d p = H * x_a[i].homogeneous();
     return std::abs(p.z()) > 0.0 ? (x_b[i] - p.head<2>() / p.z()).squaredNorm()
@@ -173,7 +205,7 @@ struct FirstPass {
 FirstPass first_pass(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
                      const Options& options) {
   FirstPass pass;
-  pass.status = check_pair(x_a, x_b, options.degeneracy);
+  pass.status = check_pair(x_a, x_b, K, options.degeneracy);
   if (pass.status != Status::kOk) return pass;
 
   // Without stage 6, RANSAC's own final refit is the only polish the geometry gets.
@@ -306,8 +338,8 @@ Options Options::paper() {
   Options o;
   o.epipolar.epsilon_px = 2.0;
   o.epipolar.ransac.scoring = RansacScoring::kCount;
-  // The library's RANSAC speed-ups stay out of the paper's method: every model scored in full,
-  // LO on all inliers.
+  // The library's RANSAC speed-ups stay out of the paper's method: every model scored in full
+  // (no SPRT), LO on all inliers of a new best, a final least-squares refit.
   o.epipolar.ransac.sprt = false;
   o.epipolar.ransac.final_refit = true;
   o.epipolar.ransac.local_optimization_points = 0;
@@ -364,13 +396,14 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
   s.counts.in_front = pass.essential.num_in_front;
   s.status = pass.status;
   if (s.status == Status::kPureRotation) {
-    // No epipole: the homography-consistency test, x_b within epsilon of K R K^-1 x_a.
+    // No epipole: the homography-consistency test, x_b within the transfer threshold of
+    // K R K^-1 x_a.
     s.R = pass.homography.rotation;
     s.t = Eigen::Vector3d::Zero();
     const Eigen::Matrix3d H = K * s.R * K.inverse();
     for (std::size_t i = 0; i < n; ++i) {
       const Point2 p = (H * x_a[i].homogeneous()).hnormalized();
-      const bool keep = (x_b[i] - p).norm() < options.epipolar.epsilon_px;
+      const bool keep = (x_b[i] - p).norm() < kTransferPerSampson * options.epipolar.epsilon_px;
       s.inlier_mask[i] = keep ? 1 : 0;
       s.verdicts[i] = keep ? Verdict::kKept : Verdict::kEpipolarOutlier;
       s.counts.kept += keep;

@@ -107,8 +107,10 @@ TEST(RealData, RvimConsecutiveLaparoscopyFrames) {
     const fs::path b = d / ("frame_" + std::string(next.size() < 2 ? "0" : "") + next + ".png");
     const Outcome o = match(a, b, nominal_K(a));
     ASSERT_EQ(o.exit_code, 0) << o.output;
-    // 320x240 frames a few frames apart can have too little motion: a status, not an error.
-    EXPECT_TRUE(o.status == "ok" || o.status == "no_motion") << o.output;
+    // 320x240 frames a few frames apart can have too little motion, or parallax below the noise
+    // (K R K^-1 explains the matches: pure rotation as far as two views can tell): a status.
+    EXPECT_TRUE(o.status == "ok" || o.status == "no_motion" || o.status == "pure_rotation")
+        << o.output;
     EXPECT_EQ(o.verdicts, o.matches);
   }
 }

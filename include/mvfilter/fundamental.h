@@ -76,6 +76,10 @@ struct EpipolarOptions {
   double epsilon_px = 1.5;  // Sampson-distance threshold epsilon of paper Eq. 1, in pixels
   MinimalSolver solver = MinimalSolver::kFivePoint;  // the minimal solver inside RANSAC
   RansacOptions ransac;                              // iteration control and seed
+  // RANSAC samples and scores a seeded uniform subsample of at most this many matches (0 = all);
+  // the winning model is scored on all. This bounds RANSAC's time whatever N is; 20000 matches
+  // pin a two-view geometry down far below keypoint noise.
+  int max_ransac_points = 20000;
 
   bool validate(std::string* why) const;
 };
@@ -85,8 +89,9 @@ struct EpipolarResult {
   Eigen::Matrix3d F = Eigen::Matrix3d::Zero();  // x_b^T F x_a = 0, |F|_Frobenius = 1
   Mask inlier_mask;                             // 1 = Sampson distance < epsilon
   std::vector<double> sampson_px;               // per match, in pixels
-  int num_inliers = 0;
-  RansacStats ransac;
+  int num_inliers = 0;                          // over all matches
+  int ransac_points = 0;                        // matches RANSAC drew from (all, or the subsample)
+  RansacStats ransac;                           // of the RANSAC run (on ransac_points matches)
 };
 
 // Stage 2 on its own, with the solver chosen in options (the five-point solver uses K). Throws

@@ -30,7 +30,9 @@ namespace mvfilter {
 struct DegeneracyOptions {
   // A pair whose median displacement |x_b - x_a| is below this has no usable motion, pixels.
   double no_motion_px = 0.5;
-  // Points whose smaller principal spread is below this are collinear or identical, pixels.
+  // Points whose smaller principal spread is below this are collinear or identical, pixels; the
+  // same bound applies to the spread of their viewing rays, in pixels at the focal length (points
+  // far off the principal point see along one direction).
   double min_spread_px = 1e-3;
   // Homography versus epipolar model selection: detect pure rotation, and seed the pose from
   // the homography's decompositions when the scene is near-planar (the paper has neither).
