@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdint>
 #include <random>
+#include <string>
 
 #include "internal/checks.h"
 #include "mvfilter/five_point.h"
@@ -172,10 +173,11 @@ namespace {
 
 template <typename Estimator>
 void run_ransac(const Estimator& est, const Points2& x_a, const Points2& x_b,
-                const EpipolarOptions& options, EpipolarResult* result) {
+                const EpipolarOptions& options, const std::vector<int>& order,
+                EpipolarResult* result) {
   Eigen::Matrix3d F = Eigen::Matrix3d::Zero();
   Mask sample_mask;
-  result->ransac = ransac(est, options.epsilon_px, options.ransac, &F, &sample_mask);
+  result->ransac = ransac(est, options.epsilon_px, options.ransac, &F, &sample_mask, order);
   if (!result->ransac.success) {
     result->status = Status::kEstimationFailed;
     return;
@@ -193,8 +195,8 @@ void run_ransac(const Estimator& est, const Points2& x_a, const Points2& x_b,
 }
 
 // A uniform random subsample of max_points of the matches (seeded), for RANSAC on huge inputs.
-void subsample(const Points2& x_a, const Points2& x_b, int max_points, std::uint64_t seed,
-               Points2* sub_a, Points2* sub_b) {
+std::vector<int> subsample(const Points2& x_a, const Points2& x_b, int max_points,
+                           std::uint64_t seed, Points2* sub_a, Points2* sub_b) {
   std::vector<int> index(x_a.size());
   for (std::size_t i = 0; i < index.size(); ++i) index[i] = static_cast<int>(i);
   std::mt19937_64 rng(seed ^ 0x9e3779b97f4a7c15ULL);
@@ -209,11 +211,36 @@ void subsample(const Points2& x_a, const Points2& x_b, int max_points, std::uint
     (*sub_a)[static_cast<std::size_t>(k)] = x_a[static_cast<std::size_t>(index[k])];
     (*sub_b)[static_cast<std::size_t>(k)] = x_b[static_cast<std::size_t>(index[k])];
   }
+  index.resize(static_cast<std::size_t>(max_points));
+  return index;
+}
+
+// Indices 0 .. n - 1 of the matches `chosen` (all when empty), best (smallest distance) first.
+std::vector<int> rank_by_distance(const std::vector<double>& distances,
+                                  const std::vector<int>& chosen, std::size_t n) {
+  std::vector<int> order(n);
+  for (std::size_t k = 0; k < n; ++k) order[k] = static_cast<int>(k);
+  auto d = [&](int k) {
+    return distances[chosen.empty()
+                         ? static_cast<std::size_t>(k)
+                         : static_cast<std::size_t>(chosen[static_cast<std::size_t>(k)])];
+  };
+  std::stable_sort(order.begin(), order.end(), [&](int i, int j) { return d(i) < d(j); });
+  return order;
 }
 
 EpipolarResult estimate(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d* K,
-                        const EpipolarOptions& options) {
+                        const EpipolarOptions& options, const std::vector<double>& distances) {
   internal::check_matches(x_a, x_b);
+  if (!distances.empty()) {
+    if (distances.size() != x_a.size())
+      throw InvalidInput("estimate_fundamental: " + std::to_string(distances.size()) +
+                         " distances for " + std::to_string(x_a.size()) + " matches");
+    for (std::size_t i = 0; i < distances.size(); ++i)
+      if (!std::isfinite(distances[i]))
+        throw InvalidInput("estimate_fundamental: distance " + std::to_string(i) +
+                           " is not finite");
+  }
   if (K) internal::check_intrinsics(*K);
   std::string why;
   internal::check_options(options.validate(&why), why);
@@ -230,19 +257,25 @@ EpipolarResult estimate(const Points2& x_a, const Points2& x_b, const Eigen::Mat
   Points2 sub_a, sub_b;
   const bool sampled = options.max_ransac_points > 0 &&
                        x_a.size() > static_cast<std::size_t>(options.max_ransac_points);
-  if (sampled) subsample(x_a, x_b, options.max_ransac_points, options.ransac.seed, &sub_a, &sub_b);
+  std::vector<int> chosen;
+  if (sampled)
+    chosen = subsample(x_a, x_b, options.max_ransac_points, options.ransac.seed, &sub_a, &sub_b);
   const Points2& r_a = sampled ? sub_a : x_a;
   const Points2& r_b = sampled ? sub_b : x_b;
   result.ransac_points = static_cast<int>(r_a.size());
+  // PROSAC when distances rank the matches.
+  const std::vector<int> order = distances.empty() || !options.prosac
+                                     ? std::vector<int>()
+                                     : rank_by_distance(distances, chosen, r_a.size());
   FundamentalEstimator eight(r_a, r_b);
   if (!eight.valid()) {  // no spread in one of the images
     result.status = Status::kDegenerate;
     return result;
   }
   if (K && options.solver == MinimalSolver::kFivePoint)
-    run_ransac(EssentialEstimator(r_a, r_b, *K), x_a, x_b, options, &result);
+    run_ransac(EssentialEstimator(r_a, r_b, *K), x_a, x_b, options, order, &result);
   else
-    run_ransac(eight, x_a, x_b, options, &result);
+    run_ransac(eight, x_a, x_b, options, order, &result);
   return result;
 }
 
@@ -250,12 +283,18 @@ EpipolarResult estimate(const Points2& x_a, const Points2& x_b, const Eigen::Mat
 
 EpipolarResult estimate_fundamental(const Points2& x_a, const Points2& x_b,
                                     const Eigen::Matrix3d& K, const EpipolarOptions& options) {
-  return estimate(x_a, x_b, &K, options);
+  return estimate(x_a, x_b, &K, options, {});
+}
+
+EpipolarResult estimate_fundamental(const Points2& x_a, const Points2& x_b,
+                                    const Eigen::Matrix3d& K, const EpipolarOptions& options,
+                                    const std::vector<double>& distances) {
+  return estimate(x_a, x_b, &K, options, distances);
 }
 
 EpipolarResult estimate_fundamental(const Points2& x_a, const Points2& x_b,
                                     const EpipolarOptions& options) {
-  return estimate(x_a, x_b, nullptr, options);
+  return estimate(x_a, x_b, nullptr, options, {});
 }
 
 }  // namespace mvfilter

@@ -203,7 +203,7 @@ struct FirstPass {
 };
 
 FirstPass first_pass(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
-                     const Options& options) {
+                     const Options& options, const std::vector<double>& distances) {
   FirstPass pass;
   pass.status = check_pair(x_a, x_b, K, options.degeneracy);
   if (pass.status != Status::kOk) return pass;
@@ -211,7 +211,7 @@ FirstPass first_pass(const Points2& x_a, const Points2& x_b, const Eigen::Matrix
   // Without stage 6, RANSAC's own final refit is the only polish the geometry gets.
   EpipolarOptions epipolar = options.epipolar;
   if (!options.refine.enabled) epipolar.ransac.final_refit = true;
-  pass.epipolar = estimate_fundamental(x_a, x_b, K, epipolar);  // Eq. 1
+  pass.epipolar = estimate_fundamental(x_a, x_b, K, epipolar, distances);  // Eq. 1
   pass.status = pass.epipolar.status;
   if (pass.status != Status::kOk) return pass;
   if (options.degeneracy.significance_sigmas > 0.0 &&
@@ -341,6 +341,7 @@ Options Options::paper() {
   // The library's RANSAC speed-ups stay out of the paper's method: every model scored in full
   // (no SPRT), LO on all inliers of a new best, a final least-squares refit.
   o.epipolar.ransac.sprt = false;
+  o.epipolar.prosac = false;  // uniform samples even when distances are given
   o.epipolar.ransac.final_refit = true;
   o.epipolar.ransac.local_optimization_points = 0;
   o.epipolar.ransac.local_optimization_rounds = o.epipolar.ransac.refit_rounds;
@@ -369,8 +370,16 @@ bool Options::validate(std::string* why) const {
 
 Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
                  const Options& options) {
+  return select(x_a, x_b, K, options, {});
+}
+
+Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
+                 const Options& options, const std::vector<double>& distances) {
   const Clock::time_point start_total = Clock::now();
   internal::check_matches(x_a, x_b);
+  if (!distances.empty() && distances.size() != x_a.size())
+    throw InvalidInput("select: " + std::to_string(distances.size()) + " distances for " +
+                       std::to_string(x_a.size()) + " matches");
   internal::check_intrinsics(K);
   std::string why;
   internal::check_options(options.validate(&why), why);
@@ -385,7 +394,7 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
 
   // Stages 2 to 5.
   Clock::time_point start = Clock::now();
-  const FirstPass pass = first_pass(x_a, x_b, K, options);
+  const FirstPass pass = first_pass(x_a, x_b, K, options, distances);
   s.times.epipolar_ms =
       ms_since(start) - pass.essential_ms - pass.compensation_ms - pass.motion_vector_ms;
   s.times.essential_ms = pass.essential_ms;
@@ -473,7 +482,7 @@ double calibrate_lambda(const std::vector<RigidPair>& rigid_pairs, const Options
   for (const RigidPair& pair : rigid_pairs) {
     internal::check_matches(pair.x_a, pair.x_b);
     internal::check_intrinsics(pair.K);
-    const FirstPass pass = first_pass(pair.x_a, pair.x_b, pair.K, options);
+    const FirstPass pass = first_pass(pair.x_a, pair.x_b, pair.K, options, {});
     if (pass.status != Status::kOk) continue;
     for (double c : pass.motion_vector.abs_cos_alpha) {
       if (std::isnan(c)) continue;

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -111,6 +112,75 @@ TEST(Ransac, SameSeedSameResultOtherSeedOtherSamples) {
   opt.seed = 43;
   ransac(est, 0.5, opt, &l3, &m3);
   EXPECT_NE(l1, l3);  // a different minimal sample won, though its inliers may be the same
+}
+
+// PROSAC: with 95 % outliers and a cap of 30 samples, uniform sampling rarely draws two inliers
+// (P = 1 - (1 - 0.05^2)^30 = 7 %); a ranking that puts the inliers in the top half (a noisy but
+// informative quality, like descriptor distances) makes it likely.
+constexpr int kProsacSeeds = 20;
+
+TEST(Ransac, ProsacFindsTheLineWhenTheRankingIsInformative) {
+  int prosac_found = 0, uniform_found = 0;
+  for (std::uint64_t seed = 1; seed <= kProsacSeeds; ++seed) {
+    std::vector<int> truth;
+    const auto pts = line_with_outliers(400, 0.95, seed, &truth);
+    LineEstimator est{pts};
+    RansacOptions opt;
+    opt.seed = seed;
+    opt.min_iterations = 30;
+    opt.max_iterations = 30;
+    // Quality: inliers score in [0, 1), outliers in [0.5, 1.5): overlapping but informative.
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    std::vector<double> quality(pts.size());
+    for (std::size_t i = 0; i < pts.size(); ++i) quality[i] = u(rng) + (truth[i] ? 0.0 : 0.5);
+    std::vector<int> order(pts.size());
+    for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
+    std::sort(order.begin(), order.end(), [&](int a, int b) { return quality[a] < quality[b]; });
+    Eigen::Vector3d line;
+    Mask mask;
+    auto found = [&](const RansacStats& st) {
+      return st.success && st.num_inliers == 20 && std::abs(-line.x() / line.y() - 0.5) < 1e-2;
+    };
+    prosac_found += found(ransac(est, 0.5, opt, &line, &mask, order));
+    uniform_found += found(ransac(est, 0.5, opt, &line, &mask));
+  }
+  EXPECT_GE(prosac_found, kProsacSeeds - 2);
+  EXPECT_LT(uniform_found, prosac_found);
+}
+
+// The SPRT must not reject a true structure that holds few of the data: 5 % inliers, found with
+// and without it.
+TEST(Ransac, SprtKeepsALowInlierStructure) {
+  for (const bool sprt : {true, false}) {
+    std::vector<int> truth;
+    const auto pts = line_with_outliers(400, 0.95, 3, &truth);
+    LineEstimator est{pts};
+    RansacOptions opt;
+    opt.sprt = sprt;
+    Eigen::Vector3d line;
+    Mask mask;
+    const RansacStats st = ransac(est, 0.5, opt, &line, &mask);
+    ASSERT_TRUE(st.success) << "sprt " << sprt;
+    EXPECT_EQ(st.num_inliers, 20) << "sprt " << sprt;
+    EXPECT_NEAR(-line.x() / line.y(), 0.5, 1e-2) << "sprt " << sprt;
+  }
+}
+
+TEST(Ransac, ProsacSamplesAreDistinctAndFromTheRanking) {
+  std::vector<int> order(50);
+  for (int i = 0; i < 50; ++i) order[i] = 49 - i;  // reversed ranking
+  internal::ProsacSampler sampler(order, 5, 1000);
+  std::mt19937_64 rng(1);
+  int sample[5];
+  for (int t = 0; t < 1000; ++t) {
+    sampler.draw(rng, sample);
+    for (int k = 0; k < 5; ++k) {
+      EXPECT_GE(sample[k], 50 - sampler.subset_size());  // within the top of the ranking
+      for (int j = 0; j < k; ++j) EXPECT_NE(sample[j], sample[k]);
+    }
+  }
+  EXPECT_EQ(sampler.subset_size(), 50);  // grown to all data
 }
 
 TEST(Ransac, TooFewDataIsNoSuccess) {

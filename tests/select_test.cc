@@ -167,6 +167,13 @@ TEST(Select, ContractViolationsThrowWithAMessage) {
   Points2 nan_pts = scene.x_a;
   nan_pts[3].y() = std::numeric_limits<double>::quiet_NaN();
   expect_message([&] { select(nan_pts, scene.x_b, scene.K); }, "match 3");
+  std::vector<double> distances(scene.x_a.size() - 1, 10.0);
+  expect_message([&] { select(scene.x_a, scene.x_b, scene.K, Options{}, distances); },
+                 "distances for");
+  distances.assign(scene.x_a.size(), 10.0);
+  distances[7] = std::numeric_limits<double>::quiet_NaN();
+  expect_message([&] { select(scene.x_a, scene.x_b, scene.K, Options{}, distances); },
+                 "distance 7 is not finite");
   Points2 inf_pts = scene.x_b;
   inf_pts[5].x() = std::numeric_limits<double>::infinity();
   expect_message([&] { select(scene.x_a, inf_pts, scene.K); }, "non-finite");
@@ -276,6 +283,8 @@ TEST(Options, PaperModeIsValidAndFaithful) {
   EXPECT_EQ(p.motion_vector.lambda_policy, LambdaPolicy::kPairMean);
   EXPECT_EQ(p.refine.method, RefineMethod::kPoseOnly);
   EXPECT_EQ(p.epipolar.ransac.scoring, RansacScoring::kCount);
+  EXPECT_FALSE(p.epipolar.ransac.sprt);
+  EXPECT_FALSE(p.epipolar.prosac);
   EXPECT_TRUE(Options{}.validate(&why)) << why;
 }
 

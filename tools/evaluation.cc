@@ -65,7 +65,8 @@ MethodRun run_mvfilter(const AnnotatedPair& pair, const Options& options, const 
   MethodRun run;
   run.method = name;
   const Clock::time_point start = Clock::now();
-  const Selection s = select(pair.x_a, pair.x_b, pair.K, options);
+  // The descriptor distances, when the file has them, rank the matches for PROSAC.
+  const Selection s = select(pair.x_a, pair.x_b, pair.K, options, pair.distance);
   run.ms = ms_since(start);
   run.status = to_string(s.status);
   run.flagged.resize(pair.x_a.size());
@@ -81,7 +82,8 @@ MethodRun run_epipolar_stage(const AnnotatedPair& pair, const Options& options) 
   MethodRun run;
   run.method = "mvfilter epipolar stage";
   const Clock::time_point start = Clock::now();
-  const EpipolarResult r = estimate_fundamental(pair.x_a, pair.x_b, pair.K, options.epipolar);
+  const EpipolarResult r =
+      estimate_fundamental(pair.x_a, pair.x_b, pair.K, options.epipolar, pair.distance);
   run.ms = ms_since(start);
   run.status = to_string(r.status);
   run.flagged.assign(pair.x_a.size(), 1);

@@ -94,7 +94,8 @@ int run(int argc, char** argv) {
   } else {
     m = match_orb(a, b, matching, mask, mask);
   }
-  const Selection s = select(m.x_a, m.x_b, K, options);
+  const std::vector<double> distances(m.distances.begin(), m.distances.end());
+  const Selection s = select(m.x_a, m.x_b, K, options, distances);  // PROSAC by distance
   std::printf(
       "%s: %d keypoints in A, %d in B, %zu matches; status %s; kept %d, epipolar %d, "
       "motion vector %d, undetermined %d; lambda %.4f; %.1f ms\n",

@@ -80,6 +80,8 @@ struct EpipolarOptions {
   // the winning model is scored on all. This bounds RANSAC's time whatever N is; 20000 matches
   // pin a two-view geometry down far below keypoint noise.
   int max_ransac_points = 20000;
+  // With distances given, sample PROSAC-style by them; false = uniform sampling regardless.
+  bool prosac = true;
 
   bool validate(std::string* why) const;
 };
@@ -99,6 +101,13 @@ struct EpipolarResult {
 // options); too few or degenerate points give a status.
 EpipolarResult estimate_fundamental(const Points2& x_a, const Points2& x_b,
                                     const Eigen::Matrix3d& K, const EpipolarOptions& options = {});
+
+// With a quality per match (e.g. the descriptor distance; smaller = more reliable, finite, one
+// per match): RANSAC draws PROSAC-style from the best-ranked matches first (ransac.h), so that a
+// good sample comes early. Throws InvalidInput when the sizes differ or a distance is not finite.
+EpipolarResult estimate_fundamental(const Points2& x_a, const Points2& x_b,
+                                    const Eigen::Matrix3d& K, const EpipolarOptions& options,
+                                    const std::vector<double>& distances);
 
 // Without K: the eight-point solver whatever options.solver says.
 EpipolarResult estimate_fundamental(const Points2& x_a, const Points2& x_b,

@@ -30,9 +30,9 @@
 // K1 = t_M C, C = (1 - delta) log((1 - delta) / (1 - epsilon)) + delta log(delta / epsilon),
 // and t_M the solver's cost in point verifications. A good model is wrongly dropped with
 // probability about 1 / A, which the iteration count allows for. delta is the mean consistency
-// rate seen in dropped models, initially 0.05. epsilon is at least 0.1 (a prior: a structure
-// explaining fewer matches than that is not one RANSAC could confirm anyway), so that the test
-// works from the first sample on.
+// rate seen in dropped models, initially 0.05. The test runs only once a best model exists and
+// its epsilon exceeds 1.5 delta: with a guessed epsilon instead, a true structure holding fewer
+// matches than the guess would be rejected systematically (its likelihood ratio drifts upwards).
 #ifndef MVFILTER_RANSAC_H_
 #define MVFILTER_RANSAC_H_
 
@@ -40,6 +40,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -118,7 +119,7 @@ class Sprt {
   // Probability that an all-inlier model survives the test.
   double pass_probability() const { return active_ ? 1.0 - 1.0 / std::exp(log_a_) : 1.0; }
   void set_epsilon(double epsilon) {
-    epsilon_ = std::max(epsilon, kMinEpsilon);
+    epsilon_ = epsilon;
     update();
   }
   // A model dropped after `seen` points, `consistent` of them within the threshold.
@@ -142,8 +143,7 @@ class Sprt {
     log_a_ = std::log(std::max(a, 2.0));
   }
   double solve_cost_;
-  static constexpr double kMinEpsilon = 0.1;
-  double epsilon_ = kMinEpsilon, delta_ = 0.05;
+  double epsilon_ = 0.0, delta_ = 0.05;
   long seen_ = 0, consistent_ = 0;
   bool active_ = false;
   double log_a_ = 0.0, inlier_step_ = 0.0, outlier_step_ = 0.0;
@@ -164,6 +164,48 @@ void draw_sample(int n, int k, Rng& rng, int* out) {
     out[i] = candidate;
   }
 }
+
+// PROSAC sampling (Chum & Matas 2005): the t-th sample comes from the top n(t) of the ranking,
+// n growing from the sample size to all data on the schedule that makes the first T_N samples
+// match, in expectation, T_N uniform ones (T_N = the iteration cap). Each sample holds the n-th
+// ranked point while n has just grown, so that every subset size gets its share of samples.
+class ProsacSampler {
+ public:
+  ProsacSampler(const std::vector<int>& order, int sample_size, int max_iterations)
+      : order_(order), m_(sample_size), n_(sample_size) {
+    const int big_n = static_cast<int>(order.size());
+    // T_n for n = m: T_N * prod_{i < m} (m - i) / (N - i).
+    t_n_ = static_cast<double>(max_iterations);
+    for (int i = 0; i < m_; ++i) t_n_ *= static_cast<double>(m_ - i) / (big_n - i);
+    t_prime_ = 1;
+  }
+  template <typename Rng>
+  void draw(Rng& rng, int* out) {
+    ++t_;
+    const int big_n = static_cast<int>(order_.size());
+    if (t_ >= t_prime_ && n_ < big_n) {  // grow the subset
+      const double t_next = t_n_ * (n_ + 1) / (n_ + 1 - m_);
+      t_prime_ += static_cast<int>(std::ceil(t_next - t_n_));
+      t_n_ = t_next;
+      ++n_;
+    }
+    if (t_prime_ < t_ || n_ == m_) {  // uniform from the top n
+      draw_sample(n_, m_, rng, out);
+    } else {  // m - 1 from the top n - 1, plus the n-th
+      draw_sample(n_ - 1, m_ - 1, rng, out);
+      out[m_ - 1] = n_ - 1;
+    }
+    for (int k = 0; k < m_; ++k) out[k] = order_[static_cast<std::size_t>(out[k])];
+  }
+  int subset_size() const { return n_; }
+
+ private:
+  const std::vector<int>& order_;
+  int m_, n_;
+  long t_ = 0;
+  long t_prime_ = 1;
+  double t_n_ = 0.0;
+};
 
 // Cost of `model` over all data; stops early (returns +inf) once it exceeds `bail_out`.
 template <typename Estimator>
@@ -282,9 +324,12 @@ bool local_optimize(const Estimator& est, double tau_sq, const RansacOptions& op
 
 // Runs RANSAC. `max_error` is the inlier threshold in the estimator's units (pixels for F).
 // On return, *model holds the best model and *inlier_mask its inliers (size num_data()).
+// `order`, when not empty, ranks the data best first (a permutation of 0 .. num_data() - 1, e.g.
+// by descriptor distance): samples are then drawn PROSAC-style from a growing top of the ranking.
 template <typename Estimator>
 RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& options,
-                   typename Estimator::Model* model, Mask* inlier_mask) {
+                   typename Estimator::Model* model, Mask* inlier_mask,
+                   const std::vector<int>& order_by_quality = {}) {
   using Model = typename Estimator::Model;
   constexpr int kSample = Estimator::kSampleSize;
   RansacStats stats;
@@ -311,6 +356,9 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
     std::shuffle(order.begin(), order.end(), rng);
   }
 
+  std::optional<internal::ProsacSampler> prosac;
+  if (!order_by_quality.empty()) prosac.emplace(order_by_quality, kSample, options.max_iterations);
+
   double best_cost = std::numeric_limits<double>::infinity();
   int best_inliers = 0;
   Model best{};
@@ -319,7 +367,10 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
   int needed = options.max_iterations;
   int it = 0;
   for (; it < needed && it < options.max_iterations; ++it) {
-    internal::draw_sample(n, kSample, rng, sample);
+    if (prosac)
+      prosac->draw(rng, sample);
+    else
+      internal::draw_sample(n, kSample, rng, sample);
     models.clear();
     est.solve_minimal(sample, &models);
     for (const Model& m : models) {

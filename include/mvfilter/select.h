@@ -127,6 +127,13 @@ struct Selection {
 Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
                  const Options& options = {});
 
+// The same with a quality per match, e.g. MatchResult::distances (smaller = more reliable): RANSAC
+// samples the best-ranked matches first (PROSAC), which finds a good sample in fewer iterations
+// when the ranking is informative. Also throws when the distances are not one finite value per
+// match.
+Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
+                 const Options& options, const std::vector<double>& distances);
+
 // The same with OpenCV types.
 Selection select(const std::vector<cv::Point2f>& x_a, const std::vector<cv::Point2f>& x_b,
                  const cv::Matx33d& K, const Options& options = {});
