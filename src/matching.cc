@@ -142,6 +142,11 @@ OrbFeatures detect_orb(const cv::Mat& image, const MatchingOptions& options, con
   if (!mask.empty() && (mask.size() != image.size() || mask.type() != CV_8UC1))
     throw InvalidInput(
         "detect_orb: the mask must be 8-bit single-channel and as large as the image");
+  OrbFeatures features;
+  // ORB needs its 31 px patch plus a border at the finest level; a smaller image has no
+  // features (and OpenCV's pyramid would shrink it to nothing).
+  constexpr int kMinSidePx = 2 * 31 + 1;
+  if (image.cols < kMinSidePx || image.rows < kMinSidePx) return features;
   cv::Mat grey;
   if (image.channels() == 3)
     cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
@@ -150,7 +155,6 @@ OrbFeatures detect_orb(const cv::Mat& image, const MatchingOptions& options, con
   cv::Ptr<cv::ORB> orb =
       cv::ORB::create(options.num_features, options.scale_factor, options.num_levels, 31, 0, 2,
                       cv::ORB::HARRIS_SCORE, 31, options.fast_threshold);
-  OrbFeatures features;
   if (mask.empty())
     orb->detectAndCompute(grey, cv::noArray(), features.keypoints, features.descriptors);
   else

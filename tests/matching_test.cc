@@ -94,6 +94,12 @@ TEST(MatchOrb, BlankImagesGiveNoMatchesAndBadInputThrows) {
   const cv::Mat blank(240, 320, CV_8UC1, cv::Scalar(128));
   const MatchResult r = match_orb(blank, blank);
   EXPECT_EQ(r.num_keypoints_a, 0);
+  // Smaller than ORB's patch: no features, not an OpenCV assertion.
+  for (int side : {1, 4, 62}) {
+    cv::Mat tiny(side, side, CV_8UC1);
+    cv::randu(tiny, 0, 255);
+    EXPECT_TRUE(detect_orb(tiny).keypoints.empty()) << side;
+  }
   EXPECT_TRUE(r.x_a.empty());
   EXPECT_THROW(match_orb(cv::Mat(), blank), InvalidInput);
   EXPECT_THROW(match_orb(cv::Mat(10, 10, CV_32F), blank), InvalidInput);

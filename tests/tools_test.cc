@@ -261,6 +261,26 @@ TEST_F(ToolsTest, MatchBadImagesExitTwoBlankImagesGiveAStatus) {
                         q(dir_ / "blank.png") + " --K " + q(dir_ / "K.txt") + " --out " + q(out));
   EXPECT_EQ(blank.exit_code, 0) << blank.output;
   EXPECT_NE(blank.output.find("too_few_matches"), std::string::npos) << blank.output;
+  // Tiny images (1 x 1, 4 x 4), also scaled down to nothing: no features, a status, exit 0.
+  cv::imwrite((dir_ / "one.png").string(), cv::Mat(1, 1, CV_8UC1, cv::Scalar(3)));
+  cv::Mat tiny(4, 4, CV_8UC1, cv::Scalar(30));
+  tiny.at<unsigned char>(1, 1) = 200;
+  cv::imwrite((dir_ / "tiny.png").string(), tiny);
+  for (const char* scale : {"", " --scale 0.1", " --scale 0.5"}) {
+    const Ran r =
+        run(std::string(MVFILTER_MATCH) + " " + q(dir_ / "one.png") + " " + q(dir_ / "tiny.png") +
+            " --K " + q(dir_ / "K.txt") + " --out " + q(out) + scale);
+    EXPECT_EQ(r.exit_code, 0) << scale << ": " << r.output;
+    EXPECT_NE(r.output.find("too_few_matches"), std::string::npos) << r.output;
+  }
+  // A folder where an image should be.
+  fs::create_directories(dir_ / "folder.png");
+  fs::remove(out);
+  const Ran folder = run(std::string(MVFILTER_MATCH) + " " + q(dir_ / "folder.png") + " " +
+                         q(dir_ / "blank.png") + " --K " + q(dir_ / "K.txt") + " --out " + q(out));
+  EXPECT_EQ(folder.exit_code, 2) << folder.output;
+  EXPECT_NE(folder.output.find("is a folder"), std::string::npos) << folder.output;
+  EXPECT_FALSE(fs::exists(out));
 }
 
 TEST_F(ToolsTest, RendererWritesPairsThatEvaluate) {

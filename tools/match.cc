@@ -2,6 +2,8 @@
 //
 // ORB matching and select() on two images. --out writes the matches in the annotated-pair format
 // with the library's verdict in the outlier column, ready to be corrected by hand.
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
@@ -82,7 +84,10 @@ int run(int argc, char** argv) {
   const double scale = args.number("--scale", 1.0);
   if (!(scale > 0.0 && scale <= 1.0)) throw UsageError("--scale must be in (0, 1]");
   MatchResult m;
-  if (scale < 1.0) {
+  // An image that the scale would shrink below one pixel is matched as it is (it is tiny
+  // anyway, and gives a status).
+  const bool scalable = scale * std::min({a.cols, a.rows, b.cols, b.rows}) >= 2.0;
+  if (scale < 1.0 && scalable) {
     cv::Mat sa, sb, smask;
     cv::resize(a, sa, cv::Size(), scale, scale, cv::INTER_AREA);
     cv::resize(b, sb, cv::Size(), scale, scale, cv::INTER_AREA);
