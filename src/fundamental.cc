@@ -113,6 +113,7 @@ bool eight_point(const Points2& x_a, const Points2& x_b, Eigen::Matrix3d* F) {
 FundamentalEstimator::FundamentalEstimator(const Points2& x_a, const Points2& x_b)
     : x_a_(x_a), x_b_(x_b) {
   valid_ = normalize_pairs(x_a, x_b, &T_a_, &T_b_, &n_a_, &n_b_);
+  weights_.reserve(x_a.size());
 }
 
 void FundamentalEstimator::solve_minimal(const int* sample, std::vector<Model>* models) const {
@@ -133,7 +134,8 @@ bool FundamentalEstimator::refit(const std::vector<int>& inliers, Model* F) cons
   // gradient under the previous F turns the algebraic cost into the Sampson cost (iteratively
   // reweighted, as in HZ Sec. 11.4.3). The first round starts from *F when it is usable.
   constexpr int kReweightRounds = 3;
-  std::vector<double> weights(inliers.size(), 1.0);
+  std::vector<double>& weights = weights_;  // capacity num_data(): no allocation per refit
+  weights.assign(inliers.size(), 1.0);
   Eigen::Matrix3d current = *F;
   bool have_current = current.allFinite() && current.norm() > 0.0;
   bool solved = false;

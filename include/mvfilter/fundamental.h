@@ -65,6 +65,7 @@ class FundamentalEstimator {
   Points2 n_a_, n_b_;  // Hartley-normalised copies
   Eigen::Matrix3d T_a_, T_b_;
   bool valid_ = false;
+  mutable std::vector<double> weights_;  // refit scratch, reserved for all data once
 };
 
 enum class MinimalSolver {
