@@ -4,23 +4,22 @@
 // run time; third-party data, never committed), for mvfilter (default and paper mode) and
 // OpenCV findEssentialMat (RANSAC, 1 px, 0.999) + recoverPose, on the same ORB matches. The SfM
 // poses are a reference, not ground truth.
+#include <mvfilter/mvfilter.h>
+
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
-#include <sstream>
-#include <string>
-#include <vector>
-
-#include <Eigen/Dense>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-
-#include <mvfilter/mvfilter.h>
+#include <sstream>
+#include <string>
+#include <vector>
 
 namespace fs = std::filesystem;
 
@@ -66,8 +65,10 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "--scale must be in (0, 1]\n");
     return 2;
   }
-  std::printf("| sequence | gap | pairs | SfM rot deg (median) | mvfilter default | mvfilter paper | OpenCV findEssentialMat |\n");
-  std::printf("|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "| sequence | gap | pairs | SfM rot deg (median) | mvfilter default | of which pure rotation "
+      "| mvfilter paper | OpenCV findEssentialMat |\n");
+  std::printf("|---|---|---|---|---|---|---|---|\n");
   for (const char* seq : {"endo_sinus_jhu_seq1", "endo_sinus_jhu_seq2"}) {
     const fs::path d = fs::path(root) / seq;
     std::ifstream poses(d / "DERIVED_poses_T_world_from_cam.txt");
@@ -101,6 +102,7 @@ int main(int argc, char** argv) {
     cv::eigen2cv(K, K_cv);
     for (int gap : gaps) {
       std::vector<double> sfm, e_default, e_paper, e_cv;
+      int pure_rotation = 0;  // default-mode pairs reported as pure rotation
       for (std::size_t i = 0; i + 1 < ids.size(); ++i) {
         // Consecutive frame numbers only: seq2 also holds frames at stride 25.
         const int a_id = ids[i], b_id = a_id + gap;
@@ -108,16 +110,27 @@ int main(int argc, char** argv) {
         const Frame& fa = frames[a_id];
         const Frame& fb = frames[b_id];
         const Eigen::Matrix3d R_ba = fb.R_wc.transpose() * fa.R_wc;  // b_from_a
-        cv::Mat a = cv::imread((d / "frames" / cv::format("%08d.jpg", a_id)).string(), cv::IMREAD_GRAYSCALE);
-        cv::Mat b = cv::imread((d / "frames" / cv::format("%08d.jpg", b_id)).string(), cv::IMREAD_GRAYSCALE);
+        cv::Mat a = cv::imread((d / "frames" / cv::format("%08d.jpg", a_id)).string(),
+                               cv::IMREAD_GRAYSCALE);
+        cv::Mat b = cv::imread((d / "frames" / cv::format("%08d.jpg", b_id)).string(),
+                               cv::IMREAD_GRAYSCALE);
         cv::resize(a, a, cv::Size(), scale, scale, cv::INTER_AREA);
         cv::resize(b, b, cv::Size(), scale, scale, cv::INTER_AREA);
         const mvfilter::MatchResult m = mvfilter::match_orb(a, b, {}, mask, mask);
         sfm.push_back(rotation_error_deg(R_ba, Eigen::Matrix3d::Identity()));
         const mvfilter::Selection sd = mvfilter::select(m.x_a, m.x_b, K);
-        const mvfilter::Selection sp = mvfilter::select(m.x_a, m.x_b, K, mvfilter::Options::paper());
-        e_default.push_back(sd.status == mvfilter::Status::kOk ? rotation_error_deg(sd.R, R_ba) : INFINITY);
-        e_paper.push_back(sp.status == mvfilter::Status::kOk ? rotation_error_deg(sp.R, R_ba) : INFINITY);
+        const mvfilter::Selection sp =
+            mvfilter::select(m.x_a, m.x_b, K, mvfilter::Options::paper());
+        // A pure-rotation status comes with its rotation (t = 0): it counts like a pose. Any
+        // other status has no rotation and counts as an infinite error.
+        auto error = [&](const mvfilter::Selection& s) {
+          return s.status == mvfilter::Status::kOk || s.status == mvfilter::Status::kPureRotation
+                     ? rotation_error_deg(s.R, R_ba)
+                     : INFINITY;
+        };
+        e_default.push_back(error(sd));
+        e_paper.push_back(error(sp));
+        pure_rotation += sd.status == mvfilter::Status::kPureRotation;
         double cv_err = INFINITY;
         if (m.x_a.size() >= 5) {
           std::vector<cv::Point2d> pa, pb;
@@ -138,11 +151,13 @@ int main(int argc, char** argv) {
         e_cv.push_back(cv_err);
       }
       if (sfm.empty()) continue;
-      std::printf("| %s | %d | %zu | %.2f | %.2f | %.2f | %.2f |\n", seq, gap, sfm.size(), median(sfm),
-                  median(e_default), median(e_paper), median(e_cv));
+      std::printf("| %s | %d | %zu | %.2f | %.2f | %d | %.2f | %.2f |\n", seq, gap, sfm.size(),
+                  median(sfm), median(e_default), pure_rotation, median(e_paper), median(e_cv));
     }
   }
-  std::printf("\nMedian rotation error in degrees against the SfM poses; scale %.2f; ORB with the "
-              "field-of-view mask.\n", scale);
+  std::printf(
+      "\nMedian rotation error in degrees against the SfM poses; scale %.2f; ORB with the "
+      "field-of-view mask.\n",
+      scale);
   return 0;
 }
