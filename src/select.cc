@@ -449,7 +449,11 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
       s.sigma_px = scored.sigma_px;
       take_verdicts(scored.motion_vector, &s);
       s.refine_rounds = round + 1;
-      if (scored.motion_vector.keep == keep) break;
+      // Settled when at most 0.1 % of the verdicts changed: matches right at the 3 sigma bound
+      // can flip back and forth under a pose that no longer moves.
+      std::size_t changed = 0;
+      for (std::size_t i = 0; i < n; ++i) changed += scored.motion_vector.keep[i] != keep[i];
+      if (changed <= n / 1000) break;
       keep = scored.motion_vector.keep;
     }
     s.counts.refined_points = s.refine.num_points;
