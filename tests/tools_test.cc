@@ -191,6 +191,24 @@ TEST_F(ToolsTest, EvaluateBadInputExitsTwoAndLeavesNoOutput) {
   };
   write(d / "matches.csv", "xa,ya,xb,yb,outlier\n1,2,3,4,0\n1,2,3,4,7\n");
   expect_bad("matches.csv:3: outlier label '7'");
+  // Every bad CSV case, through the tool: exit 2, file and line named, no output.
+  const std::pair<std::string, std::string> bad_csv[] = {
+      {"xa,ya,xb,outlier\n1,2,3,0\n", "matches.csv:1: header lacks the required column 'yb'"},
+      {"xa,ya,xb,yb,outlier\n1,2,x,4,0\n", "matches.csv:2: xb 'x' is not a number"},
+      {"xa,ya,xb,yb,outlier\n1,nan,3,4,0\n", "matches.csv:2: ya 'nan' is not a finite"},
+      {"xa,ya,xb,yb,outlier\n1,2,inf,4,0\n", "matches.csv:2: xb 'inf' is not a finite"},
+      {"xa,ya,xb,yb,outlier\n1,2,3,4\n", "matches.csv:2: expected 5 fields, found 4"},
+      {"xa,ya,xb,yb,outlier\n" + std::string(5000, '1') + "\n", "matches.csv:2: line longer"},
+  };
+  for (const auto& [text, needle] : bad_csv) {
+    write(d / "matches.csv", text);
+    expect_bad(needle);
+  }
+  write(d / "matches.csv", "xa,ya,xb,yb,outlier\n1,2,3,4,0\n");
+  write(d / "K.txt", "500 0 320 0 500 240 0 0 2");
+  expect_bad("K.txt: not a valid intrinsic matrix");
+  write(d / "K.txt", "500 0 320 0 500 240 0 0 1");
+
   write(d / "matches.csv", "");
   expect_bad("matches.csv: empty file");
   write(d / "matches.csv", "xa,ya,xb,yb,outlier\n");
