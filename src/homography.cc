@@ -47,12 +47,6 @@ void HomographyEstimator::solve_minimal(const int* sample, std::vector<Model>* m
   models->push_back(H / H.norm());
 }
 
-double HomographyEstimator::squared_error(const Model& H, int i) const {
-  const Eigen::Vector3d p = H * x_a_[i].homogeneous();
-  if (!(std::abs(p.z()) > 0.0)) return std::numeric_limits<double>::infinity();
-  return (x_b_[i] - p.head<2>() / p.z()).squaredNorm();
-}
-
 bool HomographyEstimator::refit(const std::vector<int>& inliers, Model* H) const {
   if (!valid_ || inliers.size() < 4) return false;
   Eigen::Matrix<double, 9, 9> AtA = Eigen::Matrix<double, 9, 9>::Zero();

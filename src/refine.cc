@@ -115,10 +115,8 @@ void refine_sampson(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3
       r = internal::fit_sampson(x_a, x_b, index.data(), static_cast<int>(index.size()), K_inv,
                                 r.pose, fit);
       iterations += r.iterations;
-      const internal::SampsonFitResult at_start = internal::fit_sampson(
-          x_a, x_b, index.data(), static_cast<int>(index.size()), K_inv, start,
-          internal::SampsonFitOptions{fit.huber_delta_px, 0, fit.function_tolerance});
-      r.initial_cost = at_start.initial_cost;
+      r.initial_cost = internal::sampson_cost(
+          x_a, x_b, index.data(), static_cast<int>(index.size()), K_inv, start, fit.huber_delta_px);
     }
   }
   result->iterations = iterations;

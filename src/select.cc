@@ -171,18 +171,13 @@ HomographyResult homography_on_support(const Points2& x_a, const Points2& x_b,
   // Counts over all matches, as the caller compares them with the full epipolar support.
   const Eigen::Matrix3d H_rot = K * h.rotation * K.inverse();
   const double tau_sq = tau * tau;
-  auto transfer_sq = [&](const Eigen::Matrix3d& H, std::size_t i) {
-    const Eigen::Vector3d p = H * x_a[i].homogeneous();
-    return std::abs(p.z()) > 0.0 ? (x_b[i] - p.head<2>() / p.z()).squaredNorm()
-                                 : std::numeric_limits<double>::infinity();
-  };
   h.inlier_mask.assign(x_a.size(), 0);
   h.num_inliers = h.rotation_inliers = 0;
   for (std::size_t i = 0; i < x_a.size(); ++i) {
-    if (!(transfer_sq(h.H, i) < tau_sq)) continue;
+    if (!(transfer_error_squared(h.H, x_a[i], x_b[i]) < tau_sq)) continue;
     h.inlier_mask[i] = 1;
     ++h.num_inliers;
-    h.rotation_inliers += transfer_sq(H_rot, i) < tau_sq;
+    h.rotation_inliers += transfer_error_squared(H_rot, x_a[i], x_b[i]) < tau_sq;
   }
   return h;
 }
@@ -410,9 +405,9 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
     s.R = pass.homography.rotation;
     s.t = Eigen::Vector3d::Zero();
     const Eigen::Matrix3d H = K * s.R * K.inverse();
+    const double tau = kTransferPerSampson * options.epipolar.epsilon_px;
     for (std::size_t i = 0; i < n; ++i) {
-      const Point2 p = (H * x_a[i].homogeneous()).hnormalized();
-      const bool keep = (x_b[i] - p).norm() < kTransferPerSampson * options.epipolar.epsilon_px;
+      const bool keep = transfer_error_squared(H, x_a[i], x_b[i]) < tau * tau;
       s.inlier_mask[i] = keep ? 1 : 0;
       s.verdicts[i] = keep ? Verdict::kKept : Verdict::kEpipolarOutlier;
       s.counts.kept += keep;

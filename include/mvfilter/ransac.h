@@ -177,7 +177,6 @@ class ProsacSampler {
     // T_n for n = m: T_N * prod_{i < m} (m - i) / (N - i).
     t_n_ = static_cast<double>(max_iterations);
     for (int i = 0; i < m_; ++i) t_n_ *= static_cast<double>(m_ - i) / (big_n - i);
-    t_prime_ = 1;
   }
   template <typename Rng>
   void draw(Rng& rng, int* out) {
@@ -207,6 +206,16 @@ class ProsacSampler {
   double t_n_ = 0.0;
 };
 
+// Adds one datum's squared error to an MSAC cost or an inlier count (minus); true for an inlier.
+inline bool add_residual(double r2, double tau_sq, RansacScoring scoring, double* cost) {
+  const bool inlier = r2 < tau_sq;
+  if (scoring == RansacScoring::kMsac)
+    *cost += inlier ? r2 : tau_sq;
+  else if (inlier)
+    *cost -= 1.0;
+  return inlier;
+}
+
 // Cost of `model` over all data; stops early (returns +inf) once it exceeds `bail_out`.
 template <typename Estimator>
 double score_model(const Estimator& est, const typename Estimator::Model& model, double tau_sq,
@@ -215,13 +224,7 @@ double score_model(const Estimator& est, const typename Estimator::Model& model,
   double cost = 0.0;
   int inliers = 0;
   for (int i = 0; i < n; ++i) {
-    const double r2 = est.squared_error(model, i);
-    if (r2 < tau_sq) {
-      ++inliers;
-      cost += scoring == RansacScoring::kMsac ? r2 : -1.0;
-    } else {
-      cost += scoring == RansacScoring::kMsac ? tau_sq : 0.0;
-    }
+    inliers += add_residual(est.squared_error(model, i), tau_sq, scoring, &cost);
     // MSAC cost only grows: bail out once this model cannot win.
     if (scoring == RansacScoring::kMsac && cost > bail_out) {
       *num_inliers = inliers;
@@ -243,12 +246,10 @@ double score_model_sprt(const Estimator& est, const typename Estimator::Model& m
   int inliers = 0;
   for (int k = 0; k < n; ++k) {
     const double r2 = est.squared_error(model, order[static_cast<std::size_t>(k)]);
-    if (r2 < tau_sq) {
+    if (add_residual(r2, tau_sq, scoring, &cost)) {
       ++inliers;
-      cost += scoring == RansacScoring::kMsac ? r2 : -1.0;
       log_lambda += sprt->inlier_step();
     } else {
-      cost += scoring == RansacScoring::kMsac ? tau_sq : 0.0;
       log_lambda += sprt->outlier_step();
     }
     if (log_lambda > sprt->log_a()) {
@@ -272,15 +273,8 @@ double score_and_collect(const Estimator& est, const typename Estimator::Model& 
   const int n = est.num_data();
   inliers->clear();
   double cost = 0.0;
-  for (int i = 0; i < n; ++i) {
-    const double r2 = est.squared_error(model, i);
-    if (r2 < tau_sq) {
-      inliers->push_back(i);
-      cost += scoring == RansacScoring::kMsac ? r2 : -1.0;
-    } else {
-      cost += scoring == RansacScoring::kMsac ? tau_sq : 0.0;
-    }
-  }
+  for (int i = 0; i < n; ++i)
+    if (add_residual(est.squared_error(model, i), tau_sq, scoring, &cost)) inliers->push_back(i);
   return cost;
 }
 
@@ -342,9 +336,9 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
   std::vector<Model> models;
   models.reserve(Estimator::kMaxModels);
   int sample[kSample];
-  std::vector<int> lo_inliers, lo_previous, lo_subset;  // LO scratch, allocated once
+  std::vector<int> lo_inliers, lo_next, lo_subset;  // LO scratch, allocated once
   lo_inliers.reserve(static_cast<std::size_t>(n));
-  lo_previous.reserve(static_cast<std::size_t>(n));
+  lo_next.reserve(static_cast<std::size_t>(n));
   lo_subset.reserve(static_cast<std::size_t>(std::max(options.local_optimization_points, 0)));
   // The SPRT verifies points in a random order, so that structure in the input order (a sorted
   // list, a region of outliers) does not bias it.
@@ -376,7 +370,7 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
     for (const Model& m : models) {
       int inliers = 0;
       const double cost =
-          options.sprt && sprt.active()
+          sprt.active()  // only ever with options.sprt: set_epsilon is called then alone
               ? internal::score_model_sprt(est, m, tau_sq, options.scoring, best_cost, order, &sprt,
                                            &inliers)
               : internal::score_model(est, m, tau_sq, options.scoring, best_cost, &inliers);
@@ -385,16 +379,16 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
         best_inliers = inliers;
         best = m;
         have_best = true;
-        // LO-RANSAC (Chum et al. 2003): polish each new best, so that later samples are judged
-        // against a model near the optimum of its basin. New bests are rare (O(log n)).
-        // LO only on a new best with clearly more inliers (10 %) than the last polished one, and
-        // more than twice what a bad model explains (delta n): polishing a chance model or one
-        // that barely edges out a polished one leads nowhere, so LO runs a few times per call.
+        // LO-RANSAC (Chum et al. 2003): polish a new best, so that later samples are judged
+        // against a model near the optimum of its basin; but only one with clearly more inliers
+        // (10 %) than the last polished one, and more than twice what a bad model explains
+        // (delta n): polishing a chance model or one that barely edges out a polished one leads
+        // nowhere, so LO runs a few times per call.
         if (options.local_optimization && inliers >= kSample && inliers > 2.0 * sprt.delta() * n &&
             inliers > polished_inliers + polished_inliers / 10) {
           internal::local_optimize(est, tau_sq, options, options.local_optimization_rounds,
                                    options.local_optimization_points, &best, &best_cost,
-                                   &best_inliers, lo_inliers, lo_previous, lo_subset);
+                                   &best_inliers, lo_inliers, lo_next, lo_subset);
           polished_inliers = best_inliers;
         }
         inliers = best_inliers;
@@ -412,7 +406,7 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
 
   if (options.final_refit &&
       internal::local_optimize(est, tau_sq, options, options.refit_rounds, 0, &best, &best_cost,
-                               &best_inliers, lo_inliers, lo_previous, lo_subset))
+                               &best_inliers, lo_inliers, lo_next, lo_subset))
     stats.refit_accepted = true;
 
   for (int i = 0; i < n; ++i) (*inlier_mask)[i] = est.squared_error(best, i) < tau_sq ? 1 : 0;

@@ -50,6 +50,11 @@ Eigen::Matrix3d pixel_fundamental(const Pose& pose, const Eigen::Matrix3d& K_inv
   return K_inv.transpose() * skew(pose.t) * pose.R * K_inv;
 }
 
+double sampson_cost(const Points2& x_a, const Points2& x_b, const int* index, int count,
+                    const Eigen::Matrix3d& K_inv, const Pose& pose, double huber_delta_px) {
+  return total_cost(x_a, x_b, index, count, pixel_fundamental(pose, K_inv), huber_delta_px);
+}
+
 SampsonFitResult fit_sampson(const Points2& x_a, const Points2& x_b, const int* index, int count,
                              const Eigen::Matrix3d& K_inv, const Pose& start,
                              const SampsonFitOptions& options) {

@@ -38,6 +38,11 @@ SampsonFitResult fit_sampson(const Points2& x_a, const Points2& x_b, const int* 
                              const Eigen::Matrix3d& K_inv, const Pose& start,
                              const SampsonFitOptions& options);
 
+// 1/2 sum rho(r^2) of the Sampson distances of index[0 .. count) under `pose` (Huber with
+// delta > 0, plain squares otherwise), pixels^2.
+double sampson_cost(const Points2& x_a, const Points2& x_b, const int* index, int count,
+                    const Eigen::Matrix3d& K_inv, const Pose& pose, double huber_delta_px);
+
 // The pose's F in pixels (unscaled): K^-T [t]x R K^-1.
 Eigen::Matrix3d pixel_fundamental(const Pose& pose, const Eigen::Matrix3d& K_inv);
 
