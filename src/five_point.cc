@@ -84,6 +84,74 @@ Poly operator*(double s, const Poly& p) {
   return r;
 }
 
+// Least-squares solution of the 6x5 system A u = rhs by Householder QR, written out for the fixed
+// size (Eigen's QR goes through dynamic blocks, several times the flops at this size). False when A
+// is rank deficient.
+bool least_squares_6x5(Eigen::Matrix<double, 6, 5> A, Eigen::Matrix<double, 6, 1> rhs,
+                       Eigen::Matrix<double, 5, 1>* u) {
+  double scale = 0.0;
+  for (int j = 0; j < 5; ++j) scale = std::max(scale, A.col(j).cwiseAbs().maxCoeff());
+  if (!(scale > 0.0)) return false;
+  for (int j = 0; j < 5; ++j) {
+    // Householder reflection v mapping column j (rows j..5) onto -sign * |x| e_j.
+    double norm_sq = 0.0;
+    for (int i = j; i < 6; ++i) norm_sq += A(i, j) * A(i, j);
+    const double norm = std::sqrt(norm_sq);
+    if (!(norm > 1e-12 * scale)) return false;
+    const double alpha = A(j, j) > 0.0 ? -norm : norm;
+    double v[6];
+    for (int i = j; i < 6; ++i) v[i] = A(i, j);
+    v[j] -= alpha;
+    double v_sq = 0.0;
+    for (int i = j; i < 6; ++i) v_sq += v[i] * v[i];
+    A(j, j) = alpha;
+    for (int i = j + 1; i < 6; ++i) A(i, j) = 0.0;
+    if (!(v_sq > 0.0)) continue;
+    for (int c = j + 1; c < 5; ++c) {
+      double d = 0.0;
+      for (int i = j; i < 6; ++i) d += v[i] * A(i, c);
+      d *= 2.0 / v_sq;
+      for (int i = j; i < 6; ++i) A(i, c) -= d * v[i];
+    }
+    double d = 0.0;
+    for (int i = j; i < 6; ++i) d += v[i] * rhs(i);
+    d *= 2.0 / v_sq;
+    for (int i = j; i < 6; ++i) rhs(i) -= d * v[i];
+  }
+  for (int j = 4; j >= 0; --j) {  // back substitution in R u = (Q^T rhs)_0..4
+    double sum = rhs(j);
+    for (int c = j + 1; c < 5; ++c) sum -= A(j, c) * (*u)(c);
+    (*u)(j) = sum / A(j, j);
+  }
+  return u->allFinite();
+}
+
+// Gauss-Jordan elimination with partial pivoting of the 10x20 matrix [A_cubic | A_basis] to
+// [I | C]; C = A_cubic^-1 A_basis. False when A_cubic is singular. Written out for the fixed size:
+// an LU solve with ten right-hand sides goes through Eigen's dynamic triangular kernels.
+bool gauss_jordan(Eigen::Matrix<double, 10, kMonomials>* A_in, Eigen::Matrix<double, 10, 10>* C) {
+  Eigen::Matrix<double, 10, kMonomials>& A = *A_in;
+  const double scale = A.leftCols<10>().cwiseAbs().maxCoeff();
+  if (!(scale > 0.0) || !std::isfinite(scale)) return false;
+  for (int col = 0; col < 10; ++col) {
+    int pivot = col;
+    for (int r = col + 1; r < 10; ++r)
+      if (std::abs(A(r, col)) > std::abs(A(pivot, col))) pivot = r;
+    if (!(std::abs(A(pivot, col)) > 1e-14 * scale)) return false;
+    if (pivot != col) A.row(pivot).swap(A.row(col));
+    const double inv = 1.0 / A(col, col);
+    for (int c = col + 1; c < kMonomials; ++c) A(col, c) *= inv;
+    for (int r = 0; r < 10; ++r) {
+      if (r == col) continue;
+      const double f = A(r, col);
+      if (f == 0.0) continue;
+      for (int c = col + 1; c < kMonomials; ++c) A(r, c) -= f * A(col, c);
+    }
+  }
+  *C = A.rightCols<10>();
+  return C->allFinite();
+}
+
 }  // namespace
 
 void five_point(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5],
@@ -125,12 +193,9 @@ void five_point(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5],
           ql(trace, E[r][c]);
       for (int m = 0; m < kMonomials; ++m) A(1 + 3 * r + c, m) = eq.c[m];
     }
-  // Each cubic monomial as a combination of the basis: cubic = -C * basis.
-  const Eigen::Matrix<double, 10, 10> A_cubic = A.leftCols<10>();
-  const Eigen::Matrix<double, 10, 10> A_basis = A.rightCols<10>();
-  const Eigen::PartialPivLU<Eigen::Matrix<double, 10, 10>> lu(A_cubic);
-  const Eigen::Matrix<double, 10, 10> C = lu.solve(A_basis);
-  if (!C.allFinite()) return;
+  // Each cubic monomial as a combination of the basis: cubic = -C * basis, C = A_cubic^-1 A_basis.
+  Eigen::Matrix<double, 10, 10> C;
+  if (!gauss_jordan(&A, &C)) return;
   // Multiplication by x on basis b = (x^2, xy, xz, y^2, yz, z^2, x, y, z, 1):
   // x * b_0..b_5 are the cubics x^3, x^2y, x^2z, xy^2, xyz, xz^2 (rows 0..5 of C);
   // x * x = x^2, x * y = xy, x * z = xz, x * 1 = x.
@@ -157,8 +222,8 @@ void five_point(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5],
     A.col(2) = D.col(3);                 // y^2
     A.col(3) = D.col(4);                 // yz
     A.col(4) = D.col(5);                 // z^2
-    const Eigen::Matrix<double, 5, 1> u = A.householderQr().solve(rhs);
-    if (!u.allFinite()) continue;
+    Eigen::Matrix<double, 5, 1> u;
+    if (!least_squares_6x5(A, rhs, &u)) continue;
     const double y = u(0), z = u(1);
     Eigen::Matrix3d Ek;
     for (int r = 0; r < 3; ++r)

@@ -31,29 +31,34 @@ HomographyEstimator::HomographyEstimator(const Points2& x_a, const Points2& x_b)
 }
 
 void HomographyEstimator::solve_minimal(const int* sample, std::vector<Model>* models) const {
-  Eigen::Matrix<double, 9, 9> A = Eigen::Matrix<double, 9, 9>::Zero();  // 8 rows + a zero row
+  // The 8x9 system with h_9 = 1: an 8x8 solve. In normalised coordinates h_9 = 0 would put the
+  // image of A's centroid at infinity, which a homography between two views of a scene does not.
+  Eigen::Matrix<double, 8, 8> A;
+  Eigen::Matrix<double, 8, 1> rhs;
   Eigen::Matrix<double, 2, 9> rows;
   for (int k = 0; k < 4; ++k) {
     dlt_rows(n_a_[sample[k]], n_b_[sample[k]], &rows);
-    A.row(2 * k) = rows.row(0);
-    A.row(2 * k + 1) = rows.row(1);
+    A.middleRows<2>(2 * k) = rows.leftCols<8>();
+    rhs.segment<2>(2 * k) = -rows.col(8);
   }
-  // Null vector of the 8x9 system: the last column of Q in A^T = QR.
-  const Eigen::Matrix<double, 9, 8> At = A.topRows<8>().transpose();
-  const Eigen::Matrix<double, 9, 9> Q =
-      Eigen::HouseholderQR<Eigen::Matrix<double, 9, 8>>(At).householderQ();
-  const Eigen::Matrix3d H = T_b_.inverse() * from_row_major(Q.col(8)) * T_a_;
+  Eigen::Matrix<double, 9, 1> h;
+  h.head<8>() = A.partialPivLu().solve(rhs);
+  h(8) = 1.0;
+  const Eigen::Matrix3d H = T_b_.inverse() * from_row_major(h) * T_a_;
   if (!H.allFinite() || H.norm() == 0.0) return;
   models->push_back(H / H.norm());
 }
 
 bool HomographyEstimator::refit(const std::vector<int>& inliers, Model* H) const {
   if (!valid_ || inliers.size() < 4) return false;
+  // A^T A by rank-two updates of its lower triangle, which is all the eigensolver reads (a 9x2
+  // by 2x9 product per point would go through Eigen's general matrix product).
   Eigen::Matrix<double, 9, 9> AtA = Eigen::Matrix<double, 9, 9>::Zero();
   Eigen::Matrix<double, 2, 9> rows;
   for (int i : inliers) {
     dlt_rows(n_a_[i], n_b_[i], &rows);
-    AtA.noalias() += rows.transpose() * rows;
+    for (int c = 0; c < 9; ++c)
+      for (int r = c; r < 9; ++r) AtA(r, c) += rows(0, r) * rows(0, c) + rows(1, r) * rows(1, c);
   }
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 9, 9>> eig(AtA);
   if (eig.info() != Eigen::Success) return false;

@@ -39,17 +39,17 @@ double min_spread(const Points2& x) {
 // no two-view geometry.
 double min_ray_spread(const Points2& x, const Eigen::Matrix3d& K) {
   const Eigen::Matrix3d K_inv = K.inverse();
+  std::vector<Eigen::Vector3d> rays(x.size());
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (const Point2& p : x) mean += (K_inv * p.homogeneous()).normalized();
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    rays[i] = (K_inv * x[i].homogeneous()).normalized();
+    mean += rays[i];
+  }
   if (!(mean.norm() > 0.0)) return 0.0;
   mean.normalize();
   const Eigen::Vector3d u = mean.unitOrthogonal(), v = mean.cross(u);
-  Points2 tangent;
-  tangent.reserve(x.size());
-  for (const Point2& p : x) {
-    const Eigen::Vector3d d = (K_inv * p.homogeneous()).normalized();
-    tangent.emplace_back(d.dot(u), d.dot(v));
-  }
+  Points2 tangent(x.size());
+  for (std::size_t i = 0; i < x.size(); ++i) tangent[i] = Point2(rays[i].dot(u), rays[i].dot(v));
   return min_spread(tangent) * K(0, 0);
 }
 
@@ -162,6 +162,7 @@ HomographyResult homography_on_support(const Points2& x_a, const Points2& x_b,
   RansacOptions h_ransac = options.epipolar.ransac;
   h_ransac.local_optimization = false;  // a decision, not an estimate: the final refit suffices
   h_ransac.final_refit = true;
+  h_ransac.refit_rounds = 3;  // the support settles within a few rounds; a share is all we need
   h_ransac.max_iterations = ransac_required_iterations(
       options.degeneracy.planar_share, HomographyEstimator::kSampleSize, h_ransac.confidence,
       h_ransac.min_iterations, h_ransac.max_iterations);
@@ -444,11 +445,13 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
       s.sigma_px = scored.sigma_px;
       take_verdicts(scored.motion_vector, &s);
       s.refine_rounds = round + 1;
-      // Settled when at most 0.1 % of the verdicts changed: matches right at the 3 sigma bound
-      // can flip back and forth under a pose that no longer moves.
+      // Settled when at most 1 % of the verdicts changed: matches right at the 3 sigma bound
+      // can flip back and forth under a pose that no longer moves, and another fit over a set
+      // that differs by 1 % moves the pose by far less than its noise. (0.1 % ran a second
+      // round on most pairs for the same verdicts: tuning seed 777, 24 pairs, figures equal.)
       std::size_t changed = 0;
       for (std::size_t i = 0; i < n; ++i) changed += scored.motion_vector.keep[i] != keep[i];
-      if (changed <= n / 1000) break;
+      if (changed <= n / 100) break;
       keep = scored.motion_vector.keep;
     }
     s.counts.refined_points = s.refine.num_points;

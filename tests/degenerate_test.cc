@@ -110,6 +110,11 @@ TEST(Degenerate, HugeCoordinatesGiveAStatus) {
   EXPECT_EQ(s.inlier_mask.size(), a.size());
 }
 
+// The shifted coordinates round differently, and the refinement stops at a relative cost change
+// of 1e-6, so the two poses agree to the solver's tolerance, not to machine precision: 1e-4 deg
+// is 0.5 % of the pose's own noise here (about 0.02 deg).
+constexpr double kSameGeometryDeg = 1e-4;
+
 TEST(Degenerate, PointsOutsideTheImageAreOrdinaryGeometry) {
   // select() knows no image size: matches beyond 640 x 480 (a wide lens, or a crop) are rays like
   // any other. Shift both images' points by the same K change and the pose is unchanged.
@@ -128,7 +133,7 @@ TEST(Degenerate, PointsOutsideTheImageAreOrdinaryGeometry) {
   const Selection plain = select(scene.x_a, scene.x_b, scene.K);
   ASSERT_EQ(shifted.status, Status::kOk);
   EXPECT_EQ(shifted.inlier_mask, plain.inlier_mask);
-  EXPECT_LT(rotation_error_deg(shifted.R, plain.R), 1e-6);
+  EXPECT_LT(rotation_error_deg(shifted.R, plain.R), kSameGeometryDeg);
 }
 
 // Huge inputs: RANSAC samples a subsample of max_ransac_points matches; everything after it sees

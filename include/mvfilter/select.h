@@ -61,7 +61,7 @@ struct Options {
   EssentialOptions essential;         // stage 3: cheirality
   MotionVectorOptions motion_vector;  // stage 5: lambda policy and undetermined matches
   RefineOptions refine;               // stage 6: Huber refinement
-  // Refine, re-score with an updated noise sigma, and repeat while more than 0.1 % of the
+  // Refine, re-score with an updated noise sigma, and repeat while more than 1 % of the
   // verdicts change, at most this many times (>= 1; the paper refines once).
   int refine_rounds = 3;
 

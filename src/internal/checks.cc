@@ -13,6 +13,12 @@ void check_matches(const Points2& x_a, const Points2& x_b) {
         << " in B";
     throw InvalidInput(msg.str());
   }
+  // One pass that the compiler vectorises: 0 * v is 0 for every finite v and NaN otherwise, so the
+  // sum is 0 exactly when all coordinates are finite. Only then is the culprit searched for.
+  double probe = 0.0;
+  for (std::size_t i = 0; i < x_a.size(); ++i)
+    probe += 0.0 * (x_a[i].x() + x_a[i].y() + x_b[i].x() + x_b[i].y());
+  if (probe == 0.0) return;
   for (std::size_t i = 0; i < x_a.size(); ++i) {
     if (!x_a[i].allFinite() || !x_b[i].allFinite()) {
       std::ostringstream msg;
