@@ -218,8 +218,25 @@ MatchResult match_features(const OrbFeatures& a, const OrbFeatures& b,
     result.distances.push_back(static_cast<float>(m.best_distance));
     result.index_a.push_back(static_cast<int>(i));
     result.index_b.push_back(m.best);
+    result.octave_a.push_back(a.keypoints[i].octave);
+    result.octave_b.push_back(b.keypoints[static_cast<std::size_t>(m.best)].octave);
   }
   return result;
+}
+
+std::vector<double> orb_noise_scales(const MatchResult& matches, double scale_factor) {
+  if (!(scale_factor >= 1.0) || !std::isfinite(scale_factor))
+    throw InvalidInput("orb_noise_scales: the scale factor must be a finite number >= 1");
+  if (matches.octave_a.size() != matches.x_a.size() ||
+      matches.octave_b.size() != matches.x_a.size())
+    throw InvalidInput("orb_noise_scales: the matches carry no octave per match");
+  std::vector<double> scales(matches.x_a.size());
+  for (std::size_t i = 0; i < scales.size(); ++i) {
+    const double sa = std::pow(scale_factor, std::max(matches.octave_a[i], 0));
+    const double sb = std::pow(scale_factor, std::max(matches.octave_b[i], 0));
+    scales[i] = std::sqrt(0.5 * (sa * sa + sb * sb));
+  }
+  return scales;
 }
 
 MatchResult match_orb(const cv::Mat& image_a, const cv::Mat& image_b,

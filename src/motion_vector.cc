@@ -62,11 +62,14 @@ bool abs_cos_alpha(const Point2& x_a_rotated, const Point2& x_b, const Eigen::Ve
 }
 
 double estimate_noise_sigma(const std::vector<double>& sampson_px, double window_px,
-                            double floor_px) {
+                            double floor_px, const std::vector<double>& noise_scales) {
+  internal::check_noise_scales(noise_scales, sampson_px.size(), "estimate_noise_sigma");
   std::vector<double> d;
   d.reserve(sampson_px.size());
-  for (double v : sampson_px)
+  for (std::size_t i = 0; i < sampson_px.size(); ++i) {
+    const double v = noise_scales.empty() ? sampson_px[i] : sampson_px[i] / noise_scales[i];
     if (v < window_px) d.push_back(v);
+  }
   if (d.empty()) return floor_px;
   // 1.4826 = 1 / Phi^-1(3/4): the MAD of a zero-mean Gaussian is 0.6745 sigma.
   return std::max(floor_px, 1.4826 * internal::median_in_place(&d, 0.0));
@@ -101,8 +104,10 @@ bool calibrated_test(const Point2& x_a_rot, const Point2& x_b, const Eigen::Vect
 
 MotionVectorResult motion_vector_test(const CompensationResult& compensated, const Points2& x_b,
                                       const Eigen::Vector3d& epipole, const Mask& candidates,
-                                      const MotionVectorOptions& options, double sigma_px) {
+                                      const MotionVectorOptions& options, double sigma_px,
+                                      const std::vector<double>& noise_scales) {
   internal::check_matches(compensated.x_a_rotated, x_b);
+  internal::check_noise_scales(noise_scales, x_b.size(), "motion_vector_test");
   const std::size_t n = x_b.size();
   if (compensated.valid.size() != n || (!candidates.empty() && candidates.size() != n))
     throw InvalidInput("motion_vector_test: mask sizes differ from the number of matches");
@@ -123,6 +128,7 @@ MotionVectorResult motion_vector_test(const CompensationResult& compensated, con
   double sum = 0.0;
   int determined = 0;
   std::vector<double> lambdas;
+  lambdas.reserve(calibrated ? n : 0);
   for (std::size_t i = 0; i < n; ++i) {
     if (!candidates.empty() && !candidates[i]) continue;
     ++r.num_tested;
@@ -139,7 +145,8 @@ MotionVectorResult motion_vector_test(const CompensationResult& compensated, con
     if (calibrated) {
       bool perp_ok, along_ok;
       double lambda_i;
-      if (!calibrated_test(compensated.x_a_rotated[i], x_b[i], epipole, sigma_px, options.noise_k,
+      const double sigma_i = noise_scales.empty() ? sigma_px : sigma_px * noise_scales[i];
+      if (!calibrated_test(compensated.x_a_rotated[i], x_b[i], epipole, sigma_i, options.noise_k,
                            options.min_epipole_distance_px, &perp_ok, &along_ok, &lambda_i)) {
         r.verdicts[i] = Verdict::kUndetermined;
         continue;

@@ -199,7 +199,8 @@ struct FirstPass {
 };
 
 FirstPass first_pass(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
-                     const Options& options, const std::vector<double>& distances) {
+                     const Options& options, const std::vector<double>& distances,
+                     const std::vector<double>& scales) {
   FirstPass pass;
   pass.status = check_pair(x_a, x_b, K, options.degeneracy);
   if (pass.status != Status::kOk) return pass;
@@ -249,10 +250,10 @@ FirstPass first_pass(const Points2& x_a, const Points2& x_b, const Eigen::Matrix
   start = Clock::now();
   pass.sigma_px =
       estimate_noise_sigma(pass.epipolar.sampson_px, kNoiseWindow * options.epipolar.epsilon_px,
-                           options.motion_vector.noise_floor_px);
+                           options.motion_vector.noise_floor_px, scales);
   pass.motion_vector =
       motion_vector_test(compensated, x_b, K * pass.essential.b_from_a.t, pass.epipolar.inlier_mask,
-                         options.motion_vector, pass.sigma_px);
+                         options.motion_vector, pass.sigma_px, scales);
   pass.motion_vector_ms = ms_since(start);  // Eq. 3
   return pass;
 }
@@ -267,7 +268,8 @@ struct PosePass {
 };
 
 PosePass score_pose(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
-                    const Pose& pose, const Options& options, StageTimes* times) {
+                    const Pose& pose, const Options& options, const std::vector<double>& scales,
+                    StageTimes* times) {
   PosePass p;
   const std::size_t n = x_a.size();
   Clock::time_point start = Clock::now();
@@ -277,17 +279,18 @@ PosePass score_pose(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3
   Mask gate(n, 0);
   for (std::size_t i = 0; i < n; ++i) {
     p.sampson_px[i] = sampson_distance(p.F, x_a[i], x_b[i]);
-    gate[i] = p.sampson_px[i] < options.epipolar.epsilon_px ? 1 : 0;
+    const double epsilon = options.epipolar.epsilon_px * (scales.empty() ? 1.0 : scales[i]);
+    gate[i] = p.sampson_px[i] < epsilon ? 1 : 0;
   }
   p.sigma_px = estimate_noise_sigma(p.sampson_px, kNoiseWindow * options.epipolar.epsilon_px,
-                                    options.motion_vector.noise_floor_px);
+                                    options.motion_vector.noise_floor_px, scales);
   times->epipolar_ms += ms_since(start);
   start = Clock::now();
   const CompensationResult compensated = compensate_rotation(x_a, K, pose.R);
   times->compensation_ms += ms_since(start);
   start = Clock::now();
-  p.motion_vector =
-      motion_vector_test(compensated, x_b, K * pose.t, gate, options.motion_vector, p.sigma_px);
+  p.motion_vector = motion_vector_test(compensated, x_b, K * pose.t, gate, options.motion_vector,
+                                       p.sigma_px, scales);
   times->motion_vector_ms += ms_since(start);
   return p;
 }
@@ -338,6 +341,7 @@ Options Options::paper() {
   // (no SPRT), LO on all inliers of a new best, a final least-squares refit.
   o.epipolar.ransac.sprt = false;
   o.epipolar.prosac = false;  // uniform samples even when distances are given
+  o.use_noise_scales = false;
   o.epipolar.ransac.final_refit = true;
   o.epipolar.ransac.local_optimization_points = 0;
   o.epipolar.ransac.local_optimization_rounds = o.epipolar.ransac.refit_rounds;
@@ -366,16 +370,27 @@ bool Options::validate(std::string* why) const {
 
 Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
                  const Options& options) {
-  return select(x_a, x_b, K, options, {});
+  return select(x_a, x_b, K, options, MatchPriors{});
 }
 
 Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
                  const Options& options, const std::vector<double>& distances) {
+  MatchPriors priors;
+  priors.distances = distances;
+  return select(x_a, x_b, K, options, priors);
+}
+
+Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
+                 const Options& options, const MatchPriors& priors) {
   const Clock::time_point start_total = Clock::now();
   internal::check_matches(x_a, x_b);
+  const std::vector<double>& distances = priors.distances;
   if (!distances.empty() && distances.size() != x_a.size())
     throw InvalidInput("select: " + std::to_string(distances.size()) + " distances for " +
                        std::to_string(x_a.size()) + " matches");
+  internal::check_noise_scales(priors.noise_scales, x_a.size(), "select");
+  static const std::vector<double> kNoScales;
+  const std::vector<double>& scales = options.use_noise_scales ? priors.noise_scales : kNoScales;
   internal::check_intrinsics(K);
   std::string why;
   internal::check_options(options.validate(&why), why);
@@ -390,7 +405,7 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
 
   // Stages 2 to 5.
   Clock::time_point start = Clock::now();
-  const FirstPass pass = first_pass(x_a, x_b, K, options, distances);
+  const FirstPass pass = first_pass(x_a, x_b, K, options, distances, scales);
   s.times.epipolar_ms =
       ms_since(start) - pass.essential_ms - pass.compensation_ms - pass.motion_vector_ms;
   s.times.essential_ms = pass.essential_ms;
@@ -438,7 +453,7 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
       s.times.refine_ms += ms_since(start);
       if (round == 0 || refined.success) s.refine = refined;
       pose = refined.b_from_a;
-      PosePass scored = score_pose(x_a, x_b, K, pose, options, &s.times);
+      PosePass scored = score_pose(x_a, x_b, K, pose, options, scales, &s.times);
       s.F = scored.F;
       s.E = scored.E;
       s.sampson_px = std::move(scored.sampson_px);
@@ -484,7 +499,7 @@ double calibrate_lambda(const std::vector<RigidPair>& rigid_pairs, const Options
   for (const RigidPair& pair : rigid_pairs) {
     internal::check_matches(pair.x_a, pair.x_b);
     internal::check_intrinsics(pair.K);
-    const FirstPass pass = first_pass(pair.x_a, pair.x_b, pair.K, options, {});
+    const FirstPass pass = first_pass(pair.x_a, pair.x_b, pair.K, options, {}, {});
     if (pass.status != Status::kOk) continue;
     for (double c : pass.motion_vector.abs_cos_alpha) {
       if (std::isnan(c)) continue;

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <opencv2/imgproc.hpp>
 #include <random>
 
@@ -41,6 +42,41 @@ TEST(MatchOrb, RecoversAKnownShift) {
   EXPECT_GT(correct, kMinCorrectFraction * r.x_a.size());
   // Distances are Hamming distances of 256-bit descriptors.
   for (float d : r.distances) EXPECT_LE(d, 256.0f);
+}
+
+// The pyramid level of each match's keypoints, and the noise scale it implies: on a known shift,
+// matches between coarse keypoints are localised worse than between level-0 ones.
+TEST(MatchOrb, OctavesAndNoiseScales) {
+  const cv::Mat a = texture(640, 480, 3);
+  const cv::Mat M = (cv::Mat_<double>(2, 3) << 1, 0, 12.3, 0, 1, -7.6);
+  cv::Mat b;
+  cv::warpAffine(a, b, M, a.size());
+  MatchingOptions o;
+  const MatchResult r = match_orb(a, b, o);
+  ASSERT_EQ(r.octave_a.size(), r.x_a.size());
+  ASSERT_EQ(r.octave_b.size(), r.x_a.size());
+  const std::vector<double> scales = orb_noise_scales(r, o.scale_factor);
+  ASSERT_EQ(scales.size(), r.x_a.size());
+  double fine_sq = 0.0, coarse_sq = 0.0;
+  int fine = 0, coarse = 0;
+  for (std::size_t i = 0; i < r.x_a.size(); ++i) {
+    ASSERT_GE(r.octave_a[i], 0);
+    ASSERT_LT(r.octave_a[i], o.num_levels);
+    const double sa = std::pow(o.scale_factor, r.octave_a[i]);
+    const double sb = std::pow(o.scale_factor, r.octave_b[i]);
+    EXPECT_NEAR(scales[i], std::sqrt((sa * sa + sb * sb) / 2), 1e-5);
+    const double err = (r.x_b[i] - r.x_a[i] - Point2(12.3, -7.6)).norm();
+    if (err > kShiftTolPx * 2) continue;  // a mismatch
+    if (scales[i] == 1.0) fine_sq += err * err, ++fine;
+    if (scales[i] >= 2.0) coarse_sq += err * err, ++coarse;
+  }
+  ASSERT_GT(fine, 50);
+  ASSERT_GT(coarse, 50);
+  EXPECT_GT(std::sqrt(coarse_sq / coarse), 1.5 * std::sqrt(fine_sq / fine));
+  MatchResult no_octaves = r;
+  no_octaves.octave_b.clear();
+  EXPECT_THROW(orb_noise_scales(no_octaves, 1.2), InvalidInput);
+  EXPECT_THROW(orb_noise_scales(r, 0.5), InvalidInput);
 }
 
 TEST(MatchOrb, CrossCheckKeepsASubset) {

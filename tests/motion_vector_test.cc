@@ -124,6 +124,18 @@ TEST(MotionVectorTest, NoiseCalibratedOffsetAndSign) {
   o.signed_direction = false;
   EXPECT_EQ(motion_vector_test(as_compensated(x_a), x_b, e, {}, o, sigma).verdicts[3],
             Verdict::kKept);
+  // Noise scales: the 3 px offset of match 2 is within k sigma sqrt(2) * 1.5 = 3.18 px of a
+  // keypoint 1.5 times noisier, and the scale stretches lambda_i's bound the same way.
+  o.signed_direction = true;
+  const std::vector<double> scales = {2.0, 1.0, 1.5, 1.0, 1.0, 1.0};
+  const MotionVectorResult rs =
+      motion_vector_test(as_compensated(x_a), x_b, e, {}, o, sigma, scales);
+  EXPECT_EQ(rs.verdicts[2], Verdict::kKept);
+  EXPECT_EQ(rs.verdicts[3], Verdict::kMotionVectorOutlier);
+  EXPECT_NEAR(rs.lambda_i[0],
+              std::sqrt(1 - std::pow(2.0 * k * sigma * std::sqrt(2) / x_b[0].norm(), 2)), 1e-9);
+  EXPECT_THROW(motion_vector_test(as_compensated(x_a), x_b, e, {}, o, sigma, {1.0, 1.0}),
+               InvalidInput);
 }
 
 TEST(EstimateNoiseSigma, IsTheScaledMedianWithAFloor) {
@@ -132,6 +144,14 @@ TEST(EstimateNoiseSigma, IsTheScaledMedianWithAFloor) {
   EXPECT_NEAR(estimate_noise_sigma(d, 10.0, 0.01), 1.0, 1e-3);  // 100 is outside the window
   EXPECT_DOUBLE_EQ(estimate_noise_sigma({0.0, 0.0, 0.0}, 10.0, 0.1), 0.1);
   EXPECT_DOUBLE_EQ(estimate_noise_sigma({}, 10.0, 0.2), 0.2);
+  // With noise scales the median and the window apply to d / s: these are the same distances
+  // from keypoints twice as noisy (100 / 2 = 50 is still outside the window).
+  std::vector<double> d2;
+  for (double v : d) d2.push_back(2.0 * v);
+  EXPECT_NEAR(estimate_noise_sigma(d2, 10.0, 0.01, std::vector<double>(d2.size(), 2.0)), 1.0, 1e-3);
+  EXPECT_THROW(estimate_noise_sigma(d2, 10.0, 0.01, {1.0}), InvalidInput);
+  EXPECT_THROW(estimate_noise_sigma(d2, 10.0, 0.01, std::vector<double>(d2.size(), -1.0)),
+               InvalidInput);
 }
 
 TEST(MotionVectorOptions, Validate) {

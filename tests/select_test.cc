@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <limits>
+#include <random>
 
 #include "synthetic.h"
 
@@ -174,6 +175,17 @@ TEST(Select, ContractViolationsThrowWithAMessage) {
   distances[7] = std::numeric_limits<double>::quiet_NaN();
   expect_message([&] { select(scene.x_a, scene.x_b, scene.K, Options{}, distances); },
                  "distance 7 is not finite");
+  MatchPriors priors;
+  priors.noise_scales.assign(scene.x_a.size() - 2, 1.0);
+  expect_message([&] { select(scene.x_a, scene.x_b, scene.K, Options{}, priors); },
+                 "noise scales for");
+  priors.noise_scales.assign(scene.x_a.size(), 1.0);
+  priors.noise_scales[4] = 0.0;
+  expect_message([&] { select(scene.x_a, scene.x_b, scene.K, Options{}, priors); },
+                 "noise scale 4 is 0");
+  priors.noise_scales[4] = std::numeric_limits<double>::quiet_NaN();
+  expect_message([&] { select(scene.x_a, scene.x_b, scene.K, Options{}, priors); },
+                 "noise scale 4");
   Points2 inf_pts = scene.x_b;
   inf_pts[5].x() = std::numeric_limits<double>::infinity();
   expect_message([&] { select(scene.x_a, inf_pts, scene.K); }, "non-finite");
@@ -276,6 +288,82 @@ TEST(CalibrateLambda, RigidPairsGiveTheirMeanAbsCos) {
   EXPECT_DOUBLE_EQ(s.lambda, with_noise);
 }
 
+// A scene whose keypoints come from two pyramid levels: a third of the matches has 3 times the
+// noise of the rest (0.5 px), as ORB keypoints of level 6 (1.2^6 = 3.0) have against level 0.
+struct TwoLevelScene {
+  Scene scene;
+  std::vector<double> scales;
+};
+
+TwoLevelScene two_level_scene(std::uint64_t seed) {
+  SceneOptions o;
+  o.num_points = 900;
+  o.noise_px = 0.0;
+  o.outlier_ratio = 0.2;
+  o.seed = seed;
+  TwoLevelScene t{make_scene(o), {}};
+  std::mt19937_64 rng(seed + 100);
+  std::normal_distribution<double> noise(0.0, 0.5);
+  for (std::size_t i = 0; i < t.scene.x_a.size(); ++i) {
+    const double s = i % 3 == 0 ? 3.0 : 1.0;
+    t.scales.push_back(s);
+    t.scene.x_a[i] += s * Point2(noise(rng), noise(rng));
+    t.scene.x_b[i] += s * Point2(noise(rng), noise(rng));
+  }
+  return t;
+}
+
+// With one sigma, the coarse third's rigid matches (1.5 px noise) fall beyond 3 sigma of a noise
+// estimate dominated by the fine ones, or beyond the 1.5 px epsilon gate: measured 28-34 % of them
+// rejected over these seeds. With their scales, the test is the 3-sigma test it claims to be for
+// both groups: measured 0.4-0.8 %.
+constexpr double kMaxCoarseRigidRejectedWithScales = 0.03;
+constexpr double kMinCoarseRigidRejectedOneSigma = 0.15;
+
+TEST(Select, NoiseScalesKeepTheCoarseKeypointsOfARigidScene) {
+  for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+    const TwoLevelScene t = two_level_scene(seed);
+    const Scene& scene = t.scene;
+    MatchPriors priors;
+    priors.noise_scales = t.scales;
+    Options opt;
+    opt.epipolar.ransac.seed = seed;
+    const Selection with = select(scene.x_a, scene.x_b, scene.K, opt, priors);
+    const Selection without = select(scene.x_a, scene.x_b, scene.K, opt);
+    ASSERT_EQ(with.status, Status::kOk);
+    ASSERT_EQ(without.status, Status::kOk);
+    int coarse_rigid = 0, lost_with = 0, lost_without = 0, outliers = 0, caught_with = 0;
+    for (std::size_t i = 0; i < scene.x_a.size(); ++i) {
+      if (scene.is_outlier[i]) {
+        ++outliers;
+        caught_with += !with.inlier_mask[i];
+        continue;
+      }
+      if (t.scales[i] == 1.0) continue;
+      ++coarse_rigid;
+      lost_with += !with.inlier_mask[i];
+      lost_without += !without.inlier_mask[i];
+    }
+    EXPECT_LE(lost_with, kMaxCoarseRigidRejectedWithScales * coarse_rigid) << "seed " << seed;
+    EXPECT_GE(lost_without, kMinCoarseRigidRejectedOneSigma * coarse_rigid) << "seed " << seed;
+    // The mismatches are >= 5 px off their lines, beyond 3 sigma at either level.
+    EXPECT_GE(caught_with, kMinOutlierRecall * outliers) << "seed " << seed;
+    // sigma is reported for a scale-1 keypoint.
+    EXPECT_NEAR(with.sigma_px, 0.5, 0.1) << "seed " << seed;
+    EXPECT_LT(rotation_error_deg(with.R, scene.b_from_a.R), kMaxRotErrDeg) << "seed " << seed;
+  }
+}
+
+TEST(Select, PaperModeIgnoresNoiseScales) {
+  const TwoLevelScene t = two_level_scene(4);
+  MatchPriors priors;
+  priors.noise_scales = t.scales;
+  const Selection with = select(t.scene.x_a, t.scene.x_b, t.scene.K, Options::paper(), priors);
+  const Selection without = select(t.scene.x_a, t.scene.x_b, t.scene.K, Options::paper());
+  EXPECT_EQ(with.inlier_mask, without.inlier_mask);
+  EXPECT_EQ(with.R, without.R);
+}
+
 TEST(Options, PaperModeIsValidAndFaithful) {
   const Options p = Options::paper();
   std::string why;
@@ -285,6 +373,7 @@ TEST(Options, PaperModeIsValidAndFaithful) {
   EXPECT_EQ(p.epipolar.ransac.scoring, RansacScoring::kCount);
   EXPECT_FALSE(p.epipolar.ransac.sprt);
   EXPECT_FALSE(p.epipolar.prosac);
+  EXPECT_FALSE(p.use_noise_scales);
   EXPECT_TRUE(Options{}.validate(&why)) << why;
 }
 

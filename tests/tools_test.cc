@@ -80,6 +80,7 @@ TEST(AnnotatedPairFormat, RoundTrip) {
   p.kind = {"rigid", "tool"};
   p.distance = {12, 40};
   p.epi_offset = {0.25, 7.5};
+  p.noise_scale = {1.0, 2.0736};
   std::istringstream in(format_matches_csv(p));
   AnnotatedPair back;
   parse_matches_csv(in, "mem", &back);
@@ -89,6 +90,7 @@ TEST(AnnotatedPairFormat, RoundTrip) {
   EXPECT_EQ(back.kind, p.kind);
   EXPECT_EQ(back.distance, p.distance);
   EXPECT_EQ(back.epi_offset, p.epi_offset);
+  EXPECT_EQ(back.noise_scale, p.noise_scale);
   Eigen::Matrix3d K;
   K << 500.5, 0, 320, 0, 501, 240, 0, 0, 1;
   std::istringstream k(format_intrinsics(K));
@@ -136,6 +138,10 @@ TEST(AnnotatedPairFormat, RefusesBadFilesNamingTheLine) {
   expect_format_error("xa,ya,xb,yb,outlier\n" + std::string(5000, '1') + "\n",
                       "m.csv:2: line longer");
   expect_format_error("xa,ya,xb,yb,outlier\n1,2,3,,0\n", "m.csv:2: yb is empty");
+  expect_format_error("xa,ya,xb,yb,outlier,noise_scale\n1,2,3,4,0,1\n1,2,3,4,0,0\n",
+                      "m.csv:3: noise_scale must be > 0");
+  expect_format_error("xa,ya,xb,yb,outlier,noise_scale\n1,2,3,4,0,-2\n",
+                      "m.csv:2: noise_scale must be > 0");
 }
 
 TEST(AnnotatedPairFormat, RefusesBadIntrinsics) {
@@ -251,6 +257,7 @@ TEST_F(ToolsTest, MatchWritesAnnotatedMatchesJsonAndDrawings) {
   parse_matches_csv(in, csv.string(), &p);
   EXPECT_GT(p.x_a.size(), 100u);
   EXPECT_EQ(p.distance.size(), p.x_a.size());
+  EXPECT_EQ(p.noise_scale.size(), p.x_a.size());
   std::ifstream j(json);
   const std::string text((std::istreambuf_iterator<char>(j)), std::istreambuf_iterator<char>());
   std::smatch m;
@@ -312,6 +319,8 @@ TEST_F(ToolsTest, RendererWritesPairsThatEvaluate) {
     EXPECT_TRUE(p.has_pose);
     EXPECT_EQ(p.kind.size(), p.x_a.size());
     EXPECT_EQ(p.epi_offset.size(), p.x_a.size());
+    ASSERT_EQ(p.noise_scale.size(), p.x_a.size());
+    for (double v : p.noise_scale) EXPECT_GE(v, 1.0);  // level 0 is 1; coarser levels more
     int rigid = 0, far = 0;
     for (std::size_t i = 0; i < p.x_a.size(); ++i) {
       rigid += p.kind[i] == "rigid";

@@ -90,12 +90,14 @@ void parse_matches_csv(std::istream& in, const std::string& file, AnnotatedPair*
                             "' (needs xa,ya,xb,yb,outlier)");
   auto col = [&](const char* name) { return column.count(name) ? column[name] : -1; };
   const int c_kind = col("kind"), c_dist = col("distance"), c_epi = col("epi_offset");
+  const int c_scale = col("noise_scale");
   pair->x_a.clear();
   pair->x_b.clear();
   pair->outlier.clear();
   pair->kind.clear();
   pair->distance.clear();
   pair->epi_offset.clear();
+  pair->noise_scale.clear();
   while (read_line(in, &line, file, ++number)) {
     if (trim(line).empty()) continue;
     const std::vector<std::string> f = split_commas(line);
@@ -113,6 +115,11 @@ void parse_matches_csv(std::istream& in, const std::string& file, AnnotatedPair*
     if (c_kind >= 0) pair->kind.push_back(f[c_kind]);
     if (c_dist >= 0) pair->distance.push_back(parse_number(f[c_dist], "distance", file, number));
     if (c_epi >= 0) pair->epi_offset.push_back(parse_number(f[c_epi], "epi_offset", file, number));
+    if (c_scale >= 0) {
+      const double v = parse_number(f[c_scale], "noise_scale", file, number);
+      if (!(v > 0.0)) throw FormatError(file, number, "noise_scale must be > 0");
+      pair->noise_scale.push_back(v);
+    }
   }
 }
 
@@ -210,9 +217,11 @@ std::string format_matches_csv(const AnnotatedPair& pair) {
   const bool kind = pair.kind.size() == pair.x_a.size() && !pair.x_a.empty();
   const bool dist = pair.distance.size() == pair.x_a.size() && !pair.x_a.empty();
   const bool epi = pair.epi_offset.size() == pair.x_a.size() && !pair.x_a.empty();
+  const bool scale = pair.noise_scale.size() == pair.x_a.size() && !pair.x_a.empty();
   if (kind) out << ",kind";
   if (dist) out << ",distance";
   if (epi) out << ",epi_offset";
+  if (scale) out << ",noise_scale";
   out << "\n";
   for (std::size_t i = 0; i < pair.x_a.size(); ++i) {
     out << pair.x_a[i].x() << "," << pair.x_a[i].y() << "," << pair.x_b[i].x() << ","
@@ -220,6 +229,7 @@ std::string format_matches_csv(const AnnotatedPair& pair) {
     if (kind) out << "," << pair.kind[i];
     if (dist) out << "," << pair.distance[i];
     if (epi) out << "," << pair.epi_offset[i];
+    if (scale) out << "," << pair.noise_scale[i];
     out << "\n";
   }
   return out.str();

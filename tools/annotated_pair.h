@@ -29,11 +29,12 @@ struct AnnotatedPair {
   std::string dir;   // the pair folder's path
   Eigen::Matrix3d K = Eigen::Matrix3d::Identity();
   Points2 x_a, x_b;
-  Mask outlier;                    // 1 = outlier (the paper's "true")
-  std::vector<std::string> kind;   // empty when the file has no kind column
-  std::vector<double> distance;    // empty when the file has no distance column
-  std::vector<double> epi_offset;  // empty when the file has no epi_offset column
-  bool has_pose = false;           // pose.txt present: the true b_from_a
+  Mask outlier;                     // 1 = outlier (the paper's "true")
+  std::vector<std::string> kind;    // empty when the file has no kind column
+  std::vector<double> distance;     // empty when the file has no distance column
+  std::vector<double> epi_offset;   // empty when the file has no epi_offset column
+  std::vector<double> noise_scale;  // empty when the file has no noise_scale column (values > 0)
+  bool has_pose = false;            // pose.txt present: the true b_from_a
   Pose b_from_a;
   std::string image_a, image_b;  // paths of a.* and b.*, empty when absent
 };
@@ -55,7 +56,7 @@ AnnotatedPair read_pair(const std::string& dir);
 // Throws FormatError when the folder does not exist or holds no pair.
 std::vector<std::string> list_pairs(const std::string& dataset);
 
-// Writes matches.csv (with the kind, distance and epi_offset columns when present).
+// Writes matches.csv (with the kind, distance, epi_offset and noise_scale columns when present).
 std::string format_matches_csv(const AnnotatedPair& pair);
 std::string format_intrinsics(const Eigen::Matrix3d& K);
 

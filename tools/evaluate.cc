@@ -126,12 +126,17 @@ int run(int argc, char** argv) {
   std::vector<AnnotatedPair> pairs;
   for (const std::string& d : dirs) pairs.push_back(read_pair(d));  // all input checked first
 
-  std::vector<MethodSummary> summaries(5);
+  // The default mode without the per-match noise scales (one sigma for every keypoint), to show
+  // what MatchPriors::noise_scales changes; the same as the default row when a file has none.
+  Options one_sigma = mode == "paper" ? other : options;
+  one_sigma.use_noise_scales = false;
+  std::vector<MethodSummary> summaries(6);
   summaries[0].method = "mvfilter " + mode;
   summaries[1].method = std::string("mvfilter ") + (mode == "paper" ? "default" : "paper");
   summaries[2].method = "mvfilter epipolar stage";
   summaries[3].method = "OpenCV FM_RANSAC";
   summaries[4].method = "OpenCV USAC_MAGSAC";
+  summaries[5].method = "mvfilter default 1 sigma";
   std::vector<MethodRun> main_runs;
   const bool progress = pairs.size() > 5 && !args.has("--quiet");
 
@@ -148,14 +153,15 @@ int run(int argc, char** argv) {
     const AnnotatedPair& pair = pairs[p];
     if (progress) std::fprintf(stderr, "[%zu/%zu] %s\n", p + 1, pairs.size(), pair.name.c_str());
     Selection selection;
-    MethodRun runs[5] = {run_mvfilter(pair, options, summaries[0].method, &selection),
+    MethodRun runs[6] = {run_mvfilter(pair, options, summaries[0].method, &selection),
                          run_mvfilter(pair, other, summaries[1].method, nullptr),
                          run_epipolar_stage(pair, options),
                          run_opencv_fundamental(pair, cv::FM_RANSAC, options.epipolar.epsilon_px,
                                                 summaries[3].method),
                          run_opencv_fundamental(pair, cv::USAC_MAGSAC, options.epipolar.epsilon_px,
-                                                summaries[4].method)};
-    for (int m = 0; m < 5; ++m) summaries[m].add(pair, runs[m]);
+                                                summaries[4].method),
+                         run_mvfilter(pair, one_sigma, summaries[5].method, nullptr)};
+    for (int m = 0; m < 6; ++m) summaries[m].add(pair, runs[m]);
     const Confusion c = confusion(pair.outlier, runs[0].flagged);
     print_table1_row(pair.name, runs[0].status, pair.x_a.size(), c);
     const double v[4] = {c.fp_rate(), c.precision(), c.recall(), c.miss_rate()};

@@ -65,8 +65,12 @@ MethodRun run_mvfilter(const AnnotatedPair& pair, const Options& options, const 
   MethodRun run;
   run.method = name;
   const Clock::time_point start = Clock::now();
-  // The descriptor distances, when the file has them, rank the matches for PROSAC.
-  const Selection s = select(pair.x_a, pair.x_b, pair.K, options, pair.distance);
+  // The descriptor distances, when the file has them, rank the matches for PROSAC; the noise
+  // scales, when it has them, set each match's noise.
+  MatchPriors priors;
+  priors.distances = pair.distance;
+  priors.noise_scales = pair.noise_scale;
+  const Selection s = select(pair.x_a, pair.x_b, pair.K, options, priors);
   run.ms = ms_since(start);
   run.status = to_string(s.status);
   run.flagged.resize(pair.x_a.size());

@@ -99,8 +99,10 @@ int run(int argc, char** argv) {
   } else {
     m = match_orb(a, b, matching, mask, mask);
   }
-  const std::vector<double> distances(m.distances.begin(), m.distances.end());
-  const Selection s = select(m.x_a, m.x_b, K, options, distances);  // PROSAC by distance
+  MatchPriors priors;  // PROSAC by distance; per-match noise from the keypoints' pyramid levels
+  priors.distances.assign(m.distances.begin(), m.distances.end());
+  priors.noise_scales = orb_noise_scales(m, matching.scale_factor);
+  const Selection s = select(m.x_a, m.x_b, K, options, priors);
   std::printf(
       "%s: %d keypoints in A, %d in B, %zu matches; status %s; kept %d, epipolar %d, "
       "motion vector %d, undetermined %d; lambda %.4f; %.1f ms\n",
@@ -118,7 +120,8 @@ int run(int argc, char** argv) {
       out.outlier[i] = s.inlier_mask[i] ? 0 : 1;
       out.kind[i] = to_string(s.verdicts[i]);  // a starting label for hand correction
     }
-    out.distance.assign(m.distances.begin(), m.distances.end());
+    out.distance = priors.distances;
+    out.noise_scale = priors.noise_scales;
     write_file_atomic(args.get("--out"), format_matches_csv(out));
   }
   if (args.has("--json")) {

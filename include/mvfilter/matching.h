@@ -44,6 +44,8 @@ struct MatchResult {
   std::vector<float> distances;  // Hamming distance per match
   std::vector<int> index_a;      // keypoint index in A per match
   std::vector<int> index_b;      // keypoint index in B per match
+  std::vector<int> octave_a;     // pyramid level of the A keypoint per match (0 = full size)
+  std::vector<int> octave_b;     // pyramid level of the B keypoint per match
   int num_keypoints_a = 0;
   int num_keypoints_b = 0;
 };
@@ -57,6 +59,13 @@ OrbFeatures detect_orb(const cv::Mat& image, const MatchingOptions& options = {}
 // Ratio-test matches from a to b; an empty feature set gives no matches.
 MatchResult match_features(const OrbFeatures& a, const OrbFeatures& b,
                            const MatchingOptions& options = {});
+
+// The keypoint noise of each match relative to two full-resolution keypoints, for
+// MatchPriors::noise_scales: a keypoint found at level o of a pyramid with step f sits on a grid
+// f^o times coarser, so its position error is f^o times larger (ORB-SLAM weighs its residuals by
+// the same factor). The match's epipolar residual mixes both keypoints' errors:
+// s = sqrt((f^(2 o_a) + f^(2 o_b)) / 2), which is 1 for two level-0 keypoints.
+std::vector<double> orb_noise_scales(const MatchResult& matches, double scale_factor);
 
 // Stage 1 on two images: detect_orb on each, then match_features.
 MatchResult match_orb(const cv::Mat& image_a, const cv::Mat& image_b,

@@ -81,16 +81,21 @@ struct MotionVectorResult {
 // Robust keypoint noise sigma per coordinate, pixels, from Sampson distances (whose standard
 // deviation is sigma for rigid matches): 1.4826 * median(d) over the matches with d < window_px,
 // never below floor_px. Returns floor_px when no distance is in the window.
+// With noise_scales (one per distance, > 0; empty = all 1), match i's noise is sigma * s_i
+// (keypoints found at a coarser pyramid level, see orb_noise_scales() in matching.h): the median
+// and the window then apply to d_i / s_i, and the result is the sigma of a scale-1 keypoint.
 double estimate_noise_sigma(const std::vector<double>& sampson_px, double window_px,
-                            double floor_px);
+                            double floor_px, const std::vector<double>& noise_scales = {});
 
 // Stage 5 on its own, over the matches with candidates[i] = 1 (an empty mask means all).
-// sigma_px is the keypoint noise for LambdaPolicy::kNoiseCalibrated (ignored otherwise).
+// sigma_px is the keypoint noise for LambdaPolicy::kNoiseCalibrated (ignored otherwise);
+// noise_scales (empty, or one value > 0 per match) makes it sigma_px * s_i for match i.
 // Throws InvalidInput on a contract violation.
 MotionVectorResult motion_vector_test(const CompensationResult& compensated, const Points2& x_b,
                                       const Eigen::Vector3d& epipole, const Mask& candidates,
                                       const MotionVectorOptions& options = {},
-                                      double sigma_px = 0.0);
+                                      double sigma_px = 0.0,
+                                      const std::vector<double>& noise_scales = {});
 
 }  // namespace mvfilter
 

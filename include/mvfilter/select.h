@@ -64,6 +64,10 @@ struct Options {
   // Refine, re-score with an updated noise sigma, and repeat while more than 1 % of the
   // verdicts change, at most this many times (>= 1; the paper refines once).
   int refine_rounds = 3;
+  // Use MatchPriors::noise_scales when given: match i's keypoint noise is sigma * s_i, so its
+  // epsilon gate is epsilon * s_i and its motion-vector bound k sigma s_i (paper(): false, the
+  // paper treats every keypoint alike).
+  bool use_noise_scales = true;
 
   // The paper's pipeline as published: classic inlier-counting RANSAC, lambda = the mean |cos
   // alpha| of the pair's epipolar inliers, no minimum motion-vector length, and the pose-only
@@ -133,6 +137,22 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
 // match.
 Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
                  const Options& options, const std::vector<double>& distances);
+
+// Optional side information per match; each vector is empty or holds one value per match.
+struct MatchPriors {
+  // Descriptor distances, e.g. MatchResult::distances (smaller = more reliable): RANSAC samples
+  // the best-ranked matches first (PROSAC). Finite values.
+  std::vector<double> distances;
+  // Keypoint noise relative to a keypoint of the finest pyramid level, e.g. orb_noise_scales()
+  // (matching.h): a keypoint detected at a level downscaled by f^o is localised f^o times less
+  // precisely. Used when Options::use_noise_scales is set. Finite values > 0.
+  std::vector<double> noise_scales;
+};
+
+// The same with side information per match. Throws InvalidInput when a vector of `priors` is
+// neither empty nor valid for every match.
+Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
+                 const Options& options, const MatchPriors& priors);
 
 // The same with OpenCV types.
 Selection select(const std::vector<cv::Point2f>& x_a, const std::vector<cv::Point2f>& x_b,

@@ -29,6 +29,20 @@ void check_matches(const Points2& x_a, const Points2& x_b) {
   }
 }
 
+void check_noise_scales(const std::vector<double>& scales, std::size_t n, const char* who) {
+  if (scales.empty()) return;
+  if (scales.size() != n)
+    throw InvalidInput(std::string(who) + ": " + std::to_string(scales.size()) +
+                       " noise scales for " + std::to_string(n) + " matches");
+  for (std::size_t i = 0; i < n; ++i)
+    if (!(scales[i] > 0.0) || !std::isfinite(scales[i])) {
+      std::ostringstream msg;
+      msg << who << ": noise scale " << i << " is " << scales[i]
+          << "; it must be a finite number > 0";
+      throw InvalidInput(msg.str());
+    }
+}
+
 void check_intrinsics(const Eigen::Matrix3d& K) {
   std::ostringstream msg;
   if (!K.allFinite()) {

@@ -4,6 +4,7 @@
 
 #include <Eigen/Core>
 #include <string>
+#include <vector>
 
 #include "mvfilter/types.h"
 
@@ -12,6 +13,8 @@ namespace internal {
 
 // Same size, every coordinate finite.
 void check_matches(const Points2& x_a, const Points2& x_b);
+// Per-match noise scales: empty, or `n` finite values > 0. `who` names the caller in the error.
+void check_noise_scales(const std::vector<double>& scales, std::size_t n, const char* who);
 
 // Finite entries, fx > 0, fy > 0, last row (0, 0, 1).
 void check_intrinsics(const Eigen::Matrix3d& K);
