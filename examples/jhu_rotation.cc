@@ -118,7 +118,14 @@ int main(int argc, char** argv) {
         cv::resize(b, b, cv::Size(), scale, scale, cv::INTER_AREA);
         const mvfilter::MatchResult m = mvfilter::match_orb(a, b, {}, mask, mask);
         sfm.push_back(rotation_error_deg(R_ba, Eigen::Matrix3d::Identity()));
-        const mvfilter::Selection sd = mvfilter::select(m.x_a, m.x_b, K);
+        // The default mode as the tools call it: PROSAC by descriptor distance, and each match's
+        // noise from its keypoints' pyramid levels.
+        mvfilter::MatchPriors priors;
+        priors.distances.assign(m.distances.begin(), m.distances.end());
+        priors.noise_scales =
+            mvfilter::orb_noise_scales(m, mvfilter::MatchingOptions{}.scale_factor);
+        const mvfilter::Selection sd =
+            mvfilter::select(m.x_a, m.x_b, K, mvfilter::Options{}, priors);
         const mvfilter::Selection sp =
             mvfilter::select(m.x_a, m.x_b, K, mvfilter::Options::paper());
         // A pure-rotation status comes with its rotation (t = 0): it counts like a pose. Any
