@@ -3,6 +3,7 @@
 #ifndef MVFILTER_TESTS_FUZZ_FUZZ_INPUTS_H_
 #define MVFILTER_TESTS_FUZZ_FUZZ_INPUTS_H_
 
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
@@ -37,7 +38,9 @@ inline void parse_input(const std::uint8_t* data, std::size_t size) {
 }
 
 // select() on arbitrary floats: the input is read as doubles, 4 per match; K is fixed. Only
-// InvalidInput (non-finite coordinates) may be thrown.
+// InvalidInput (non-finite coordinates) may be thrown. The input size picks the mode, and for
+// one size class the default mode also gets per-match noise scales in [1, 5) derived from the
+// coordinates.
 inline void select_input(const std::uint8_t* data, std::size_t size) {
   const std::size_t n = size / (4 * sizeof(double));
   if (n > 4096) return;  // bounded work per input
@@ -50,8 +53,12 @@ inline void select_input(const std::uint8_t* data, std::size_t size) {
   }
   Eigen::Matrix3d K;
   K << 500, 0, 320, 0, 500, 240, 0, 0, 1;
+  MatchPriors priors;
+  if (size % 4 == 2)
+    for (std::size_t i = 0; i < n; ++i)
+      priors.noise_scales.push_back(1.0 + std::fabs(std::fmod(a[i].x() + b[i].y(), 4.0)));
   try {
-    const Selection s = select(a, b, K, (size % 2) ? Options::paper() : Options{});
+    const Selection s = select(a, b, K, (size % 2) ? Options::paper() : Options{}, priors);
     if (s.inlier_mask.size() != n) __builtin_trap();
   } catch (const InvalidInput&) {
   }
