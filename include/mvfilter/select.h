@@ -115,8 +115,10 @@ struct Selection {
   Eigen::Vector3d t = Eigen::Vector3d::Zero();        // b_from_a unit translation
   Eigen::Vector3d epipole = Eigen::Vector3d::Zero();  // K t, homogeneous, in image B
   std::vector<double> lambda_i;  // size N, per-match |cos| threshold; NaN where untested
-  double lambda = 0.0;    // the motion-vector threshold applied (noise-calibrated: median lambda_i)
-  double sigma_px = 0.0;  // keypoint noise sigma estimated from the final Sampson distances
+  double lambda = 0.0;  // the motion-vector threshold applied (noise-calibrated: median lambda_i)
+  // Keypoint noise sigma estimated from the final Sampson distances; with noise scales, the
+  // sigma of a keypoint of scale 1 (match i's is sigma_px * s_i).
+  double sigma_px = 0.0;
   int refine_rounds = 0;  // refine / re-score rounds run
 
   RansacStats ransac;
