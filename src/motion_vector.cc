@@ -67,7 +67,7 @@ double estimate_noise_sigma(const std::vector<double>& sampson_px, double window
   std::vector<double> d;
   d.reserve(sampson_px.size());
   for (std::size_t i = 0; i < sampson_px.size(); ++i) {
-    const double v = noise_scales.empty() ? sampson_px[i] : sampson_px[i] / noise_scales[i];
+    const double v = sampson_px[i] / internal::noise_scale(noise_scales, i);
     if (v < window_px) d.push_back(v);
   }
   if (d.empty()) return floor_px;
@@ -145,7 +145,7 @@ MotionVectorResult motion_vector_test(const CompensationResult& compensated, con
     if (calibrated) {
       bool perp_ok, along_ok;
       double lambda_i;
-      const double sigma_i = noise_scales.empty() ? sigma_px : sigma_px * noise_scales[i];
+      const double sigma_i = sigma_px * internal::noise_scale(noise_scales, i);
       if (!calibrated_test(compensated.x_a_rotated[i], x_b[i], epipole, sigma_i, options.noise_k,
                            options.min_epipole_distance_px, &perp_ok, &along_ok, &lambda_i)) {
         r.verdicts[i] = Verdict::kUndetermined;

@@ -279,7 +279,7 @@ PosePass score_pose(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3
   Mask gate(n, 0);
   for (std::size_t i = 0; i < n; ++i) {
     p.sampson_px[i] = sampson_distance(p.F, x_a[i], x_b[i]);
-    const double epsilon = options.epipolar.epsilon_px * (scales.empty() ? 1.0 : scales[i]);
+    const double epsilon = options.epipolar.epsilon_px * internal::noise_scale(scales, i);
     gate[i] = p.sampson_px[i] < epsilon ? 1 : 0;
   }
   p.sigma_px = estimate_noise_sigma(p.sampson_px, kNoiseWindow * options.epipolar.epsilon_px,

@@ -15,6 +15,10 @@ namespace internal {
 void check_matches(const Points2& x_a, const Points2& x_b);
 // Per-match noise scales: empty, or `n` finite values > 0. `who` names the caller in the error.
 void check_noise_scales(const std::vector<double>& scales, std::size_t n, const char* who);
+// Match i's noise scale: scales[i], or 1 when no scales are given.
+inline double noise_scale(const std::vector<double>& scales, std::size_t i) {
+  return scales.empty() ? 1.0 : scales[i];
+}
 
 // Finite entries, fx > 0, fy > 0, last row (0, 0, 1).
 void check_intrinsics(const Eigen::Matrix3d& K);
