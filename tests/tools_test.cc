@@ -12,6 +12,7 @@
 #include <string>
 
 #include "annotated_pair.h"
+#include "evaluation.h"
 
 namespace mvfilter {
 namespace tools {
@@ -330,6 +331,48 @@ TEST_F(ToolsTest, RendererWritesPairsThatEvaluate) {
     EXPECT_LT(far, rigid / 50 + 1) << name;
     EXPECT_FALSE(p.image_a.empty());
   }
+}
+
+// Pairs with known offsets: 200 rigid matches at offsets 0.01 .. 2.00 px (noise scale 1), and
+// outliers at 1.5 px (scale 1), 3 px (scale 1) and 3 px at noise scale 2 (1.5 in units of s).
+TEST(TwoViewLimit, TakesTheSmallestThresholdWithinTheFpRate) {
+  std::vector<AnnotatedPair> pairs(2);
+  for (int p = 0; p < 2; ++p) {
+    AnnotatedPair& pair = pairs[static_cast<std::size_t>(p)];
+    auto add = [&](double offset, double scale, bool outlier) {
+      pair.x_a.emplace_back(0, 0);
+      pair.x_b.emplace_back(0, 0);
+      pair.outlier.push_back(outlier ? 1 : 0);
+      pair.kind.push_back(outlier ? "mismatch" : "rigid");
+      pair.epi_offset.push_back(offset);
+      pair.noise_scale.push_back(scale);
+    };
+    for (int i = 1; i <= 100; ++i) add((2 * i - 1 + p) / 100.0, 1.0, false);
+    add(1.5, 1.0, true);
+    add(3.0, 1.0, true);
+    add(3.0, 2.0, true);
+    pair.has_pose = true;
+  }
+  // 1 % of 200 rigid matches: 2 may be flagged, so c is the third largest rigid offset, 1.98 px.
+  double c = 0;
+  const std::vector<MethodRun> runs = two_view_limit(pairs, 0.01, "limit", &c);
+  ASSERT_EQ(runs.size(), 2u);
+  EXPECT_DOUBLE_EQ(c, 1.98);
+  long fp = 0, tp = 0;
+  for (std::size_t p = 0; p < 2; ++p) {
+    const Confusion k = confusion(pairs[p].outlier, runs[p].flagged);
+    fp += k.fp;
+    tp += k.tp;
+    EXPECT_EQ(runs[p].flagged[100], 0);  // 1.5 px is within c
+    EXPECT_EQ(runs[p].flagged[101], 1);  // 3 px at scale 1 is beyond
+    EXPECT_EQ(runs[p].flagged[102], 0);  // 3 px at scale 2 is 1.5 in units of s: within
+    EXPECT_TRUE(runs[p].has_pose);
+  }
+  EXPECT_EQ(fp, 2);
+  EXPECT_EQ(tp, 2);
+  // Without the offsets there is no limit to compute.
+  pairs[1].epi_offset.clear();
+  EXPECT_TRUE(two_view_limit(pairs, 0.01, "limit").empty());
 }
 
 }  // namespace

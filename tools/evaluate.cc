@@ -23,13 +23,15 @@ namespace {
 const char* kUsage =
     "usage: mvfilter_evaluate DATASET [--mode default|paper] [--json FILE] [--draw DIR]\n"
     "                         [--epsilon PX] [--lambda X] [--seed N] [--no-refine] [--quiet]\n"
+    "                         [--targets]\n"
     "  DATASET  a folder of pair folders, or one pair folder (K.txt, matches.csv, a.*, b.*)\n"
     "  --mode   the mvfilter mode of the per-pair table (default: default)\n"
     "  --json   write per-pair verdicts and the summary as JSON\n"
     "  --draw   write <pair>_matches.png and <pair>_cos_hist.png per pair into DIR\n"
     "  --epsilon  Sampson threshold in pixels for every method (default: the mode's)\n"
     "  --lambda   fixed motion-vector threshold on |cos alpha| (default: the mode's policy)\n"
-    "  --targets  also print the default mode's accuracy targets (issue 4) with PASS or FAIL\n";
+    "  --targets  also print the default mode's accuracy targets (issue 4) with PASS or FAIL,\n"
+    "             and beside them the two-view limit at a 1 % FP rate (needs epi_offset)\n";
 
 std::string pct(double v) {
   char buf[16];
@@ -191,6 +193,18 @@ int run(int argc, char** argv) {
               pct(mean[2] / std::max(1, mean_n[2])).c_str(),
               pct(mean[3] / std::max(1, mean_n[3])).c_str());
 
+  // The two-view limit at the target FP rate: what a per-match test given the true geometry
+  // reaches (only when every pair has the epi_offset column).
+  constexpr double kTargetFpRate = 0.01;
+  double limit_c = 0;
+  const std::vector<MethodRun> limit =
+      two_view_limit(pairs, kTargetFpRate, "limit: true offset > c s", &limit_c);
+  if (!limit.empty()) {
+    summaries.emplace_back();
+    summaries.back().method = limit.front().method;
+    for (std::size_t p = 0; p < pairs.size(); ++p) summaries.back().add(pairs[p], limit[p]);
+  }
+
   // Comparison over all matches of all pairs.
   std::set<std::string> kinds;
   for (const AnnotatedPair& p : pairs) kinds.insert(p.kind.begin(), p.kind.end());
@@ -233,36 +247,53 @@ int run(int argc, char** argv) {
   if (any_offset)
     std::printf("recall >=2px: outliers whose true epipolar offset is at least %.0f px.\n",
                 kDetectableOffsetPx);
+  if (!limit.empty())
+    std::printf(
+        "limit: flags a match when its true epipolar offset exceeds c s_i (s_i its noise scale), "
+        "c = %.2f px the smallest\nthat keeps the FP rate at %.0f %%. It is given the true "
+        "geometry, which a two-view test can only estimate,\nand it cannot see a displacement "
+        "along the epipolar line.\n",
+        limit_c, 100 * kTargetFpRate);
 
   if (args.has("--targets")) {
     // summaries[0] is the --mode method; summaries[4] is OpenCV USAC_MAGSAC.
     const MethodSummary& m = summaries[0];
     const double magsac_rot = median(summaries[4].rotation_errors_deg);
-    const auto nonrigid = m.per_kind.find("nonrigid");
     struct Target {
       const char* name;
       double value, bound;
       bool at_least;
+      double limit;  // the two-view limit's figure, NaN without it
+    };
+    const double nan = std::nan("");
+    const MethodSummary* lim = limit.empty() ? nullptr : &summaries.back();
+    auto nonrigid_recall = [](const MethodSummary& s) {
+      const auto it = s.per_kind.find("nonrigid");
+      return it == s.per_kind.end() ? std::nan("") : it->second.recall();
     };
     const Target targets[] = {
-        {"outlier precision", m.total.precision(), 0.96, true},
-        {"outlier recall", m.total.recall(), 0.65, true},
-        {"recall, true epipolar offset >= 2 px", m.detectable.recall(), 0.95, true},
-        {"FP rate", m.total.fp_rate(), 0.01, false},
-        {"non-rigid recall",
-         nonrigid == m.per_kind.end() ? std::nan("") : nonrigid->second.recall(), 0.45, true},
-        {"median rotation error, deg", median(m.rotation_errors_deg), 0.5 * magsac_rot, false},
+        {"outlier precision", m.total.precision(), 0.96, true, lim ? lim->total.precision() : nan},
+        {"outlier recall", m.total.recall(), 0.65, true, lim ? lim->total.recall() : nan},
+        {"recall, true epipolar offset >= 2 px", m.detectable.recall(), 0.95, true,
+         lim ? lim->detectable.recall() : nan},
+        {"FP rate", m.total.fp_rate(), kTargetFpRate, false, lim ? lim->total.fp_rate() : nan},
+        {"non-rigid recall", nonrigid_recall(m), 0.45, true, lim ? nonrigid_recall(*lim) : nan},
+        {"median rotation error, deg", median(m.rotation_errors_deg), 0.5 * magsac_rot, false, nan},
     };
     std::printf("\nTargets for %s (issue 4), micro-averaged over %zu pairs:\n\n", m.method.c_str(),
                 pairs.size());
-    std::printf("| figure | measured | target | |\n|---|---|---|---|\n");
+    std::printf(
+        "| figure | measured | target | | two-view limit at FP %.0f %% |\n"
+        "|---|---|---|---|---|\n",
+        100 * kTargetFpRate);
     for (const Target& t : targets) {
       const bool pass = t.at_least ? t.value >= t.bound : t.value <= t.bound;
-      std::printf("| %s | %.3f | %s %.3f | %s |\n", t.name, t.value,
+      std::printf("| %s | %.3f | %s %.3f | %s | %s |\n", t.name, t.value,
                   t.at_least ? ">=" : "<=", t.bound,
                   std::isnan(t.value) ? "n/a"
                   : pass              ? "PASS"
-                                      : "FAIL");
+                                      : "FAIL",
+                  std::isnan(t.limit) ? "-" : fixed(t.limit, 3).c_str());
     }
     std::printf("\n(median rotation error target: half of OpenCV USAC_MAGSAC's %.3f deg)\n",
                 magsac_rot);

@@ -172,6 +172,38 @@ void MethodSummary::add(const AnnotatedPair& pair, const MethodRun& run) {
                                                : std::numeric_limits<double>::infinity());
 }
 
+std::vector<MethodRun> two_view_limit(const std::vector<AnnotatedPair>& pairs, double max_fp_rate,
+                                      const std::string& name, double* c_px) {
+  auto ratio = [](const AnnotatedPair& p, std::size_t i) {
+    return p.epi_offset[i] / (p.noise_scale.empty() ? 1.0 : p.noise_scale[i]);
+  };
+  std::vector<double> rigid;
+  for (const AnnotatedPair& p : pairs) {
+    if (p.epi_offset.size() != p.x_a.size()) return {};
+    for (std::size_t i = 0; i < p.x_a.size(); ++i)
+      if (!p.outlier[i]) rigid.push_back(ratio(p, i));
+  }
+  // Flagging r > c flags the rigid matches above c: at most floor(max_fp_rate * N) of them.
+  std::sort(rigid.begin(), rigid.end());
+  const std::size_t allowed =
+      static_cast<std::size_t>(std::floor(max_fp_rate * static_cast<double>(rigid.size())));
+  const double c =
+      rigid.empty() ? 0.0 : rigid[rigid.size() - 1 - std::min(allowed, rigid.size() - 1)];
+  if (c_px) *c_px = c;
+  std::vector<MethodRun> runs;
+  for (const AnnotatedPair& p : pairs) {
+    MethodRun run;
+    run.method = name;
+    run.flagged.resize(p.x_a.size());
+    for (std::size_t i = 0; i < p.x_a.size(); ++i) run.flagged[i] = ratio(p, i) > c ? 1 : 0;
+    run.has_pose = p.has_pose;
+    run.R = p.b_from_a.R;
+    run.t = p.b_from_a.t;
+    runs.push_back(std::move(run));
+  }
+  return runs;
+}
+
 double median(std::vector<double> v) {
   if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
   const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);

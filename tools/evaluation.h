@@ -62,6 +62,16 @@ struct MethodSummary {
 // Outliers whose true epipolar offset is at least this are "detectable" by any two-view test.
 constexpr double kDetectableOffsetPx = 2.0;
 
+// The two-view limit: a reference that knows the true geometry and flags match i when its true
+// epipolar offset (the epi_offset column) exceeds c s_i (s_i its noise_scale, 1 without the
+// column), with the smallest c that keeps the FP rate over all rigid matches of all `pairs` at
+// most `max_fp_rate`. A two-view test only estimates what this one is given, so at that FP rate
+// it sees no more of the outliers, in particular none of a deformation's component along the
+// epipolar line. One run per pair, each with the true pose; empty when some pair has no
+// epi_offset column. *c_px (optional) receives c.
+std::vector<MethodRun> two_view_limit(const std::vector<AnnotatedPair>& pairs, double max_fp_rate,
+                                      const std::string& name, double* c_px = nullptr);
+
 double median(std::vector<double> v);
 
 }  // namespace tools
