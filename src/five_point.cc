@@ -23,65 +23,50 @@ constexpr std::array<std::array<int, 3>, kMonomials> kExponents = {{
     {2, 0, 0}, {1, 1, 0}, {1, 0, 1}, {0, 2, 0}, {0, 1, 1},  // x^2 xy xz y^2 yz
     {0, 0, 2}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {0, 0, 0},  // z^2 x y z 1
 }};
-constexpr int kX = 16, kY = 17, kZ = 18, kOne = 19;
+// The entries of E are linear (the last four monomials), their products quadratic (the last
+// ten), and the constraints cubic (all twenty). Each kind keeps only its own coefficients.
+constexpr int kQuadOffset = 10, kLinOffset = 16;
+using Linear = std::array<double, 4>;      // x y z 1
+using Quadratic = std::array<double, 10>;  // x^2 xy xz y^2 yz z^2 x y z 1
+using Cubic = std::array<double, kMonomials>;
 
-int monomial_index(int a, int b, int c) {
+constexpr int monomial_index(int a, int b, int c) {
   for (int m = 0; m < kMonomials; ++m)
     if (kExponents[m][0] == a && kExponents[m][1] == b && kExponents[m][2] == c) return m;
   return -1;
 }
-
-// product[m1][m2] = index of monomial m1 * m2, or -1 above degree 3.
-struct ProductTable {
-  std::array<std::array<int, kMonomials>, kMonomials> index;
-  ProductTable() {
-    for (int i = 0; i < kMonomials; ++i)
-      for (int j = 0; j < kMonomials; ++j)
-        index[i][j] =
-            monomial_index(kExponents[i][0] + kExponents[j][0], kExponents[i][1] + kExponents[j][1],
-                           kExponents[i][2] + kExponents[j][2]);
-  }
+constexpr int product_index(int m1, int m2) {
+  return monomial_index(kExponents[m1][0] + kExponents[m2][0],
+                        kExponents[m1][1] + kExponents[m2][1],
+                        kExponents[m1][2] + kExponents[m2][2]);
+}
+// Where the product of two coefficients lands, fixed at compile time so that the products below
+// unroll into straight-line multiply-adds.
+struct ProductTables {
+  int linear_linear[4][4];      // -> Quadratic slot
+  int quadratic_linear[10][4];  // -> Cubic slot
 };
-const ProductTable& products() {
-  static const ProductTable table;
-  return table;
+constexpr ProductTables make_product_tables() {
+  ProductTables t{};
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j)
+      t.linear_linear[i][j] = product_index(kLinOffset + i, kLinOffset + j) - kQuadOffset;
+  for (int i = 0; i < 10; ++i)
+    for (int j = 0; j < 4; ++j)
+      t.quadratic_linear[i][j] = product_index(kQuadOffset + i, kLinOffset + j);
+  return t;
 }
+constexpr ProductTables kProducts = make_product_tables();
 
-struct Poly {
-  std::array<double, kMonomials> c{};
-};
-
-// Products of the low-degree polynomials that occur: the entries of E are linear (coefficients at
-// kX..kOne only), their products quadratic (degree <= 2: the last ten slots). Multiplying only
-// those slots is ten times cheaper than the general 20 x 20 product.
-template <int kFirst>
-Poly times_linear(const Poly& p, const Poly& linear) {
-  const ProductTable& t = products();
-  Poly r;
-  for (int i = kFirst; i < kMonomials; ++i) {
-    if (p.c[i] == 0.0) continue;
-    for (int j = kX; j <= kOne; ++j) r.c[t.index[i][j]] += p.c[i] * linear.c[j];
-  }
-  return r;
+// *q += s a b.
+inline void add_product(double s, const Linear& a, const Linear& b, Quadratic* q) {
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j) (*q)[kProducts.linear_linear[i][j]] += s * a[i] * b[j];
 }
-// linear * linear, and quadratic * linear.
-Poly ll(const Poly& a, const Poly& b) { return times_linear<kX>(a, b); }
-Poly ql(const Poly& q, const Poly& l) { return times_linear<10>(q, l); }
-
-Poly operator+(const Poly& p, const Poly& q) {
-  Poly r;
-  for (int i = 0; i < kMonomials; ++i) r.c[i] = p.c[i] + q.c[i];
-  return r;
-}
-Poly operator-(const Poly& p, const Poly& q) {
-  Poly r;
-  for (int i = 0; i < kMonomials; ++i) r.c[i] = p.c[i] - q.c[i];
-  return r;
-}
-Poly operator*(double s, const Poly& p) {
-  Poly r;
-  for (int i = 0; i < kMonomials; ++i) r.c[i] = s * p.c[i];
-  return r;
+// *c += q l.
+inline void add_product(const Quadratic& q, const Linear& l, Cubic* c) {
+  for (int i = 0; i < 10; ++i)
+    for (int j = 0; j < 4; ++j) (*c)[kProducts.quadratic_linear[i][j]] += q[i] * l[j];
 }
 
 // Least-squares solution of the 6x5 system A u = rhs by Householder QR, written out for the fixed
@@ -167,32 +152,38 @@ void five_point(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5],
   const Eigen::Matrix<double, 9, 9> Q =
       Eigen::HouseholderQR<Eigen::Matrix<double, 9, 5>>(At).householderQ();
   // E(r, c) as a polynomial x E1 + y E2 + z E3 + E4.
-  Poly E[3][3];
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) {
-      E[r][c].c[kX] = Q(3 * r + c, 5);
-      E[r][c].c[kY] = Q(3 * r + c, 6);
-      E[r][c].c[kZ] = Q(3 * r + c, 7);
-      E[r][c].c[kOne] = Q(3 * r + c, 8);
-    }
-  // The ten constraints.
-  Eigen::Matrix<double, 10, kMonomials> A;
-  const Poly det = ql(ll(E[1][1], E[2][2]) - ll(E[1][2], E[2][1]), E[0][0]) -
-                   ql(ll(E[1][0], E[2][2]) - ll(E[1][2], E[2][0]), E[0][1]) +
-                   ql(ll(E[1][0], E[2][1]) - ll(E[1][1], E[2][0]), E[0][2]);
-  for (int m = 0; m < kMonomials; ++m) A(0, m) = det.c[m];
-  Poly EEt[3][3];
+  Linear E[3][3];
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c)
-      EEt[r][c] = ll(E[r][0], E[c][0]) + ll(E[r][1], E[c][1]) + ll(E[r][2], E[c][2]);
-  const Poly trace = EEt[0][0] + EEt[1][1] + EEt[2][2];
+      for (int k = 0; k < 4; ++k) E[r][c][k] = Q(3 * r + c, 5 + k);
+  // The ten constraints: det E = 0, and 2 E E^T E - tr(E E^T) E = 0, written as
+  // sum_k W_rk E_kc = 0 with W = 2 E E^T - tr(E E^T) I (quadratic entries).
+  Cubic rows[10] = {};
+  Quadratic cofactor[3] = {};  // of E_00, E_01, E_02 (signs included)
+  add_product(1.0, E[1][1], E[2][2], &cofactor[0]);
+  add_product(-1.0, E[1][2], E[2][1], &cofactor[0]);
+  add_product(1.0, E[1][2], E[2][0], &cofactor[1]);
+  add_product(-1.0, E[1][0], E[2][2], &cofactor[1]);
+  add_product(1.0, E[1][0], E[2][1], &cofactor[2]);
+  add_product(-1.0, E[1][1], E[2][0], &cofactor[2]);
+  for (int c = 0; c < 3; ++c) add_product(cofactor[c], E[0][c], &rows[0]);
+  Quadratic W[3][3] = {};
   for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) {
-      const Poly eq =
-          2.0 * (ql(EEt[r][0], E[0][c]) + ql(EEt[r][1], E[1][c]) + ql(EEt[r][2], E[2][c])) -
-          ql(trace, E[r][c]);
-      for (int m = 0; m < kMonomials; ++m) A(1 + 3 * r + c, m) = eq.c[m];
-    }
+    for (int c = r; c < 3; ++c)
+      for (int k = 0; k < 3; ++k) add_product(2.0, E[r][k], E[c][k], &W[r][c]);
+  Quadratic trace{};
+  for (int r = 0; r < 3; ++r)
+    for (int m = 0; m < 10; ++m) trace[m] += 0.5 * W[r][r][m];
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < r; ++c) W[r][c] = W[c][r];
+    for (int m = 0; m < 10; ++m) W[r][r][m] -= trace[m];
+  }
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c)
+      for (int k = 0; k < 3; ++k) add_product(W[r][k], E[k][c], &rows[1 + 3 * r + c]);
+  Eigen::Matrix<double, 10, kMonomials> A;
+  for (int e = 0; e < 10; ++e)
+    for (int m = 0; m < kMonomials; ++m) A(e, m) = rows[e][m];
   // Each cubic monomial as a combination of the basis: cubic = -C * basis, C = A_cubic^-1 A_basis.
   Eigen::Matrix<double, 10, 10> C;
   if (!gauss_jordan(&A, &C)) return;
