@@ -52,22 +52,7 @@ std::array<Pose, 4> decompose_essential(const Eigen::Matrix3d& E) {
 bool triangulate_midpoint(const Pose& b_from_a, const Eigen::Vector3d& n_a,
                           const Eigen::Vector3d& n_b, Eigen::Vector3d* X_a, double* depth_a,
                           double* depth_b) {
-  // Ray A: d_a f_a from the origin. Ray B: C_b + d_b g_b, all in A's frame.
-  const Eigen::Matrix3d Rt = b_from_a.R.transpose();
-  const Eigen::Vector3d C_b = -Rt * b_from_a.t;
-  const Eigen::Vector3d& f_a = n_a;
-  const Eigen::Vector3d g_b = Rt * n_b;
-  const double a = f_a.dot(f_a), b = f_a.dot(g_b), c = g_b.dot(g_b);
-  const double d = f_a.dot(C_b), e = g_b.dot(C_b);
-  const double D = b * b - a * c;
-  // Rays closer than 1e-12 rad^2 to parallel carry no depth.
-  if (!(std::abs(D) > 1e-12 * a * c)) return false;
-  const double s_a = (b * e - c * d) / D;
-  const double s_b = (a * e - b * d) / D;
-  *X_a = 0.5 * (s_a * f_a + C_b + s_b * g_b);
-  *depth_a = X_a->z();
-  *depth_b = (b_from_a.R * *X_a + b_from_a.t).z();
-  return X_a->allFinite();
+  return internal::MidpointTriangulator(b_from_a)(n_a, n_b, X_a, depth_a, depth_b);
 }
 
 bool EssentialOptions::validate(std::string* why) const {
@@ -107,12 +92,13 @@ EssentialResult recover_pose(const Eigen::Matrix3d& F, const Eigen::Matrix3d& K,
   // rotation decides both (R, t) and (R, -t): two per match instead of four.
   const double max_depth_sq = options.max_depth * options.max_depth;
   std::vector<std::uint8_t> side(index.size() * 2, 0);  // per match and rotation: 1 = +t, 2 = -t
+  const internal::MidpointTriangulator triangulate[2] = {
+      internal::MidpointTriangulator(candidates[0]), internal::MidpointTriangulator(candidates[2])};
   for (std::size_t k = 0; k < index.size(); ++k) {
     for (int r = 0; r < 2; ++r) {
       Eigen::Vector3d X;
       double za, zb;
-      if (!triangulate_midpoint(candidates[2 * r], n_a[k], n_b[k], &X, &za, &zb) ||
-          !(X.squaredNorm() < max_depth_sq))
+      if (!triangulate[r](n_a[k], n_b[k], &X, &za, &zb) || !(X.squaredNorm() < max_depth_sq))
         continue;
       std::uint8_t& v = side[2 * k + static_cast<std::size_t>(r)];
       if (za > 0.0 && zb > 0.0) v = 1;

@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "internal/checks.h"
+#include "internal/geometry.h"
 #include "internal/statistics.h"
 #include "mvfilter/five_point.h"
 #include "mvfilter/homography.h"
@@ -115,14 +116,15 @@ Pose best_seed(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
   for (const Pose& seed : seeds) {
     const RefineResult r = refine_pose(x_a, x_b, inliers, K, seed, quick);
     const Eigen::Matrix3d F = fundamental_from_essential(essential_from_pose(r.b_from_a), K);
+    const internal::MidpointTriangulator triangulate(r.b_from_a);
     int support = 0;
     for (std::size_t i = 0; i < x_a.size(); ++i) {
       if (!(sampson_distance(F, x_a[i], x_b[i]) < options.epipolar.epsilon_px)) continue;
       Eigen::Vector3d X;
       double za, zb;
-      support += triangulate_midpoint(r.b_from_a, K_inv * x_a[i].homogeneous(),
-                                      K_inv * x_b[i].homogeneous(), &X, &za, &zb) &&
-                 za > 0.0 && zb > 0.0;
+      support +=
+          triangulate(K_inv * x_a[i].homogeneous(), K_inv * x_b[i].homogeneous(), &X, &za, &zb) &&
+          za > 0.0 && zb > 0.0;
     }
     const double cost = r.num_points > 0 ? r.final_cost / r.num_points : best_cost;
     if (support > best_support || (support == best_support && cost < best_cost)) {

@@ -3,6 +3,9 @@
 #define MVFILTER_INTERNAL_GEOMETRY_H_
 
 #include <Eigen/Core>
+#include <cmath>
+
+#include "mvfilter/types.h"
 
 namespace mvfilter {
 namespace internal {
@@ -13,6 +16,39 @@ inline Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
   S << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
   return S;
 }
+
+// Midpoint triangulation against one pose (mvfilter::triangulate_midpoint), with the per-pose
+// terms computed once, for loops over many matches.
+class MidpointTriangulator {
+ public:
+  explicit MidpointTriangulator(const Pose& b_from_a)
+      : Rt_(b_from_a.R.transpose()),
+        C_b_(-(b_from_a.R.transpose() * b_from_a.t)),
+        R_row2_(b_from_a.R.row(2).transpose()),
+        t_z_(b_from_a.t.z()) {}
+
+  // Ray A: s_a f_a from the origin; ray B: C_b + s_b g_b, all in A's frame. False when the rays
+  // are closer than 1e-12 rad^2 to parallel (no depth) or the point is not finite.
+  bool operator()(const Eigen::Vector3d& f_a, const Eigen::Vector3d& n_b, Eigen::Vector3d* X_a,
+                  double* depth_a, double* depth_b) const {
+    const Eigen::Vector3d g_b = Rt_ * n_b;
+    const double a = f_a.dot(f_a), b = f_a.dot(g_b), c = g_b.dot(g_b);
+    const double d = f_a.dot(C_b_), e = g_b.dot(C_b_);
+    const double D = b * b - a * c;
+    if (!(std::abs(D) > 1e-12 * a * c)) return false;
+    const double s_a = (b * e - c * d) / D;
+    const double s_b = (a * e - b * d) / D;
+    *X_a = 0.5 * (s_a * f_a + C_b_ + s_b * g_b);
+    *depth_a = X_a->z();
+    *depth_b = R_row2_.dot(*X_a) + t_z_;
+    return X_a->allFinite();
+  }
+
+ private:
+  Eigen::Matrix3d Rt_;
+  Eigen::Vector3d C_b_, R_row2_;
+  double t_z_;
+};
 
 }  // namespace internal
 }  // namespace mvfilter
