@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <array>
 #include <cmath>
 
@@ -111,29 +112,75 @@ bool least_squares_6x5(Eigen::Matrix<double, 6, 5> A, Eigen::Matrix<double, 6, 1
   return u->allFinite();
 }
 
-// Gauss-Jordan elimination with partial pivoting of the 10x20 matrix [A_cubic | A_basis] to
-// [I | C]; C = A_cubic^-1 A_basis. False when A_cubic is singular. Written out for the fixed size:
-// an LU solve with ten right-hand sides goes through Eigen's dynamic triangular kernels.
-bool gauss_jordan(Eigen::Matrix<double, 10, kMonomials>* A_in, Eigen::Matrix<double, 10, 10>* C) {
-  Eigen::Matrix<double, 10, kMonomials>& A = *A_in;
-  const double scale = A.leftCols<10>().cwiseAbs().maxCoeff();
+// A basis of the null space of the 5x9 matrix A (rank 5 expected) into the columns of N, each of
+// unit norm: Gauss-Jordan elimination with full pivoting to [I | B] up to a column permutation;
+// the null vectors are (-B e_k; e_k) in the permuted order. A fifth of the flops of a Householder
+// QR with an explicit Q. False when A has rank < 5.
+bool null_space_5x9(double A[5][9], double N[9][4]) {
+  int column[9] = {0, 1, 2, 3, 4, 5, 6, 7, 8};  // column[j]: the original index of column j
+  double scale = 0.0;
+  for (int r = 0; r < 5; ++r)
+    for (int c = 0; c < 9; ++c) scale = std::max(scale, std::abs(A[r][c]));
+  if (!(scale > 0.0) || !std::isfinite(scale)) return false;
+  for (int k = 0; k < 5; ++k) {
+    int pr = k, pc = k;
+    for (int r = k; r < 5; ++r)
+      for (int c = k; c < 9; ++c)
+        if (std::abs(A[r][c]) > std::abs(A[pr][pc])) pr = r, pc = c;
+    if (!(std::abs(A[pr][pc]) > 1e-12 * scale)) return false;
+    if (pr != k)
+      for (int c = 0; c < 9; ++c) std::swap(A[pr][c], A[k][c]);
+    if (pc != k) {
+      for (int r = 0; r < 5; ++r) std::swap(A[r][pc], A[r][k]);
+      std::swap(column[pc], column[k]);
+    }
+    const double inv = 1.0 / A[k][k];
+    for (int c = k + 1; c < 9; ++c) A[k][c] *= inv;
+    for (int r = 0; r < 5; ++r) {
+      if (r == k) continue;
+      const double f = A[r][k];
+      for (int c = k + 1; c < 9; ++c) A[r][c] -= f * A[k][c];
+    }
+  }
+  for (int j = 0; j < 4; ++j) {
+    double v[9] = {};
+    for (int r = 0; r < 5; ++r) v[column[r]] = -A[r][5 + j];
+    v[column[5 + j]] = 1.0;
+    double norm_sq = 0.0;
+    for (double x : v) norm_sq += x * x;
+    const double inv_norm = 1.0 / std::sqrt(norm_sq);
+    for (int i = 0; i < 9; ++i) N[i][j] = v[i] * inv_norm;
+  }
+  return true;
+}
+
+// Gauss-Jordan elimination with partial pivoting of the 10x20 matrix [A_cubic | A_basis] (the
+// rows) to [I | C]; C = A_cubic^-1 A_basis. False when A_cubic is singular. Written out for the
+// fixed size, on contiguous rows: an LU solve with ten right-hand sides goes through Eigen's
+// dynamic triangular kernels.
+bool gauss_jordan(Cubic rows[10], Eigen::Matrix<double, 10, 10>* C) {
+  double scale = 0.0;
+  for (int r = 0; r < 10; ++r)
+    for (int c = 0; c < 10; ++c) scale = std::max(scale, std::abs(rows[r][c]));
   if (!(scale > 0.0) || !std::isfinite(scale)) return false;
   for (int col = 0; col < 10; ++col) {
     int pivot = col;
     for (int r = col + 1; r < 10; ++r)
-      if (std::abs(A(r, col)) > std::abs(A(pivot, col))) pivot = r;
-    if (!(std::abs(A(pivot, col)) > 1e-14 * scale)) return false;
-    if (pivot != col) A.row(pivot).swap(A.row(col));
-    const double inv = 1.0 / A(col, col);
-    for (int c = col + 1; c < kMonomials; ++c) A(col, c) *= inv;
+      if (std::abs(rows[r][col]) > std::abs(rows[pivot][col])) pivot = r;
+    if (!(std::abs(rows[pivot][col]) > 1e-14 * scale)) return false;
+    if (pivot != col) std::swap(rows[pivot], rows[col]);
+    Cubic& p = rows[col];
+    const double inv = 1.0 / p[col];
+    for (int c = col + 1; c < kMonomials; ++c) p[c] *= inv;
     for (int r = 0; r < 10; ++r) {
       if (r == col) continue;
-      const double f = A(r, col);
+      const double f = rows[r][col];
       if (f == 0.0) continue;
-      for (int c = col + 1; c < kMonomials; ++c) A(r, c) -= f * A(col, c);
+      for (int c = col + 1; c < kMonomials; ++c) rows[r][c] -= f * p[c];
     }
   }
-  *C = A.rightCols<10>();
+  for (int r = 0; r < 10; ++r)
+    for (int c = 0; c < 10; ++c) (*C)(r, c) = rows[r][10 + c];
   return C->allFinite();
 }
 
@@ -141,21 +188,18 @@ bool gauss_jordan(Eigen::Matrix<double, 10, kMonomials>* A_in, Eigen::Matrix<dou
 
 void five_point(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5],
                 std::vector<Eigen::Matrix3d>* solutions) {
-  // Null space of the 5x9 design matrix: the last four columns of Q in A^T = QR.
-  Eigen::Matrix<double, 9, 5> At;
-  for (int k = 0; k < 5; ++k) {
-    const Eigen::Vector3d& a = n_a[k];
-    const Eigen::Vector3d& b = n_b[k];
-    At.col(k) << b.x() * a.x(), b.x() * a.y(), b.x() * a.z(), b.y() * a.x(), b.y() * a.y(),
-        b.y() * a.z(), b.z() * a.x(), b.z() * a.y(), b.z() * a.z();
-  }
-  const Eigen::Matrix<double, 9, 9> Q =
-      Eigen::HouseholderQR<Eigen::Matrix<double, 9, 5>>(At).householderQ();
+  // Null space of the 5x9 design matrix (rows: x_b^T E x_a = 0 as vec(E), row-major).
+  double A5[5][9];
+  for (int k = 0; k < 5; ++k)
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) A5[k][3 * r + c] = n_b[k](r) * n_a[k](c);
+  double N[9][4];
+  if (!null_space_5x9(A5, N)) return;
   // E(r, c) as a polynomial x E1 + y E2 + z E3 + E4.
   Linear E[3][3];
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c)
-      for (int k = 0; k < 4; ++k) E[r][c][k] = Q(3 * r + c, 5 + k);
+      for (int k = 0; k < 4; ++k) E[r][c][k] = N[3 * r + c][k];
   // The ten constraints: det E = 0, and 2 E E^T E - tr(E E^T) E = 0, written as
   // sum_k W_rk E_kc = 0 with W = 2 E E^T - tr(E E^T) I (quadratic entries).
   Cubic rows[10] = {};
@@ -181,12 +225,9 @@ void five_point(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5],
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c)
       for (int k = 0; k < 3; ++k) add_product(W[r][k], E[k][c], &rows[1 + 3 * r + c]);
-  Eigen::Matrix<double, 10, kMonomials> A;
-  for (int e = 0; e < 10; ++e)
-    for (int m = 0; m < kMonomials; ++m) A(e, m) = rows[e][m];
   // Each cubic monomial as a combination of the basis: cubic = -C * basis, C = A_cubic^-1 A_basis.
   Eigen::Matrix<double, 10, 10> C;
-  if (!gauss_jordan(&A, &C)) return;
+  if (!gauss_jordan(rows, &C)) return;
   // Multiplication by x on basis b = (x^2, xy, xz, y^2, yz, z^2, x, y, z, 1):
   // x * b_0..b_5 are the cubics x^3, x^2y, x^2z, xy^2, xyz, xz^2 (rows 0..5 of C);
   // x * x = x^2, x * y = xy, x * z = xz, x * 1 = x.
@@ -220,7 +261,7 @@ void five_point(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5],
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 3; ++c)
         Ek(r, c) =
-            x * Q(3 * r + c, 5) + y * Q(3 * r + c, 6) + z * Q(3 * r + c, 7) + Q(3 * r + c, 8);
+            x * N[3 * r + c][0] + y * N[3 * r + c][1] + z * N[3 * r + c][2] + N[3 * r + c][3];
     const double norm = Ek.norm();
     if (!(norm > 0.0) || !Ek.allFinite()) continue;
     solutions->push_back(Ek / norm);
