@@ -77,45 +77,61 @@ SampsonFitResult fit_sampson(const Points2& x_a, const Points2& x_b, const int* 
     for (int j = 0; j < 3; ++j) dE[j] = tR * skew(Eigen::Vector3d::Unit(j));
     dE[3] = skew(u) * p.R;
     dE[4] = skew(v) * p.R;
-    Eigen::Matrix<double, 9, 5> D;
+    // Dt[j] = vec(dF / dtheta_j), row-major.
+    double Dt[5][9];
     for (int j = 0; j < 5; ++j) {
       const Eigen::Matrix3d dF = K_inv.transpose() * dE[j] * K_inv;
       for (int r = 0; r < 3; ++r)
-        for (int c = 0; c < 3; ++c) D(3 * r + c, j) = dF(r, c);
+        for (int c = 0; c < 3; ++c) Dt[j][3 * r + c] = dF(r, c);
     }
 
-    Eigen::Matrix<double, 5, 5> H = Eigen::Matrix<double, 5, 5>::Zero();
-    Eigen::Matrix<double, 5, 1> g = Eigen::Matrix<double, 5, 1>::Zero();
+    // Gauss-Newton normal equations, upper triangle of H (row by row) and g.
+    double h[15] = {}, gv[5] = {};
     for (int k = 0; k < count; ++k) {
       const int i = index[k];
-      const double a[3] = {x_a[i].x(), x_a[i].y(), 1.0};
-      const double b[3] = {x_b[i].x(), x_b[i].y(), 1.0};
-      const double fa0 = F(0, 0) * a[0] + F(0, 1) * a[1] + F(0, 2);
-      const double fa1 = F(1, 0) * a[0] + F(1, 1) * a[1] + F(1, 2);
-      const double fa2 = F(2, 0) * a[0] + F(2, 1) * a[1] + F(2, 2);
-      const double fb0 = F(0, 0) * b[0] + F(1, 0) * b[1] + F(2, 0);
-      const double fb1 = F(0, 1) * b[0] + F(1, 1) * b[1] + F(2, 1);
-      const double e = b[0] * fa0 + b[1] * fa1 + fa2;
+      const double a0 = x_a[i].x(), a1 = x_a[i].y();
+      const double b0 = x_b[i].x(), b1 = x_b[i].y();
+      const double fa0 = F(0, 0) * a0 + F(0, 1) * a1 + F(0, 2);
+      const double fa1 = F(1, 0) * a0 + F(1, 1) * a1 + F(1, 2);
+      const double fa2 = F(2, 0) * a0 + F(2, 1) * a1 + F(2, 2);
+      const double fb0 = F(0, 0) * b0 + F(1, 0) * b1 + F(2, 0);
+      const double fb1 = F(0, 1) * b0 + F(1, 1) * b1 + F(2, 1);
+      const double e = b0 * fa0 + b1 * fa1 + fa2;
       const double gg = fa0 * fa0 + fa1 * fa1 + fb0 * fb0 + fb1 * fb1;
       if (!(gg > 0.0)) continue;
-      const double s = std::sqrt(gg);
-      const double r = e / s;
+      const double inv_s = 1.0 / std::sqrt(gg);
+      const double r = e * inv_s;
       const double w = irls_weight(r * r, delta);
-      // dr/dF_rc = (b_r a_c - r / (2 s) dg/dF_rc) / s, with
-      // dg/dF_rc = 2 (Fa)_r a_c [r < 2] + 2 (F^T b)_c b_r [c < 2].
-      const double fa[2] = {fa0, fa1}, fb[2] = {fb0, fb1};
-      const double c1 = r / s;
-      Eigen::Matrix<double, 1, 9> JF;
-      for (int rr = 0; rr < 3; ++rr)
-        for (int cc = 0; cc < 3; ++cc) {
-          double dg = 0.0;
-          if (rr < 2) dg += fa[rr] * a[cc];
-          if (cc < 2) dg += fb[cc] * b[rr];
-          JF(3 * rr + cc) = (b[rr] * a[cc] - c1 * dg) / s;
-        }
-      const Eigen::Matrix<double, 1, 5> J = JF * D;
-      H.noalias() += w * J.transpose() * J;
-      g.noalias() += (w * r) * J.transpose();
+      // s dr/dF_rc = b_r a_c - (r / s) (dg/dF_rc) / 2, with a_2 = b_2 = 1 and
+      // dg/dF_rc / 2 = (F a)_r a_c [r < 2] + (F^T b)_c b_r [c < 2].
+      const double c1 = r * inv_s;
+      const double jf[9] = {b0 * a0 - c1 * (fa0 * a0 + fb0 * b0),
+                            b0 * a1 - c1 * (fa0 * a1 + fb1 * b0),
+                            b0 - c1 * fa0,
+                            b1 * a0 - c1 * (fa1 * a0 + fb0 * b1),
+                            b1 * a1 - c1 * (fa1 * a1 + fb1 * b1),
+                            b1 - c1 * fa1,
+                            a0 - c1 * fb0,
+                            a1 - c1 * fb1,
+                            1.0};
+      double J[5];
+      for (int j = 0; j < 5; ++j) {
+        double sum = 0.0;
+        for (int m = 0; m < 9; ++m) sum += jf[m] * Dt[j][m];
+        J[j] = sum * inv_s;
+      }
+      int p = 0;
+      for (int u = 0; u < 5; ++u) {
+        const double wj = w * J[u];
+        gv[u] += wj * r;
+        for (int v = u; v < 5; ++v) h[p++] += wj * J[v];
+      }
+    }
+    Eigen::Matrix<double, 5, 5> H;
+    Eigen::Matrix<double, 5, 1> g;
+    for (int u = 0, p = 0; u < 5; ++u) {
+      g(u) = gv[u];
+      for (int v = u; v < 5; ++v, ++p) H(u, v) = H(v, u) = h[p];
     }
 
     bool stepped = false;
