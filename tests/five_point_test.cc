@@ -3,6 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
+#include <limits>
+#include <random>
 
 #include "mvfilter/essential.h"
 #include "mvfilter/fundamental.h"
@@ -54,6 +57,47 @@ TEST(FivePoint, RecoversTheTrueEssentialMatrix) {
 // On a general scene (depth 3-8, 0.5 px noise, 350 inliers) the five-point pose is within this
 // of the truth; measured mean 0.12 deg over 10 seeds.
 constexpr double kFivePointRotDeg = 0.4;
+
+// Numerical robustness over many random noise-free problems of four kinds (generic, sideways
+// with t_z ~ 0, forward, tiny baseline): the true E must be among the solutions. The solver
+// measured 98.9 % within 1e-6 and 99.97 % within 1e-3 (100000 problems); the bounds leave room.
+constexpr double kRobustTight = 1e-6, kRobustLoose = 1e-3;
+constexpr double kShareTight = 0.98, kShareLoose = 0.998;
+
+TEST(FivePoint, FindsTheTrueSolutionOnRandomProblems) {
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
+  constexpr int kProblems = 20000;
+  int tight = 0, loose = 0;
+  for (int it = 0; it < kProblems; ++it) {
+    Eigen::Vector3d w(uniform(rng), uniform(rng), uniform(rng));
+    w *= 0.3 * std::abs(uniform(rng));
+    Eigen::Vector3d t(gauss(rng), gauss(rng), gauss(rng));
+    if (it % 4 == 1) t.z() = 0.01 * gauss(rng);
+    if (it % 4 == 2) t = Eigen::Vector3d(0.05 * gauss(rng), 0.05 * gauss(rng), 1.0);
+    t.normalize();
+    const double baseline = it % 4 == 3 ? 0.01 : 0.3;
+    const Eigen::Matrix3d R = synthetic::rotation_from_axis_angle(w);
+    Eigen::Vector3d a[5], b[5];
+    for (int k = 0; k < 5; ++k) {
+      const Eigen::Vector3d X(uniform(rng), uniform(rng), 3.0 + 2.0 * std::abs(uniform(rng)));
+      const Eigen::Vector3d Y = R * X + baseline * t;
+      a[k] = X / X.z();
+      b[k] = Y / Y.z();
+    }
+    const Eigen::Matrix3d E = essential_from_pose(Pose{R, t}).normalized();
+    std::vector<Eigen::Matrix3d> sols;
+    five_point(a, b, &sols);
+    double best = std::numeric_limits<double>::infinity();
+    for (const Eigen::Matrix3d& S : sols)
+      best = std::min({best, (S.normalized() - E).norm(), (S.normalized() + E).norm()});
+    tight += best < kRobustTight;
+    loose += best < kRobustLoose;
+  }
+  EXPECT_GE(tight, kShareTight * kProblems);
+  EXPECT_GE(loose, kShareLoose * kProblems);
+}
 
 TEST(EssentialEstimator, RansacSeparatesOutliersAndRecoversThePose) {
   for (std::uint64_t seed = 1; seed <= 5; ++seed) {
