@@ -1,15 +1,18 @@
-// mvfilter_jhu_rotation [DATA_DIR] [--scale S] [--gaps 2,4,8]
+// mvfilter_jhu_rotation [DATA_DIR] [--scale S] [--gaps 2,4,8] [--seed N]
 //
 // Rotation error against the SfM poses of the JHU sinus sequences in ../shared/data (read at
 // run time; third-party data, never committed), for mvfilter (default and paper mode) and
 // OpenCV findEssentialMat (RANSAC, 1 px, 0.999) + recoverPose, on the same ORB matches. The SfM
-// poses are a reference, not ground truth.
+// poses are a reference, not ground truth. --seed sets the RANSAC seed of both mvfilter modes
+// (default 0), to see how much of a difference between two runs is the random sampling.
 #include <mvfilter/mvfilter.h>
 
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -48,10 +51,13 @@ int main(int argc, char** argv) {
   std::string root = "../shared/data";
   double scale = 0.5;
   std::vector<int> gaps = {2, 4, 8};
+  std::uint64_t seed = 0;  // RANSAC seed of both mvfilter modes
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--scale" && i + 1 < argc) {
       scale = std::atof(argv[++i]);
+    } else if (a == "--seed" && i + 1 < argc) {
+      seed = std::strtoull(argv[++i], nullptr, 10);
     } else if (a == "--gaps" && i + 1 < argc) {
       gaps.clear();
       std::stringstream ss(argv[++i]);
@@ -124,10 +130,10 @@ int main(int argc, char** argv) {
         priors.distances.assign(m.distances.begin(), m.distances.end());
         priors.noise_scales =
             mvfilter::orb_noise_scales(m, mvfilter::MatchingOptions{}.scale_factor);
-        const mvfilter::Selection sd =
-            mvfilter::select(m.x_a, m.x_b, K, mvfilter::Options{}, priors);
-        const mvfilter::Selection sp =
-            mvfilter::select(m.x_a, m.x_b, K, mvfilter::Options::paper());
+        mvfilter::Options default_mode, paper_mode = mvfilter::Options::paper();
+        default_mode.epipolar.ransac.seed = paper_mode.epipolar.ransac.seed = seed;
+        const mvfilter::Selection sd = mvfilter::select(m.x_a, m.x_b, K, default_mode, priors);
+        const mvfilter::Selection sp = mvfilter::select(m.x_a, m.x_b, K, paper_mode);
         // A pure-rotation status comes with its rotation (t = 0): it counts like a pose. Any
         // other status has no rotation and counts as an infinite error.
         auto error = [&](const mvfilter::Selection& s) {
