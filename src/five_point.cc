@@ -112,48 +112,6 @@ bool least_squares_6x5(Eigen::Matrix<double, 6, 5> A, Eigen::Matrix<double, 6, 1
   return u->allFinite();
 }
 
-// A basis of the null space of the 5x9 matrix A (rank 5 expected) into the columns of N, each of
-// unit norm: Gauss-Jordan elimination with full pivoting to [I | B] up to a column permutation;
-// the null vectors are (-B e_k; e_k) in the permuted order. A fifth of the flops of a Householder
-// QR with an explicit Q. False when A has rank < 5.
-bool null_space_5x9(double A[5][9], double N[9][4]) {
-  int column[9] = {0, 1, 2, 3, 4, 5, 6, 7, 8};  // column[j]: the original index of column j
-  double scale = 0.0;
-  for (int r = 0; r < 5; ++r)
-    for (int c = 0; c < 9; ++c) scale = std::max(scale, std::abs(A[r][c]));
-  if (!(scale > 0.0) || !std::isfinite(scale)) return false;
-  for (int k = 0; k < 5; ++k) {
-    int pr = k, pc = k;
-    for (int r = k; r < 5; ++r)
-      for (int c = k; c < 9; ++c)
-        if (std::abs(A[r][c]) > std::abs(A[pr][pc])) pr = r, pc = c;
-    if (!(std::abs(A[pr][pc]) > 1e-12 * scale)) return false;
-    if (pr != k)
-      for (int c = 0; c < 9; ++c) std::swap(A[pr][c], A[k][c]);
-    if (pc != k) {
-      for (int r = 0; r < 5; ++r) std::swap(A[r][pc], A[r][k]);
-      std::swap(column[pc], column[k]);
-    }
-    const double inv = 1.0 / A[k][k];
-    for (int c = k + 1; c < 9; ++c) A[k][c] *= inv;
-    for (int r = 0; r < 5; ++r) {
-      if (r == k) continue;
-      const double f = A[r][k];
-      for (int c = k + 1; c < 9; ++c) A[r][c] -= f * A[k][c];
-    }
-  }
-  for (int j = 0; j < 4; ++j) {
-    double v[9] = {};
-    for (int r = 0; r < 5; ++r) v[column[r]] = -A[r][5 + j];
-    v[column[5 + j]] = 1.0;
-    double norm_sq = 0.0;
-    for (double x : v) norm_sq += x * x;
-    const double inv_norm = 1.0 / std::sqrt(norm_sq);
-    for (int i = 0; i < 9; ++i) N[i][j] = v[i] * inv_norm;
-  }
-  return true;
-}
-
 // Gauss-Jordan elimination with partial pivoting of the 10x20 matrix [A_cubic | A_basis] (the
 // rows) to [I | C]; C = A_cubic^-1 A_basis. False when A_cubic is singular. Written out for the
 // fixed size, on contiguous rows: an LU solve with ten right-hand sides goes through Eigen's
@@ -188,13 +146,21 @@ bool gauss_jordan(Cubic rows[10], Eigen::Matrix<double, 10, 10>* C) {
 
 void five_point(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5],
                 std::vector<Eigen::Matrix3d>* solutions) {
-  // Null space of the 5x9 design matrix (rows: x_b^T E x_a = 0 as vec(E), row-major).
-  double A5[5][9];
-  for (int k = 0; k < 5; ++k)
-    for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) A5[k][3 * r + c] = n_b[k](r) * n_a[k](c);
+  // Null space of the 5x9 design matrix: the last four columns of Q in A^T = QR. (Measured
+  // against a Gauss-Jordan null space, with or without Gram-Schmidt: faster, but the rotation
+  // errors on the JHU endoscopy pairs were higher over eight RANSAC seeds.)
+  Eigen::Matrix<double, 9, 5> At;
+  for (int k = 0; k < 5; ++k) {
+    const Eigen::Vector3d& a = n_a[k];
+    const Eigen::Vector3d& b = n_b[k];
+    At.col(k) << b.x() * a.x(), b.x() * a.y(), b.x() * a.z(), b.y() * a.x(), b.y() * a.y(),
+        b.y() * a.z(), b.z() * a.x(), b.z() * a.y(), b.z() * a.z();
+  }
+  const Eigen::Matrix<double, 9, 9> Q =
+      Eigen::HouseholderQR<Eigen::Matrix<double, 9, 5>>(At).householderQ();
   double N[9][4];
-  if (!null_space_5x9(A5, N)) return;
+  for (int i = 0; i < 9; ++i)
+    for (int k = 0; k < 4; ++k) N[i][k] = Q(i, 5 + k);
   // E(r, c) as a polynomial x E1 + y E2 + z E3 + E4.
   Linear E[3][3];
   for (int r = 0; r < 3; ++r)

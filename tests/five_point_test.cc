@@ -60,7 +60,7 @@ constexpr double kFivePointRotDeg = 0.4;
 
 // Numerical robustness over many random noise-free problems of four kinds (generic, sideways
 // with t_z ~ 0, forward, tiny baseline): the true E must be among the solutions. The solver
-// measured 98.9 % within 1e-6 and 99.97 % within 1e-3 (100000 problems); the bounds leave room.
+// measured 98.9 % within 1e-6 and 99.98 % within 1e-3 (100000 problems); the bounds leave room.
 constexpr double kRobustTight = 1e-6, kRobustLoose = 1e-3;
 constexpr double kShareTight = 0.98, kShareLoose = 0.998;
 
