@@ -340,14 +340,13 @@ Options Options::paper() {
   o.epipolar.epsilon_px = 2.0;
   o.epipolar.ransac.scoring = RansacScoring::kCount;
   // The library's RANSAC speed-ups stay out of the paper's method: every model scored in full
-  // (no SPRT), LO on all inliers of every new best at once, a final least-squares refit.
+  // (no SPRT), LO on all inliers of a new best, a final least-squares refit.
   o.epipolar.ransac.sprt = false;
   o.epipolar.prosac = false;  // uniform samples even when distances are given
   o.use_noise_scales = false;
   o.epipolar.ransac.final_refit = true;
   o.epipolar.ransac.local_optimization_points = 0;
   o.epipolar.ransac.local_optimization_rounds = o.epipolar.ransac.refit_rounds;
-  o.epipolar.ransac.local_optimization_defer = 0;
   o.epipolar.solver = MinimalSolver::kEightPoint;
   o.motion_vector.lambda_policy = LambdaPolicy::kPairMean;
   o.motion_vector.min_motion_px = 0.0;

@@ -194,37 +194,6 @@ TEST(Ransac, TooFewDataIsNoSuccess) {
   EXPECT_EQ(mask[0], 0);
 }
 
-// Deferred LO: however long a new best must stand before LO, the returned model is polished
-// before RANSAC stops, so its MSAC cost is the LO-at-once cost (same basin, same optimum) and
-// below the raw minimal model's.
-constexpr double kSameOptimumCost = 1e-6;  // relative
-
-TEST(Ransac, DeferredLocalOptimisationStillPolishesTheResult) {
-  for (std::uint64_t seed : {1u, 2u, 3u, 4u}) {
-    std::vector<int> truth;
-    const auto pts = line_with_outliers(400, 0.4, seed, &truth);
-    LineEstimator est{pts};
-    RansacOptions opt;
-    opt.seed = seed;
-    opt.final_refit = false;  // LO alone polishes
-    Eigen::Vector3d line;
-    Mask mask;
-    opt.local_optimization = false;
-    const double raw = ransac(est, 0.5, opt, &line, &mask).score;
-    opt.local_optimization = true;
-    opt.local_optimization_defer = 0;
-    const double at_once = ransac(est, 0.5, opt, &line, &mask).score;
-    for (int defer : {1, 2, 1000000}) {
-      opt.local_optimization_defer = defer;
-      const RansacStats s = ransac(est, 0.5, opt, &line, &mask);
-      ASSERT_TRUE(s.success);
-      EXPECT_LT(s.score, raw) << "seed " << seed << " defer " << defer;
-      EXPECT_NEAR(s.score, at_once, kSameOptimumCost * at_once) << "seed " << seed;
-      EXPECT_EQ(s.num_inliers, 240) << "seed " << seed << " defer " << defer;
-    }
-  }
-}
-
 TEST(RansacOptions, ValidateNamesTheField) {
   std::string why;
   RansacOptions o;
@@ -236,10 +205,6 @@ TEST(RansacOptions, ValidateNamesTheField) {
   o.max_iterations = 5;
   EXPECT_FALSE(o.validate(&why));
   EXPECT_NE(why.find("max_iterations"), std::string::npos);
-  o = RansacOptions{};
-  o.local_optimization_defer = -1;
-  EXPECT_FALSE(o.validate(&why));
-  EXPECT_NE(why.find("local_optimization_defer"), std::string::npos);
 }
 
 }  // namespace

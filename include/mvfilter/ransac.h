@@ -20,9 +20,8 @@
 // inlier counting. The iteration count adapts to the inlier ratio w of the best model so far:
 //   n = log(1 - confidence) / log(1 - w^kSampleSize), clamped to [min_iterations, max_iterations].
 // Local optimisation refits a model on all its inliers by least squares, repeatedly while the
-// inlier set changes and the score does not get worse: on a new best (LO-RANSAC) when
-// local_optimization is set, once that best has stood for local_optimization_defer samples or
-// RANSAC stops, and on the final model when final_refit is set.
+// inlier set changes and the score does not get worse: on every new best (LO-RANSAC) when
+// local_optimization is set, and on the final model when final_refit is set.
 //
 // SPRT (Matas & Chum 2005; Chum & Matas 2008): a model is verified point by point in a random
 // order, and dropped as soon as the likelihood ratio of "bad model" (a point is consistent with
@@ -69,9 +68,6 @@ struct RansacOptions {
   // the final refit still uses every inlier.
   int local_optimization_points = 256;
   int local_optimization_rounds = 3;  // refit rounds per LO (the final refit: refit_rounds)
-  // LO polishes a new best once it has stood for this many samples without being replaced, and
-  // in any case before RANSAC stops (0 = at once, as in LO-RANSAC).
-  int local_optimization_defer = 2;
   bool sprt = true;  // early rejection of bad models by the sequential probability ratio test
 
   bool validate(std::string* why) const;
@@ -363,30 +359,8 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
   bool have_best = false;
   int polished_inliers = 0;  // inliers of the best model after its last LO
   int needed = options.max_iterations;
-  const int defer = options.local_optimization ? options.local_optimization_defer : 0;
-  int pending_since = -1;  // the sample at which an unpolished best that merits LO was found
-  auto update_needed = [&]() {
-    if (options.sprt) sprt.set_epsilon(static_cast<double>(best_inliers) / n);
-    // A good sample is found and survives the SPRT with probability w^k (1 - 1/A).
-    const double w =
-        static_cast<double>(best_inliers) / n * std::pow(sprt.pass_probability(), 1.0 / kSample);
-    needed = ransac_required_iterations(w, kSample, options.confidence, options.min_iterations,
-                                        options.max_iterations);
-  };
-  auto polish = [&]() {
-    internal::local_optimize(est, tau_sq, options, options.local_optimization_rounds,
-                             options.local_optimization_points, &best, &best_cost, &best_inliers,
-                             lo_inliers, lo_next, lo_subset);
-    polished_inliers = best_inliers;
-    pending_since = -1;
-    update_needed();
-  };
   int it = 0;
   for (; it < needed && it < options.max_iterations; ++it) {
-    if (pending_since >= 0 && it - pending_since >= defer) {
-      polish();
-      if (it >= needed) break;
-    }
     if (prosac)
       prosac->draw(rng, sample);
     else
@@ -409,21 +383,24 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
         // against a model near the optimum of its basin; but only one with clearly more inliers
         // (10 %) than the last polished one, and more than twice what a bad model explains
         // (delta n): polishing a chance model or one that barely edges out a polished one leads
-        // nowhere. And only once it has stood for local_optimization_defer samples (or RANSAC
-        // stops): early bests are often replaced within a sample or two, and polishing them
-        // was a third of LO's cost (measured on the 2000-match benchmark scene).
-        const bool merits_lo = options.local_optimization && inliers >= kSample &&
-                               inliers > 2.0 * sprt.delta() * n &&
-                               inliers > polished_inliers + polished_inliers / 10;
-        pending_since = merits_lo ? it : -1;
-        if (merits_lo && defer == 0)
-          polish();
-        else
-          update_needed();
+        // nowhere, so LO runs a few times per call.
+        if (options.local_optimization && inliers >= kSample && inliers > 2.0 * sprt.delta() * n &&
+            inliers > polished_inliers + polished_inliers / 10) {
+          internal::local_optimize(est, tau_sq, options, options.local_optimization_rounds,
+                                   options.local_optimization_points, &best, &best_cost,
+                                   &best_inliers, lo_inliers, lo_next, lo_subset);
+          polished_inliers = best_inliers;
+        }
+        inliers = best_inliers;
+        if (options.sprt) sprt.set_epsilon(static_cast<double>(inliers) / n);
+        // A good sample is found and survives the SPRT with probability w^k (1 - 1/A).
+        const double w =
+            static_cast<double>(inliers) / n * std::pow(sprt.pass_probability(), 1.0 / kSample);
+        needed = ransac_required_iterations(w, kSample, options.confidence, options.min_iterations,
+                                            options.max_iterations);
       }
     }
   }
-  if (pending_since >= 0) polish();
   stats.iterations = it;
   if (!have_best || best_inliers < kSample) return stats;
 
@@ -450,8 +427,6 @@ inline bool RansacOptions::validate(std::string* why) const {
   if (min_iterations < 1) return fail("ransac.min_iterations must be >= 1");
   if (refit_rounds < 1) return fail("ransac.refit_rounds must be >= 1");
   if (local_optimization_rounds < 1) return fail("ransac.local_optimization_rounds must be >= 1");
-  if (local_optimization_defer < 0)
-    return fail("ransac.local_optimization_defer must be >= 0 (0 = at once)");
   if (local_optimization_points < 0)
     return fail("ransac.local_optimization_points must be >= 0 (0 = all)");
   if (max_iterations < min_iterations)
