@@ -120,18 +120,18 @@ SampsonFitResult fit_sampson(const Points2& x_a, const Points2& x_b, const int* 
         for (int m = 0; m < 9; ++m) sum += jf[m] * Dt[j][m];
         J[j] = sum * inv_s;
       }
-      int p = 0;
-      for (int u = 0; u < 5; ++u) {
-        const double wj = w * J[u];
-        gv[u] += wj * r;
-        for (int v = u; v < 5; ++v) h[p++] += wj * J[v];
+      int slot = 0;
+      for (int row = 0; row < 5; ++row) {
+        const double wj = w * J[row];
+        gv[row] += wj * r;
+        for (int col = row; col < 5; ++col) h[slot++] += wj * J[col];
       }
     }
     Eigen::Matrix<double, 5, 5> H;
     Eigen::Matrix<double, 5, 1> g;
-    for (int u = 0, p = 0; u < 5; ++u) {
-      g(u) = gv[u];
-      for (int v = u; v < 5; ++v, ++p) H(u, v) = H(v, u) = h[p];
+    for (int row = 0, slot = 0; row < 5; ++row) {
+      g(row) = gv[row];
+      for (int col = row; col < 5; ++col, ++slot) H(row, col) = H(col, row) = h[slot];
     }
 
     bool stepped = false;
