@@ -91,6 +91,15 @@ BENCHMARK(BM_Select)->Apply(Sizes);
 void BM_SelectPaper(benchmark::State& state) { run_select(state, mvfilter::Options::paper()); }
 BENCHMARK(BM_SelectPaper)->Apply(Sizes);
 
+// The default mode with the seven-point minimal solver (MinimalSolver::kSevenPoint).
+mvfilter::Options seven_point_options() {
+  mvfilter::Options o;
+  o.epipolar.solver = mvfilter::MinimalSolver::kSevenPoint;
+  return o;
+}
+void BM_SelectSevenPoint(benchmark::State& state) { run_select(state, seven_point_options()); }
+BENCHMARK(BM_SelectSevenPoint)->Apply(Sizes);
+
 void run_opencv_f(benchmark::State& state, int method) {
   cv::setNumThreads(1);
   const Scene& s = scene(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)));
@@ -163,6 +172,20 @@ void BM_FivePointSolve(benchmark::State& state) {
 }
 BENCHMARK(BM_FivePointSolve);
 
+void BM_SevenPointSolve(benchmark::State& state) {
+  const Scene& s = scene(2000, 30);
+  mvfilter::SevenPointEssentialEstimator est(s.x_a, s.x_b, s.K);
+  std::vector<Eigen::Matrix3d> models;
+  models.reserve(3);
+  const int sample[7] = {1, 2, 3, 4, 5, 6, 7};
+  for (auto _ : state) {
+    models.clear();
+    est.solve_minimal(sample, &models);
+    benchmark::DoNotOptimize(models.data());
+  }
+}
+BENCHMARK(BM_SevenPointSolve);
+
 template <typename Estimator>
 void run_ransac(benchmark::State& state, const Estimator& est, const Scene& s) {
   Eigen::Matrix3d F;
@@ -185,6 +208,12 @@ void BM_RansacFivePoint(benchmark::State& state) {
   run_ransac(state, mvfilter::EssentialEstimator(s.x_a, s.x_b, s.K), s);
 }
 BENCHMARK(BM_RansacFivePoint)->Unit(benchmark::kMillisecond);
+
+void BM_RansacSevenPoint(benchmark::State& state) {
+  const Scene& s = scene(2000, 30);
+  run_ransac(state, mvfilter::SevenPointEssentialEstimator(s.x_a, s.x_b, s.K), s);
+}
+BENCHMARK(BM_RansacSevenPoint)->Unit(benchmark::kMillisecond);
 
 void BM_DecomposeEssential(benchmark::State& state) {
   const Scene& s = scene(2000, 30);

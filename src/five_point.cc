@@ -10,6 +10,7 @@
 #include "internal/real_eigenvalues.h"
 #include "internal/sampson_fit.h"
 #include "mvfilter/essential.h"
+#include "mvfilter/fundamental.h"
 #include "mvfilter/sampson.h"
 
 namespace mvfilter {
@@ -231,8 +232,8 @@ void five_point(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5],
   }
 }
 
-EssentialEstimator::EssentialEstimator(const Points2& x_a, const Points2& x_b,
-                                       const Eigen::Matrix3d& K)
+CalibratedEstimatorBase::CalibratedEstimatorBase(const Points2& x_a, const Points2& x_b,
+                                                 const Eigen::Matrix3d& K)
     : x_a_(x_a), x_b_(x_b), K_(K), K_inv_(K.inverse()) {
   n_a_.resize(x_a.size());
   n_b_.resize(x_b.size());
@@ -240,26 +241,14 @@ EssentialEstimator::EssentialEstimator(const Points2& x_a, const Points2& x_b,
     n_a_[i] = K_inv_ * x_a[i].homogeneous();
     n_b_[i] = K_inv_ * x_b[i].homogeneous();
   }
-  scratch_.reserve(kMaxModels);
 }
 
-Eigen::Matrix3d EssentialEstimator::to_pixels(const Eigen::Matrix3d& E) const {
+Eigen::Matrix3d CalibratedEstimatorBase::to_pixels(const Eigen::Matrix3d& E) const {
   Eigen::Matrix3d F = K_inv_.transpose() * E * K_inv_;
   return F / F.norm();
 }
 
-void EssentialEstimator::solve_minimal(const int* sample, std::vector<Model>* models) const {
-  Eigen::Vector3d a[5], b[5];
-  for (int k = 0; k < 5; ++k) {
-    a[k] = n_a_[sample[k]];
-    b[k] = n_b_[sample[k]];
-  }
-  scratch_.clear();
-  five_point(a, b, &scratch_);
-  for (const Eigen::Matrix3d& E : scratch_) models->push_back(to_pixels(E));
-}
-
-bool EssentialEstimator::refit(const std::vector<int>& inliers, Model* F) const {
+bool CalibratedEstimatorBase::refit(const std::vector<int>& inliers, Model* F) const {
   if (inliers.size() < 6) return false;
   // Levenberg-Marquardt on the essential manifold (internal/sampson_fit.h), minimising the sum of
   // squared Sampson distances in pixels of the inliers, from *F.
@@ -276,6 +265,42 @@ bool EssentialEstimator::refit(const std::vector<int>& inliers, Model* F) const 
   const Pose& pose = r.pose;
   *F = to_pixels(essential_from_pose(pose));
   return F->allFinite();
+}
+
+EssentialEstimator::EssentialEstimator(const Points2& x_a, const Points2& x_b,
+                                       const Eigen::Matrix3d& K)
+    : CalibratedEstimatorBase(x_a, x_b, K) {
+  scratch_.reserve(kMaxModels);
+}
+
+void EssentialEstimator::solve_minimal(const int* sample, std::vector<Model>* models) const {
+  Eigen::Vector3d a[5], b[5];
+  for (int k = 0; k < 5; ++k) {
+    a[k] = n_a_[sample[k]];
+    b[k] = n_b_[sample[k]];
+  }
+  scratch_.clear();
+  five_point(a, b, &scratch_);
+  for (const Eigen::Matrix3d& E : scratch_) models->push_back(to_pixels(E));
+}
+
+SevenPointEssentialEstimator::SevenPointEssentialEstimator(const Points2& x_a,
+                                                           const Points2& x_b,
+                                                           const Eigen::Matrix3d& K)
+    : CalibratedEstimatorBase(x_a, x_b, K) {
+  scratch_.reserve(kMaxModels);
+}
+
+void SevenPointEssentialEstimator::solve_minimal(const int* sample,
+                                                 std::vector<Model>* models) const {
+  Eigen::Vector3d a[7], b[7];
+  for (int k = 0; k < 7; ++k) {
+    a[k] = n_a_[sample[k]];
+    b[k] = n_b_[sample[k]];
+  }
+  scratch_.clear();
+  seven_point(a, b, &scratch_);
+  for (const Eigen::Matrix3d& F : scratch_) models->push_back(to_pixels(F));
 }
 
 }  // namespace mvfilter

@@ -89,9 +89,9 @@ bool significant_support(const Points2& x_b, int support, const Options& options
   const Eigen::Vector2d extent = (hi - lo).cwiseMax(Eigen::Vector2d::Constant(1.0));
   const double p =
       std::min(1.0, 2.0 * options.epipolar.epsilon_px * extent.norm() / (extent.x() * extent.y()));
-  const int s = options.epipolar.solver == MinimalSolver::kFivePoint
-                    ? EssentialEstimator::kSampleSize
-                    : FundamentalEstimator::kSampleSize;
+  const int s = options.epipolar.solver == MinimalSolver::kFivePoint    ? EssentialEstimator::kSampleSize
+                : options.epipolar.solver == MinimalSolver::kSevenPoint ? SevenPointEssentialEstimator::kSampleSize
+                                                                         : FundamentalEstimator::kSampleSize;
   const double others = static_cast<double>(x_b.size()) - s;
   const double bound =
       others * p + options.degeneracy.significance_sigmas * std::sqrt(others * p * (1 - p)) + s;

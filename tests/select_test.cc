@@ -48,7 +48,8 @@ Scores score(const Scene& scene, const Selection& s) {
 class SelectAtOutlierRatio : public ::testing::TestWithParam<double> {};
 
 TEST_P(SelectAtOutlierRatio, RemovesTheOutliersAndRecoversThePose) {
-  for (const bool paper : {false, true}) {
+  // The default mode, paper mode, and the default mode with the seven-point solver.
+  for (const int mode : {0, 1, 2}) {
     for (std::uint64_t seed = 1; seed <= 3; ++seed) {
       SceneOptions o;
       o.num_points = 600;
@@ -56,16 +57,17 @@ TEST_P(SelectAtOutlierRatio, RemovesTheOutliersAndRecoversThePose) {
       o.outlier_ratio = GetParam();
       o.seed = seed;
       const Scene scene = make_scene(o);
-      Options opt = paper ? Options::paper() : Options{};
+      Options opt = mode == 1 ? Options::paper() : Options{};
+      if (mode == 2) opt.epipolar.solver = MinimalSolver::kSevenPoint;
       opt.epipolar.ransac.seed = seed;
       const Selection s = select(scene.x_a, scene.x_b, scene.K, opt);
-      ASSERT_EQ(s.status, Status::kOk) << "seed " << seed << " paper " << paper;
+      ASSERT_EQ(s.status, Status::kOk) << "seed " << seed << " mode " << mode;
       const Scores sc = score(scene, s);
-      EXPECT_GE(sc.outlier_recall, kMinOutlierRecall) << "seed " << seed << " paper " << paper;
-      EXPECT_GE(sc.kept_precision, kMinKeptPrecision) << "seed " << seed << " paper " << paper;
-      EXPECT_GE(sc.inlier_kept, kMinInlierKeptFraction) << "seed " << seed << " paper " << paper;
+      EXPECT_GE(sc.outlier_recall, kMinOutlierRecall) << "seed " << seed << " mode " << mode;
+      EXPECT_GE(sc.kept_precision, kMinKeptPrecision) << "seed " << seed << " mode " << mode;
+      EXPECT_GE(sc.inlier_kept, kMinInlierKeptFraction) << "seed " << seed << " mode " << mode;
       EXPECT_LT(rotation_error_deg(s.R, scene.b_from_a.R), kMaxRotErrDeg)
-          << "seed " << seed << " paper " << paper;
+          << "seed " << seed << " mode " << mode;
       EXPECT_NEAR(s.t.norm(), 1.0, 1e-12);
       EXPECT_EQ(s.inlier_mask.size(), scene.x_a.size());
       EXPECT_EQ(s.counts.kept + s.counts.rejected_epipolar + s.counts.rejected_motion_vector +

@@ -23,35 +23,58 @@ namespace mvfilter {
 void five_point(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5],
                 std::vector<Eigen::Matrix3d>* solutions);
 
-// The RANSAC adapter (see ransac.h). Models are fundamental matrices in pixels,
-// F = K^-T E K^-1 with unit norm, so that errors are Sampson distances in pixels as for the
-// eight-point estimator; E = K^T F K recovers the essential matrix. Refits are Gauss-Newton on
-// the essential manifold (5 parameters) over the inliers' Sampson distances.
-class EssentialEstimator {
+// What the calibrated RANSAC adapters share (see ransac.h for the concept): the data, K, the
+// rays K^-1 [x; 1], Sampson errors in pixels and the refit. Models are fundamental matrices in
+// pixels, F = K^-T E K^-1 with unit norm, so that errors are Sampson distances in pixels as for the
+// eight-point estimator; E = K^T F K recovers the essential matrix. Refits are Levenberg-Marquardt
+// on the essential manifold (5 parameters) over the inliers' Sampson distances, so a refit model
+// is an essential matrix whatever the minimal solver gave.
+class CalibratedEstimatorBase {
  public:
   using Model = Eigen::Matrix3d;
-  static constexpr int kSampleSize = 5;
-  static constexpr int kMaxModels = 10;
-  static constexpr double kSolveCost =
-      2000.0;  // SPRT: about 15 us against about 7 ns per Sampson distance
 
   // The point lists must outlive the estimator.
-  EssentialEstimator(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K);
+  CalibratedEstimatorBase(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K);
 
   int num_data() const { return static_cast<int>(x_a_.size()); }
-  void solve_minimal(const int* sample, std::vector<Model>* models) const;
   double squared_error(const Model& F, int i) const {  // inline: the scoring loops' hot path
     return internal::sampson_squared(F, x_a_[i], x_b_[i]);
   }
   bool refit(const std::vector<int>& inliers, Model* F) const;
 
- private:
+ protected:
   Eigen::Matrix3d to_pixels(const Eigen::Matrix3d& E) const;
   const Points2& x_a_;
   const Points2& x_b_;
   std::vector<Eigen::Vector3d> n_a_, n_b_;
   Eigen::Matrix3d K_, K_inv_;
   mutable std::vector<Eigen::Matrix3d> scratch_;  // minimal solutions, reused across samples
+};
+
+// Five-point samples (five_point()): every minimal model is an essential matrix.
+class EssentialEstimator : public CalibratedEstimatorBase {
+ public:
+  static constexpr int kSampleSize = 5;
+  static constexpr int kMaxModels = 10;
+  static constexpr double kSolveCost =
+      2000.0;  // SPRT: about 15 us against about 7 ns per Sampson distance
+
+  EssentialEstimator(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K);
+  void solve_minimal(const int* sample, std::vector<Model>* models) const;
+};
+
+// Seven-point samples (seven_point() on the rays): minimal models are fundamental matrices with
+// 7 degrees of freedom; refits (LO) make them essential. A sample needs two more inliers than a
+// five-point one (about 2x the samples at 30 % outliers), but a cubic instead of a 10x10
+// eigenproblem makes each far cheaper.
+class SevenPointEssentialEstimator : public CalibratedEstimatorBase {
+ public:
+  static constexpr int kSampleSize = 7;
+  static constexpr int kMaxModels = 3;
+  static constexpr double kSolveCost = 150.0;  // SPRT: in Sampson distances, measured
+
+  SevenPointEssentialEstimator(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K);
+  void solve_minimal(const int* sample, std::vector<Model>* models) const;
 };
 
 }  // namespace mvfilter

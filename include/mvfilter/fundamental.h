@@ -26,6 +26,14 @@ namespace mvfilter {
 // Returns false when the points are degenerate (no spread, or a rank-deficient design matrix).
 bool eight_point(const Points2& x_a, const Points2& x_b, Eigen::Matrix3d* F);
 
+// Rank-2 matrices F with b_k^T F a_k = 0 for seven correspondences in homogeneous coordinates
+// (HZ Sec. 11.1.2): the two-dimensional null space F1, F2 of the 7x9 design matrix, and the real
+// roots of the cubic det(F2 + alpha (F1 - F2)) = 0. Appends one to three solutions of unit
+// Frobenius norm to *solutions. Use normalised coordinates (Hartley, or K^-1 x): pixel
+// coordinates make the design matrix ill-conditioned.
+void seven_point(const Eigen::Vector3d a[7], const Eigen::Vector3d b[7],
+                 std::vector<Eigen::Matrix3d>* solutions);
+
 // Sampson distance in pixels (not squared) of one correspondence to F.
 double sampson_distance(const Eigen::Matrix3d& F, const Point2& x_a, const Point2& x_b);
 
@@ -71,6 +79,9 @@ class FundamentalEstimator {
 enum class MinimalSolver {
   kEightPoint,  // normalised eight-point F (the paper's); needs no K
   kFivePoint,   // five-point E (five_point.h); uses K, 5 degrees of freedom instead of 7
+  // Seven-point F samples with essential-manifold refits (five_point.h, SevenPointEssentialEstimator);
+  // uses K. More samples than five-point but each costs a cubic instead of a 10x10 eigenproblem.
+  kSevenPoint,
 };
 
 struct EpipolarOptions {
