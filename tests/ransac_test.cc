@@ -94,6 +94,50 @@ TEST(Ransac, FindsTheLineAndItsInliers) {
   }
 }
 
+// A line estimator that records the refits it is asked for.
+struct CountingLineEstimator : LineEstimator {
+  mutable int refits = 0;
+  mutable std::size_t largest_refit = 0;
+  bool refit(const std::vector<int>& in, Model* l) const {
+    ++refits;
+    largest_refit = std::max(largest_refit, in.size());
+    return LineEstimator::refit(in, l);
+  }
+};
+
+// With more data than LO's working set (4 x local_optimization_points), LO selects and compares
+// on the working set, but the result's score and inlier count are those of all data.
+constexpr double kScoreRelTol = 1e-9;
+
+TEST(Ransac, LocalOptimizationOnAWorkingSetScoresTheResultOnAllData) {
+  for (std::uint64_t seed : {4u, 5u, 6u}) {
+    std::vector<int> truth;
+    const auto pts = line_with_outliers(5000, 0.4, seed, &truth);
+    CountingLineEstimator est{{pts}};
+    RansacOptions opt;
+    opt.seed = seed;
+    opt.final_refit = false;
+    opt.local_optimization_points = 64;  // working set: 256 of the 5000
+    Eigen::Vector3d line;
+    Mask mask;
+    const double tau = 0.5;
+    const RansacStats stats = ransac(est, tau, opt, &line, &mask);
+    ASSERT_TRUE(stats.success) << "seed " << seed;
+    EXPECT_GT(est.refits, 0) << "seed " << seed;
+    EXPECT_LE(est.largest_refit, 64u) << "seed " << seed;
+    double cost = 0.0;
+    int inliers = 0;
+    for (int i = 0; i < est.num_data(); ++i) {
+      const double r2 = est.squared_error(line, i);
+      cost += std::min(r2, tau * tau);
+      inliers += r2 < tau * tau;
+    }
+    EXPECT_NEAR(stats.score, cost, kScoreRelTol * cost) << "seed " << seed;
+    EXPECT_EQ(stats.num_inliers, inliers) << "seed " << seed;
+    EXPECT_EQ(stats.num_inliers, 3000) << "seed " << seed;
+  }
+}
+
 TEST(Ransac, SameSeedSameResultOtherSeedOtherSamples) {
   std::vector<int> truth;
   const auto pts = line_with_outliers(300, 0.5, 9, &truth);

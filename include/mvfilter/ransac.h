@@ -19,9 +19,10 @@
 // Scoring is MSAC (Torr & Zisserman 2000): sum_i min(r_i^2, tau^2), lower is better, or plain
 // inlier counting. The iteration count adapts to the inlier ratio w of the best model so far:
 //   n = log(1 - confidence) / log(1 - w^kSampleSize), clamped to [min_iterations, max_iterations].
-// Local optimisation refits a model on all its inliers by least squares, repeatedly while the
+// Local optimisation refits a model on its inliers by least squares, repeatedly while the
 // inlier set changes and the score does not get worse: on every new best (LO-RANSAC) when
-// local_optimization is set, and on the final model when final_refit is set.
+// local_optimization is set (on a capped subsample, see RansacOptions), and on the final model
+// over all its inliers when final_refit is set.
 //
 // SPRT (Matas & Chum 2005; Chum & Matas 2008): a model is verified point by point in a random
 // order, and dropped as soon as the likelihood ratio of "bad model" (a point is consistent with
@@ -63,10 +64,13 @@ struct RansacOptions {
   bool final_refit = true;         // least-squares refit on all inliers of the best model
   int refit_rounds = 10;           // at most this many refit / re-select rounds (>= 1)
   bool local_optimization = true;  // run the refit rounds on every new best model (LO-RANSAC)
-  // Each LO refit uses at most this many of the inliers, evenly spread (0 = all). The point of LO
-  // is a model near the optimum to judge later samples by; a few hundred inliers give that, and
-  // the final refit still uses every inlier.
-  int local_optimization_points = 256;
+  // Each LO refit uses at most this many of the inliers, evenly spread (0 = all), and on more than
+  // 4x this many data LO selects inliers and compares refits on a random working set of that size,
+  // then scores its result once on all data. The point of LO is a model near the optimum to judge
+  // later samples by; a hundred-odd inliers give that (256 and a full re-scoring per round cost
+  // 11 % more instructions per select() at 2000 matches for the same accuracy, benchmarks/README.md),
+  // and the final refit still uses every inlier.
+  int local_optimization_points = 128;
   int local_optimization_rounds = 3;  // refit rounds per LO (the final refit: refit_rounds)
   bool sprt = true;  // early rejection of bad models by the sequential probability ratio test
 
@@ -266,13 +270,24 @@ double score_model_sprt(const Estimator& est, const typename Estimator::Model& m
   return cost;
 }
 
-// Cost of `model` over all data (no bail-out), its inlier indices into *inliers.
+// LO's working set holds this many times local_optimization_points matches: at 25 % inliers it
+// still gives each refit its full share.
+constexpr int kLoWorkingFactor = 4;
+
+// Cost of `model` over all data, or over the data `among` lists when it is given (no bail-out),
+// its inlier indices into *inliers.
 template <typename Estimator>
 double score_and_collect(const Estimator& est, const typename Estimator::Model& model,
-                         double tau_sq, RansacScoring scoring, std::vector<int>* inliers) {
-  const int n = est.num_data();
+                         double tau_sq, RansacScoring scoring, std::vector<int>* inliers,
+                         const std::vector<int>* among = nullptr) {
   inliers->clear();
   double cost = 0.0;
+  if (among) {
+    for (const int i : *among)
+      if (add_residual(est.squared_error(model, i), tau_sq, scoring, &cost)) inliers->push_back(i);
+    return cost;
+  }
+  const int n = est.num_data();
   for (int i = 0; i < n; ++i)
     if (add_residual(est.squared_error(model, i), tau_sq, scoring, &cost)) inliers->push_back(i);
   return cost;
@@ -280,15 +295,21 @@ double score_and_collect(const Estimator& est, const typename Estimator::Model& 
 
 // Iterated least squares from *model: refit on its inliers, take the new inliers, until they stop
 // changing or the cost stops falling. Returns true when *model was improved. `inliers`, `next`
-// and `subset` are scratch buffers with capacity num_data(), so the rounds do not allocate; one
-// pass over the data per round scores a refit and collects its inliers at once.
+// and `subset` are scratch buffers with capacity num_data(), so the rounds do not allocate.
 // `max_points` > 0 caps the inliers each refit sees (an even subsample, in `subset`).
+// `working`, when given, is a random subset of the data on which the rounds select inliers and
+// compare costs; the result is then scored once on all data and kept only if it beats *cost
+// there. (A refit sees a few hundred inliers anyway, so re-scoring all data after every round
+// buys nothing but time.)
 template <typename Estimator>
 bool local_optimize(const Estimator& est, double tau_sq, const RansacOptions& options,
                     int max_rounds, int max_points, typename Estimator::Model* model, double* cost,
                     int* num_inliers, std::vector<int>& inliers, std::vector<int>& next,
-                    std::vector<int>& subset) {
-  score_and_collect(est, *model, tau_sq, options.scoring, &inliers);
+                    std::vector<int>& subset, const std::vector<int>* working = nullptr) {
+  using Model = typename Estimator::Model;
+  Model current = *model;
+  double current_cost = score_and_collect(est, current, tau_sq, options.scoring, &inliers, working);
+  if (!working) current_cost = *cost;
   bool improved = false;
   for (int round = 0; round < max_rounds; ++round) {
     const std::vector<int>* fit_on = &inliers;
@@ -299,19 +320,28 @@ bool local_optimize(const Estimator& est, double tau_sq, const RansacOptions& op
         subset.push_back(inliers[static_cast<std::size_t>(k * step)]);
       fit_on = &subset;
     }
-    typename Estimator::Model refit = *model;
+    Model refit = current;
     if (!est.refit(*fit_on, &refit)) break;
-    const double refit_cost = score_and_collect(est, refit, tau_sq, options.scoring, &next);
-    if (!(refit_cost <= *cost)) break;
-    *model = refit;
-    *cost = refit_cost;
-    *num_inliers = static_cast<int>(next.size());
+    const double refit_cost = score_and_collect(est, refit, tau_sq, options.scoring, &next, working);
+    if (!(refit_cost <= current_cost)) break;
+    current = refit;
+    current_cost = refit_cost;
     improved = true;
     const bool settled = next == inliers;
     inliers.swap(next);
     if (settled) break;
   }
-  return improved;
+  if (!improved) return false;
+  if (working) {
+    const double full_cost = score_and_collect(est, current, tau_sq, options.scoring, &next);
+    if (!(full_cost <= *cost)) return false;
+    current_cost = full_cost;
+    inliers.swap(next);
+  }
+  *model = current;
+  *cost = current_cost;
+  *num_inliers = static_cast<int>(inliers.size());
+  return true;
 }
 
 }  // namespace internal
@@ -349,6 +379,22 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
     for (int i = 0; i < n; ++i) order[static_cast<std::size_t>(i)] = i;
     std::shuffle(order.begin(), order.end(), rng);
   }
+  // LO's working set: a random subset of kLoWorkingFactor x local_optimization_points matches
+  // (sorted, for memory order), when the data are larger than that.
+  std::vector<int> lo_working;
+  const int working_size = internal::kLoWorkingFactor * options.local_optimization_points;
+  if (options.local_optimization_points > 0 && n > working_size) {
+    if (order.empty()) {
+      std::vector<int> all(static_cast<std::size_t>(n));
+      for (int i = 0; i < n; ++i) all[static_cast<std::size_t>(i)] = i;
+      std::shuffle(all.begin(), all.end(), rng);
+      lo_working.assign(all.begin(), all.begin() + working_size);
+    } else {
+      lo_working.assign(order.begin(), order.begin() + working_size);
+    }
+    std::sort(lo_working.begin(), lo_working.end());
+  }
+  const std::vector<int>* working = lo_working.empty() ? nullptr : &lo_working;
 
   std::optional<internal::ProsacSampler> prosac;
   if (!order_by_quality.empty()) prosac.emplace(order_by_quality, kSample, options.max_iterations);
@@ -388,7 +434,7 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
             inliers > polished_inliers + polished_inliers / 10) {
           internal::local_optimize(est, tau_sq, options, options.local_optimization_rounds,
                                    options.local_optimization_points, &best, &best_cost,
-                                   &best_inliers, lo_inliers, lo_next, lo_subset);
+                                   &best_inliers, lo_inliers, lo_next, lo_subset, working);
           polished_inliers = best_inliers;
         }
         inliers = best_inliers;
