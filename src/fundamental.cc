@@ -370,9 +370,9 @@ EpipolarResult estimate(const Points2& x_a, const Points2& x_b, const Eigen::Mat
   const std::vector<int> order = distances.empty() || !options.prosac
                                      ? std::vector<int>()
                                      : rank_by_distance(distances, chosen, r_a.size());
-  FundamentalEstimator eight(r_a, r_b);
-  if (!eight.valid()) {  // no spread in one of the images
-    result.status = Status::kDegenerate;
+  Eigen::Matrix3d T_a, T_b;
+  if (!hartley_normalization(r_a, &T_a) || !hartley_normalization(r_b, &T_b)) {
+    result.status = Status::kDegenerate;  // no spread in one of the images
     return result;
   }
   if (K && options.solver == MinimalSolver::kFivePoint)
@@ -380,7 +380,7 @@ EpipolarResult estimate(const Points2& x_a, const Points2& x_b, const Eigen::Mat
   else if (K && options.solver == MinimalSolver::kSevenPoint)
     run_ransac(SevenPointEssentialEstimator(r_a, r_b, *K), x_a, x_b, options, order, &result);
   else
-    run_ransac(eight, x_a, x_b, options, order, &result);
+    run_ransac(FundamentalEstimator(r_a, r_b), x_a, x_b, options, order, &result);
   return result;
 }
 

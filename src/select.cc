@@ -37,21 +37,27 @@ double min_spread(const Points2& x) {
 // Smaller principal spread of the viewing rays K^-1 [x; 1], in pixels at the focal length: the
 // directions projected onto the plane orthogonal to their mean, times f. Far from the principal
 // point (1e9 px, say) a wide pixel spread is a bundle of all but parallel rays, which carries
-// no two-view geometry.
+// no two-view geometry. One pass over the unit rays r: with the mean m and a basis (u, v) of the
+// plane orthogonal to it, the tangent coordinates (r.u, r.v) have zero mean, so their covariance
+// is [u v]^T (sum r r^T / n) [u v]. (Unit rays: no cancellation in the second moments.)
 double min_ray_spread(const Points2& x, const Eigen::Matrix3d& K) {
   const Eigen::Matrix3d K_inv = K.inverse();
-  std::vector<Eigen::Vector3d> rays(x.size());
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (std::size_t i = 0; i < x.size(); ++i) {
-    rays[i] = (K_inv * x[i].homogeneous()).normalized();
-    mean += rays[i];
+  Eigen::Matrix3d moments = Eigen::Matrix3d::Zero();
+  for (const Point2& p : x) {
+    const Eigen::Vector3d r = (K_inv * p.homogeneous()).normalized();
+    mean += r;
+    moments.noalias() += r * r.transpose();
   }
   if (!(mean.norm() > 0.0)) return 0.0;
   mean.normalize();
-  const Eigen::Vector3d u = mean.unitOrthogonal(), v = mean.cross(u);
-  Points2 tangent(x.size());
-  for (std::size_t i = 0; i < x.size(); ++i) tangent[i] = Point2(rays[i].dot(u), rays[i].dot(v));
-  return min_spread(tangent) * K(0, 0);
+  Eigen::Matrix<double, 3, 2> basis;
+  basis.col(0) = mean.unitOrthogonal();
+  basis.col(1) = mean.cross(basis.col(0));
+  const Eigen::Matrix2d cov =
+      basis.transpose() * (moments / static_cast<double>(x.size())) * basis;
+  const double smallest = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(cov).eigenvalues()(0);
+  return std::sqrt(std::max(smallest, 0.0)) * K(0, 0);
 }
 
 double median_motion(const Points2& x_a, const Points2& x_b) {
