@@ -138,6 +138,62 @@ TEST(Ransac, LocalOptimizationOnAWorkingSetScoresTheResultOnAllData) {
   }
 }
 
+// Residuals fixed per datum: datum i is an inlier of "model" m (a share in [0, 1]) when
+// i / n < m, in a shuffled index order; counts the squared_error calls.
+struct ShareEstimator {
+  using Model = double;
+  static constexpr int kSampleSize = 1;
+  static constexpr int kMaxModels = 1;
+  std::vector<double> rank;  // per datum, uniform in [0, 1)
+  mutable long evaluations = 0;
+  int num_data() const { return static_cast<int>(rank.size()); }
+  double squared_error(const Model& share, int i) const {
+    ++evaluations;
+    return rank[static_cast<std::size_t>(i)] < share ? 0.0 : 1.0;
+  }
+};
+
+// The SPRT tells good models from bad ones; a mediocre one (half the data, against a best holding
+// 80 %) passes it, and it is the partial-count bail-out that drops it within a few hundred points.
+// A model with as many inliers as the best is scored in full.
+constexpr int kShareData = 5000;
+constexpr long kMediocreMaxEvaluations = 400;
+
+TEST(Ransac, PartialCountBailOutDropsAMediocreModelEarly) {
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  ShareEstimator est;
+  for (int i = 0; i < kShareData; ++i) est.rank.push_back(u(rng));
+  std::vector<int> order(kShareData);
+  for (int i = 0; i < kShareData; ++i) order[i] = i;
+  std::shuffle(order.begin(), order.end(), rng);
+  internal::Sprt sprt(100.0);
+  sprt.set_epsilon(0.8);
+  ASSERT_TRUE(sprt.active());
+  const double tau_sq = 0.5, inf = std::numeric_limits<double>::infinity();
+  int inliers = 0;
+  EXPECT_EQ(internal::score_model_sprt(est, 0.5, tau_sq, RansacScoring::kMsac, inf, 0.8, order,
+                                       &sprt, &inliers),
+            inf);
+  EXPECT_LT(est.evaluations, kMediocreMaxEvaluations);
+  EXPECT_EQ(sprt.delta(), 0.05);  // a bail-out is no SPRT rejection: delta is unchanged
+  // A model with exactly the best's inlier count.
+  int best_count = 0;
+  for (const double r : est.rank) best_count += r < 0.8;
+  est.evaluations = 0;
+  const double cost =
+      internal::score_model_sprt(est, 0.8, tau_sq, RansacScoring::kMsac, inf,
+                                 static_cast<double>(best_count) / kShareData, order, &sprt, &inliers);
+  EXPECT_LT(cost, inf);
+  EXPECT_EQ(est.evaluations, kShareData);
+  // Without a best (ratio 0) nothing is dropped.
+  est.evaluations = 0;
+  EXPECT_LT(internal::score_model_sprt(est, 0.5, tau_sq, RansacScoring::kMsac, inf, 0.0, order,
+                                       &sprt, &inliers),
+            inf);
+  EXPECT_EQ(est.evaluations, kShareData);
+}
+
 TEST(Ransac, SameSeedSameResultOtherSeedOtherSamples) {
   std::vector<int> truth;
   const auto pts = line_with_outliers(300, 0.5, 9, &truth);

@@ -24,6 +24,9 @@
 // local_optimization is set (on a capped subsample, see RansacOptions), and on the final model
 // over all its inliers when final_refit is set.
 //
+// With the SPRT on, a model is also dropped once its partial inlier count falls clearly below the
+// best model's (Capel 2005; see kBailOutSigmas).
+//
 // SPRT (Matas & Chum 2005; Chum & Matas 2008): a model is verified point by point in a random
 // order, and dropped as soon as the likelihood ratio of "bad model" (a point is consistent with
 // probability delta) over "good model" (probability epsilon, the best model's inlier ratio)
@@ -239,16 +242,39 @@ double score_model(const Estimator& est, const typename Estimator::Model& model,
   return cost;
 }
 
-// Like score_model, in the order `order`, with the SPRT: returns +inf when the model is dropped
-// (and records the rejection) or cannot beat `bail_out`.
+// The partial-count bail-out (Capel 2005): in a random order, the first k points of a model
+// holding as many inliers as the best (ratio p) show about k p of them, with hypergeometric
+// variance k p (1 - p) (n - k) / (n - 1). A model that falls this many standard deviations below
+// is dropped: the SPRT only separates good models from bad ones, and leaves a mediocre model
+// (from a noisy all-inlier sample, say) to be scored in full. Tested every kBailOutStride points
+// from kBailOutStart on; a model with as many inliers as the best crosses the bound with
+// probability well below 1 % over all the tests. (So a model is judged by its inlier count
+// first: one with clearly fewer inliers than the best is dropped even if its MSAC cost would
+// have been lower, which takes inlier residuals far smaller than the best's.) Part of the SPRT's
+// early rejection, so off with RansacOptions::sprt = false (paper mode).
+constexpr double kBailOutSigmas = 4.0;
+constexpr int kBailOutStart = 64, kBailOutStride = 16;
+
+// Like score_model, in the order `order`, with the SPRT and the partial-count bail-out against
+// the best model's inlier ratio `best_ratio`: returns +inf when the model is dropped (an SPRT
+// rejection is recorded) or cannot beat `bail_out`.
 template <typename Estimator>
 double score_model_sprt(const Estimator& est, const typename Estimator::Model& model, double tau_sq,
-                        RansacScoring scoring, double bail_out, const std::vector<int>& order,
-                        Sprt* sprt, int* num_inliers) {
+                        RansacScoring scoring, double bail_out, double best_ratio,
+                        const std::vector<int>& order, Sprt* sprt, int* num_inliers) {
   const int n = est.num_data();
+  const double spread = best_ratio * (1.0 - best_ratio) / std::max(n - 1, 1);
   double cost = 0.0, log_lambda = 0.0;
   int inliers = 0;
   for (int k = 0; k < n; ++k) {
+    const int seen = k + 1;
+    if (seen >= kBailOutStart && seen % kBailOutStride == 0) {
+      const double sd = std::sqrt(seen * spread * (n - seen));
+      if (inliers < best_ratio * seen - kBailOutSigmas * sd) {
+        *num_inliers = inliers;
+        return std::numeric_limits<double>::infinity();
+      }
+    }
     const double r2 = est.squared_error(model, order[static_cast<std::size_t>(k)]);
     if (add_residual(r2, tau_sq, scoring, &cost)) {
       ++inliers;
@@ -417,7 +443,8 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
       int inliers = 0;
       const double cost =
           sprt.active()  // only ever with options.sprt: set_epsilon is called then alone
-              ? internal::score_model_sprt(est, m, tau_sq, options.scoring, best_cost, order, &sprt,
+              ? internal::score_model_sprt(est, m, tau_sq, options.scoring, best_cost,
+                                           static_cast<double>(best_inliers) / n, order, &sprt,
                                            &inliers)
               : internal::score_model(est, m, tau_sq, options.scoring, best_cost, &inliers);
       if (cost < best_cost) {
