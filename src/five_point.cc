@@ -157,13 +157,15 @@ void five_point(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5],
     At.col(k) << b.x() * a.x(), b.x() * a.y(), b.x() * a.z(), b.y() * a.x(), b.y() * a.y(),
         b.y() * a.z(), b.z() * a.x(), b.z() * a.y(), b.z() * a.z();
   }
-  const Eigen::Matrix<double, 9, 9> Q =
-      Eigen::HouseholderQR<Eigen::Matrix<double, 9, 5>>(At).householderQ();
+  // Only Q's last four columns are needed: the reflectors applied to e_5 .. e_8.
+  Eigen::Matrix<double, 9, 4> Q = Eigen::Matrix<double, 9, 4>::Zero();
+  for (int k = 0; k < 4; ++k) Q(5 + k, k) = 1.0;
+  Q.applyOnTheLeft(Eigen::HouseholderQR<Eigen::Matrix<double, 9, 5>>(At).householderQ());
   // E(r, c) as a polynomial x E1 + y E2 + z E3 + E4.
   Linear E[3][3];
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c)
-      for (int k = 0; k < 4; ++k) E[r][c][k] = Q(3 * r + c, 5 + k);
+      for (int k = 0; k < 4; ++k) E[r][c][k] = Q(3 * r + c, k);
   // The ten constraints: det E = 0, and 2 E E^T E - tr(E E^T) E = 0, written as
   // sum_k W_rk E_kc = 0 with W = 2 E E^T - tr(E E^T) I (quadratic entries).
   Cubic rows[10] = {};
@@ -225,7 +227,7 @@ void five_point(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5],
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 3; ++c)
         Ek(r, c) =
-            x * Q(3 * r + c, 5) + y * Q(3 * r + c, 6) + z * Q(3 * r + c, 7) + Q(3 * r + c, 8);
+            x * Q(3 * r + c, 0) + y * Q(3 * r + c, 1) + z * Q(3 * r + c, 2) + Q(3 * r + c, 3);
     const double norm = Ek.norm();
     if (!(norm > 0.0) || !Ek.allFinite()) continue;
     solutions->push_back(Ek / norm);

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "internal/checks.h"
+#include "internal/geometry.h"
 #include "internal/sampson_fit.h"
 #include "mvfilter/sampson.h"
 
@@ -172,12 +173,12 @@ RefineResult refine_pose(const Points2& x_a, const Points2& x_b, const Mask& use
   std::vector<Eigen::Vector3d> points;  // (u, v, rho) per point
   std::vector<std::size_t> index;
   points.reserve(candidates.size() / stride + 1);
+  const internal::MidpointTriangulator triangulate(initial);
   for (std::size_t k_i = 0; k_i < candidates.size(); k_i += stride) {
     const std::size_t i = candidates[k_i];
     Eigen::Vector3d X;
     double za, zb;
-    if (triangulate_midpoint(initial, K_inv * x_a[i].homogeneous(), K_inv * x_b[i].homogeneous(),
-                             &X, &za, &zb) &&
+    if (triangulate(K_inv * x_a[i].homogeneous(), K_inv * x_b[i].homogeneous(), &X, &za, &zb) &&
         za > 0.0 && zb > 0.0) {
       points.emplace_back(X.x() / X.z(), X.y() / X.z(), 1.0 / X.z());
       index.push_back(i);
