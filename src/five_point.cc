@@ -286,8 +286,7 @@ void EssentialEstimator::solve_minimal(const int* sample, std::vector<Model>* mo
   for (const Eigen::Matrix3d& E : scratch_) models->push_back(to_pixels(E));
 }
 
-SevenPointEssentialEstimator::SevenPointEssentialEstimator(const Points2& x_a,
-                                                           const Points2& x_b,
+SevenPointEssentialEstimator::SevenPointEssentialEstimator(const Points2& x_a, const Points2& x_b,
                                                            const Eigen::Matrix3d& K)
     : CalibratedEstimatorBase(x_a, x_b, K) {
   scratch_.reserve(kMaxModels);

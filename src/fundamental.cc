@@ -162,8 +162,8 @@ void seven_point(const Eigen::Vector3d a[7], const Eigen::Vector3d b[7],
     const double alpha = roots[k];
     if (!std::isfinite(alpha)) continue;
     // F2 + alpha D, scaled by 1 / alpha when alpha is large so that F2 does not drown.
-    const Eigen::Matrix3d F = std::abs(alpha) > 1.0 ? Eigen::Matrix3d(F2 / alpha + D)
-                                                    : Eigen::Matrix3d(F2 + alpha * D);
+    const Eigen::Matrix3d F =
+        std::abs(alpha) > 1.0 ? Eigen::Matrix3d(F2 / alpha + D) : Eigen::Matrix3d(F2 + alpha * D);
     const double norm = F.norm();
     if (norm > 0.0) solutions->push_back(F / norm);
   }

@@ -54,8 +54,7 @@ double min_ray_spread(const Points2& x, const Eigen::Matrix3d& K) {
   Eigen::Matrix<double, 3, 2> basis;
   basis.col(0) = mean.unitOrthogonal();
   basis.col(1) = mean.cross(basis.col(0));
-  const Eigen::Matrix2d cov =
-      basis.transpose() * (moments / static_cast<double>(x.size())) * basis;
+  const Eigen::Matrix2d cov = basis.transpose() * (moments / static_cast<double>(x.size())) * basis;
   const double smallest = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(cov).eigenvalues()(0);
   return std::sqrt(std::max(smallest, 0.0)) * K(0, 0);
 }
@@ -95,9 +94,11 @@ bool significant_support(const Points2& x_b, int support, const Options& options
   const Eigen::Vector2d extent = (hi - lo).cwiseMax(Eigen::Vector2d::Constant(1.0));
   const double p =
       std::min(1.0, 2.0 * options.epipolar.epsilon_px * extent.norm() / (extent.x() * extent.y()));
-  const int s = options.epipolar.solver == MinimalSolver::kFivePoint    ? EssentialEstimator::kSampleSize
-                : options.epipolar.solver == MinimalSolver::kSevenPoint ? SevenPointEssentialEstimator::kSampleSize
-                                                                         : FundamentalEstimator::kSampleSize;
+  const int s = options.epipolar.solver == MinimalSolver::kFivePoint
+                    ? EssentialEstimator::kSampleSize
+                : options.epipolar.solver == MinimalSolver::kSevenPoint
+                    ? SevenPointEssentialEstimator::kSampleSize
+                    : FundamentalEstimator::kSampleSize;
   const double others = static_cast<double>(x_b.size()) - s;
   const double bound =
       others * p + options.degeneracy.significance_sigmas * std::sqrt(others * p * (1 - p)) + s;

@@ -181,9 +181,9 @@ TEST(Ransac, PartialCountBailOutDropsAMediocreModelEarly) {
   int best_count = 0;
   for (const double r : est.rank) best_count += r < 0.8;
   est.evaluations = 0;
-  const double cost =
-      internal::score_model_sprt(est, 0.8, tau_sq, RansacScoring::kMsac, inf,
-                                 static_cast<double>(best_count) / kShareData, order, &sprt, &inliers);
+  const double cost = internal::score_model_sprt(est, 0.8, tau_sq, RansacScoring::kMsac, inf,
+                                                 static_cast<double>(best_count) / kShareData,
+                                                 order, &sprt, &inliers);
   EXPECT_LT(cost, inf);
   EXPECT_EQ(est.evaluations, kShareData);
   // Without a best (ratio 0) nothing is dropped.

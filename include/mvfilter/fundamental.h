@@ -79,8 +79,9 @@ class FundamentalEstimator {
 enum class MinimalSolver {
   kEightPoint,  // normalised eight-point F (the paper's); needs no K
   kFivePoint,   // five-point E (five_point.h); uses K, 5 degrees of freedom instead of 7
-  // Seven-point F samples with essential-manifold refits (five_point.h, SevenPointEssentialEstimator);
-  // uses K. More samples than five-point but each costs a cubic instead of a 10x10 eigenproblem.
+  // Seven-point F samples with essential-manifold refits (five_point.h,
+  // SevenPointEssentialEstimator); uses K. More samples than five-point but each costs a cubic
+  // instead of a 10x10 eigenproblem.
   kSevenPoint,
 };
 

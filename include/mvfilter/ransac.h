@@ -71,8 +71,8 @@ struct RansacOptions {
   // 4x this many data LO selects inliers and compares refits on a random working set of that size,
   // then scores its result once on all data. The point of LO is a model near the optimum to judge
   // later samples by; a hundred-odd inliers give that (256 and a full re-scoring per round cost
-  // 11 % more instructions per select() at 2000 matches for the same accuracy, benchmarks/README.md),
-  // and the final refit still uses every inlier.
+  // 11 % more instructions per select() at 2000 matches for the same accuracy,
+  // benchmarks/README.md), and the final refit still uses every inlier.
   int local_optimization_points = 128;
   int local_optimization_rounds = 3;  // refit rounds per LO (the final refit: refit_rounds)
   bool sprt = true;  // early rejection of bad models by the sequential probability ratio test
@@ -348,7 +348,8 @@ bool local_optimize(const Estimator& est, double tau_sq, const RansacOptions& op
     }
     Model refit = current;
     if (!est.refit(*fit_on, &refit)) break;
-    const double refit_cost = score_and_collect(est, refit, tau_sq, options.scoring, &next, working);
+    const double refit_cost =
+        score_and_collect(est, refit, tau_sq, options.scoring, &next, working);
     if (!(refit_cost <= current_cost)) break;
     current = refit;
     current_cost = refit_cost;
