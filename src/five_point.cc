@@ -245,6 +245,18 @@ CalibratedEstimatorBase::CalibratedEstimatorBase(const Points2& x_a, const Point
   }
 }
 
+void CalibratedEstimatorBase::solve_on_rays(const int* sample, int count, RaySolver solver,
+                                            std::vector<Model>* models) const {
+  Eigen::Vector3d a[7], b[7];
+  for (int k = 0; k < count; ++k) {
+    a[k] = n_a_[sample[k]];
+    b[k] = n_b_[sample[k]];
+  }
+  scratch_.clear();
+  solver(a, b, &scratch_);
+  for (const Eigen::Matrix3d& E : scratch_) models->push_back(to_pixels(E));
+}
+
 Eigen::Matrix3d CalibratedEstimatorBase::to_pixels(const Eigen::Matrix3d& E) const {
   Eigen::Matrix3d F = K_inv_.transpose() * E * K_inv_;
   return F / F.norm();
@@ -276,14 +288,7 @@ EssentialEstimator::EssentialEstimator(const Points2& x_a, const Points2& x_b,
 }
 
 void EssentialEstimator::solve_minimal(const int* sample, std::vector<Model>* models) const {
-  Eigen::Vector3d a[5], b[5];
-  for (int k = 0; k < 5; ++k) {
-    a[k] = n_a_[sample[k]];
-    b[k] = n_b_[sample[k]];
-  }
-  scratch_.clear();
-  five_point(a, b, &scratch_);
-  for (const Eigen::Matrix3d& E : scratch_) models->push_back(to_pixels(E));
+  solve_on_rays(sample, kSampleSize, five_point, models);
 }
 
 SevenPointEssentialEstimator::SevenPointEssentialEstimator(const Points2& x_a, const Points2& x_b,
@@ -294,14 +299,7 @@ SevenPointEssentialEstimator::SevenPointEssentialEstimator(const Points2& x_a, c
 
 void SevenPointEssentialEstimator::solve_minimal(const int* sample,
                                                  std::vector<Model>* models) const {
-  Eigen::Vector3d a[7], b[7];
-  for (int k = 0; k < 7; ++k) {
-    a[k] = n_a_[sample[k]];
-    b[k] = n_b_[sample[k]];
-  }
-  scratch_.clear();
-  seven_point(a, b, &scratch_);
-  for (const Eigen::Matrix3d& F : scratch_) models->push_back(to_pixels(F));
+  solve_on_rays(sample, kSampleSize, seven_point, models);
 }
 
 }  // namespace mvfilter

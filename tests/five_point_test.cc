@@ -64,29 +64,43 @@ constexpr double kFivePointRotDeg = 0.4;
 constexpr double kRobustTight = 1e-6, kRobustLoose = 1e-3;
 constexpr double kShareTight = 0.98, kShareLoose = 0.998;
 
-TEST(FivePoint, FindsTheTrueSolutionOnRandomProblems) {
-  std::mt19937_64 rng(7);
-  std::normal_distribution<double> gauss(0.0, 1.0);
-  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
-  constexpr int kProblems = 20000;
-  int tight = 0, loose = 0;
-  for (int it = 0; it < kProblems; ++it) {
-    Eigen::Vector3d w(uniform(rng), uniform(rng), uniform(rng));
-    w *= 0.3 * std::abs(uniform(rng));
-    Eigen::Vector3d t(gauss(rng), gauss(rng), gauss(rng));
-    if (it % 4 == 1) t.z() = 0.01 * gauss(rng);
-    if (it % 4 == 2) t = Eigen::Vector3d(0.05 * gauss(rng), 0.05 * gauss(rng), 1.0);
+// Random noise-free problems of four kinds, cycling with the problem index: generic, sideways
+// with t_z ~ 0, forward, tiny baseline. One generator per test, so that its draws stay fixed.
+class RandomProblems {
+ public:
+  explicit RandomProblems(std::uint64_t seed) : rng_(seed) {}
+  // Fills a[0 .. count), b[0 .. count) with the rays of problem `it`; returns its unit-norm E.
+  Eigen::Matrix3d next(int it, int count, Eigen::Vector3d* a, Eigen::Vector3d* b) {
+    Eigen::Vector3d w(uniform_(rng_), uniform_(rng_), uniform_(rng_));
+    w *= 0.3 * std::abs(uniform_(rng_));
+    Eigen::Vector3d t(gauss_(rng_), gauss_(rng_), gauss_(rng_));
+    if (it % 4 == 1) t.z() = 0.01 * gauss_(rng_);
+    if (it % 4 == 2) t = Eigen::Vector3d(0.05 * gauss_(rng_), 0.05 * gauss_(rng_), 1.0);
     t.normalize();
     const double baseline = it % 4 == 3 ? 0.01 : 0.3;
     const Eigen::Matrix3d R = synthetic::rotation_from_axis_angle(w);
-    Eigen::Vector3d a[5], b[5];
-    for (int k = 0; k < 5; ++k) {
-      const Eigen::Vector3d X(uniform(rng), uniform(rng), 3.0 + 2.0 * std::abs(uniform(rng)));
+    for (int k = 0; k < count; ++k) {
+      const Eigen::Vector3d X(uniform_(rng_), uniform_(rng_), 3.0 + 2.0 * std::abs(uniform_(rng_)));
       const Eigen::Vector3d Y = R * X + baseline * t;
       a[k] = X / X.z();
       b[k] = Y / Y.z();
     }
-    const Eigen::Matrix3d E = essential_from_pose(Pose{R, t}).normalized();
+    return essential_from_pose(Pose{R, t}).normalized();
+  }
+
+ private:
+  std::mt19937_64 rng_;
+  std::normal_distribution<double> gauss_{0.0, 1.0};
+  std::uniform_real_distribution<double> uniform_{-1.0, 1.0};
+};
+
+TEST(FivePoint, FindsTheTrueSolutionOnRandomProblems) {
+  RandomProblems problems(7);
+  constexpr int kProblems = 20000;
+  int tight = 0, loose = 0;
+  for (int it = 0; it < kProblems; ++it) {
+    Eigen::Vector3d a[5], b[5];
+    const Eigen::Matrix3d E = problems.next(it, 5, a, b);
     std::vector<Eigen::Matrix3d> sols;
     five_point(a, b, &sols);
     double best = std::numeric_limits<double>::infinity();
@@ -106,28 +120,12 @@ constexpr double kSevenShareTight = 0.995;
 constexpr double kRankTwo = 1e-9;
 
 TEST(SevenPoint, FindsTheTrueSolutionOnRandomProblems) {
-  std::mt19937_64 rng(11);
-  std::normal_distribution<double> gauss(0.0, 1.0);
-  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
+  RandomProblems problems(11);
   constexpr int kProblems = 20000;
   int tight = 0;
   for (int it = 0; it < kProblems; ++it) {
-    Eigen::Vector3d w(uniform(rng), uniform(rng), uniform(rng));
-    w *= 0.3 * std::abs(uniform(rng));
-    Eigen::Vector3d t(gauss(rng), gauss(rng), gauss(rng));
-    if (it % 4 == 1) t.z() = 0.01 * gauss(rng);
-    if (it % 4 == 2) t = Eigen::Vector3d(0.05 * gauss(rng), 0.05 * gauss(rng), 1.0);
-    t.normalize();
-    const double baseline = it % 4 == 3 ? 0.01 : 0.3;
-    const Eigen::Matrix3d R = synthetic::rotation_from_axis_angle(w);
     Eigen::Vector3d a[7], b[7];
-    for (int k = 0; k < 7; ++k) {
-      const Eigen::Vector3d X(uniform(rng), uniform(rng), 3.0 + 2.0 * std::abs(uniform(rng)));
-      const Eigen::Vector3d Y = R * X + baseline * t;
-      a[k] = X / X.z();
-      b[k] = Y / Y.z();
-    }
-    const Eigen::Matrix3d E = essential_from_pose(Pose{R, t}).normalized();
+    const Eigen::Matrix3d E = problems.next(it, 7, a, b);
     std::vector<Eigen::Matrix3d> sols;
     seven_point(a, b, &sols);
     ASSERT_GE(sols.size(), 1u);
@@ -144,14 +142,17 @@ TEST(SevenPoint, FindsTheTrueSolutionOnRandomProblems) {
   EXPECT_GE(tight, kSevenShareTight * kProblems);
 }
 
-TEST(SevenPointEssentialEstimator, RansacSeparatesOutliersAndRecoversThePose) {
+// RANSAC with a calibrated estimator on general scenes (30 % outliers, 0.5 px noise): the inlier
+// mask agrees with the truth and the recovered rotation is close.
+template <typename Estimator>
+void expect_ransac_separates_outliers_and_recovers_the_pose() {
   for (std::uint64_t seed = 1; seed <= 5; ++seed) {
     SceneOptions o;
     o.noise_px = 0.5;
     o.outlier_ratio = 0.3;
     o.seed = seed;
     const auto scene = make_scene(o);
-    SevenPointEssentialEstimator est(scene.x_a, scene.x_b, scene.K);
+    Estimator est(scene.x_a, scene.x_b, scene.K);
     RansacOptions ro;
     ro.seed = seed;
     Eigen::Matrix3d F;
@@ -168,28 +169,12 @@ TEST(SevenPointEssentialEstimator, RansacSeparatesOutliersAndRecoversThePose) {
   }
 }
 
+TEST(SevenPointEssentialEstimator, RansacSeparatesOutliersAndRecoversThePose) {
+  expect_ransac_separates_outliers_and_recovers_the_pose<SevenPointEssentialEstimator>();
+}
+
 TEST(EssentialEstimator, RansacSeparatesOutliersAndRecoversThePose) {
-  for (std::uint64_t seed = 1; seed <= 5; ++seed) {
-    SceneOptions o;
-    o.noise_px = 0.5;
-    o.outlier_ratio = 0.3;
-    o.seed = seed;
-    const auto scene = make_scene(o);
-    EssentialEstimator est(scene.x_a, scene.x_b, scene.K);
-    RansacOptions ro;
-    ro.seed = seed;
-    Eigen::Matrix3d F;
-    Mask mask;
-    const RansacStats stats = ransac(est, 1.5, ro, &F, &mask);
-    ASSERT_TRUE(stats.success);
-    int agree = 0;
-    for (std::size_t i = 0; i < mask.size(); ++i) agree += mask[i] == !scene.is_outlier[i];
-    EXPECT_GT(agree, 0.97 * mask.size()) << "seed " << seed;
-    const EssentialResult pose = recover_pose(F, scene.K, scene.x_a, scene.x_b, mask);
-    ASSERT_EQ(pose.status, Status::kOk);
-    EXPECT_LT(synthetic::rotation_error_deg(pose.b_from_a.R, scene.b_from_a.R), kFivePointRotDeg)
-        << "seed " << seed;
-  }
+  expect_ransac_separates_outliers_and_recovers_the_pose<EssentialEstimator>();
 }
 
 }  // namespace

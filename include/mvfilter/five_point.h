@@ -43,6 +43,11 @@ class CalibratedEstimatorBase {
   bool refit(const std::vector<int>& inliers, Model* F) const;
 
  protected:
+  using RaySolver = void (*)(const Eigen::Vector3d* n_a, const Eigen::Vector3d* n_b,
+                             std::vector<Eigen::Matrix3d>* solutions);
+  // The minimal models of `count` (<= 7) sampled matches: `solver` on their rays, then in pixels.
+  void solve_on_rays(const int* sample, int count, RaySolver solver,
+                     std::vector<Model>* models) const;
   Eigen::Matrix3d to_pixels(const Eigen::Matrix3d& E) const;
   const Points2& x_a_;
   const Points2& x_b_;

@@ -334,8 +334,10 @@ bool local_optimize(const Estimator& est, double tau_sq, const RansacOptions& op
                     std::vector<int>& subset, const std::vector<int>* working = nullptr) {
   using Model = typename Estimator::Model;
   Model current = *model;
-  double current_cost = score_and_collect(est, current, tau_sq, options.scoring, &inliers, working);
-  if (!working) current_cost = *cost;
+  // On all data the caller's *cost is this model's cost already; on a working set it is not.
+  const double collected_cost =
+      score_and_collect(est, current, tau_sq, options.scoring, &inliers, working);
+  double current_cost = working ? collected_cost : *cost;
   bool improved = false;
   for (int round = 0; round < max_rounds; ++round) {
     const std::vector<int>* fit_on = &inliers;
