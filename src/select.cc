@@ -22,30 +22,41 @@ double ms_since(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
 }
 
-// Smaller principal standard deviation of a point set, pixels.
-double min_spread(const Points2& x) {
+// The pre-RANSAC gates below are statistics of the point clouds (a spread, a median), so they
+// run on an even subsample of at most this many matches: the spread of 1024 points is within a
+// few per cent of the spread of all, and the gates sit orders of magnitude below typical values.
+constexpr std::size_t kGatePoints = 1024;
+
+std::size_t gate_stride(std::size_t n) { return (n + kGatePoints - 1) / kGatePoints; }
+
+// Smaller principal standard deviation of every stride-th point, pixels.
+double min_spread(const Points2& x, std::size_t stride) {
   Eigen::Vector2d mean = Eigen::Vector2d::Zero();
-  for (const Point2& p : x) mean += p;
-  mean /= static_cast<double>(x.size());
+  std::size_t count = 0;
+  for (std::size_t i = 0; i < x.size(); i += stride, ++count) mean += x[i];
+  mean /= static_cast<double>(count);
   Eigen::Matrix2d cov = Eigen::Matrix2d::Zero();
-  for (const Point2& p : x) cov.noalias() += (p - mean) * (p - mean).transpose();
-  cov /= static_cast<double>(x.size());
+  for (std::size_t i = 0; i < x.size(); i += stride)
+    cov.noalias() += (x[i] - mean) * (x[i] - mean).transpose();
+  cov /= static_cast<double>(count);
   const double smallest = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(cov).eigenvalues()(0);
   return std::sqrt(std::max(smallest, 0.0));
 }
 
-// Smaller principal spread of the viewing rays K^-1 [x; 1], in pixels at the focal length: the
-// directions projected onto the plane orthogonal to their mean, times f. Far from the principal
-// point (1e9 px, say) a wide pixel spread is a bundle of all but parallel rays, which carries
-// no two-view geometry. One pass over the unit rays r: with the mean m and a basis (u, v) of the
-// plane orthogonal to it, the tangent coordinates (r.u, r.v) have zero mean, so their covariance
-// is [u v]^T (sum r r^T / n) [u v]. (Unit rays: no cancellation in the second moments.)
-double min_ray_spread(const Points2& x, const Eigen::Matrix3d& K) {
+// Smaller principal spread of the viewing rays K^-1 [x; 1] (every stride-th), in pixels at the
+// focal length: the directions projected onto the plane orthogonal to their mean, times f. Far
+// from the principal point (1e9 px, say) a wide pixel spread is a bundle of all but parallel
+// rays, which carries no two-view geometry. One pass over the unit rays r: with the mean m and a
+// basis (u, v) of the plane orthogonal to it, the tangent coordinates (r.u, r.v) have zero mean,
+// so their covariance is [u v]^T (sum r r^T / n) [u v]. (Unit rays: no cancellation in the
+// second moments.)
+double min_ray_spread(const Points2& x, const Eigen::Matrix3d& K, std::size_t stride) {
   const Eigen::Matrix3d K_inv = K.inverse();
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   Eigen::Matrix3d moments = Eigen::Matrix3d::Zero();
-  for (const Point2& p : x) {
-    const Eigen::Vector3d r = (K_inv * p.homogeneous()).normalized();
+  std::size_t count = 0;
+  for (std::size_t i = 0; i < x.size(); i += stride, ++count) {
+    const Eigen::Vector3d r = (K_inv * x[i].homogeneous()).normalized();
     mean += r;
     moments.noalias() += r * r.transpose();
   }
@@ -54,14 +65,15 @@ double min_ray_spread(const Points2& x, const Eigen::Matrix3d& K) {
   Eigen::Matrix<double, 3, 2> basis;
   basis.col(0) = mean.unitOrthogonal();
   basis.col(1) = mean.cross(basis.col(0));
-  const Eigen::Matrix2d cov = basis.transpose() * (moments / static_cast<double>(x.size())) * basis;
+  const Eigen::Matrix2d cov = basis.transpose() * (moments / static_cast<double>(count)) * basis;
   const double smallest = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(cov).eigenvalues()(0);
   return std::sqrt(std::max(smallest, 0.0)) * K(0, 0);
 }
 
-double median_motion(const Points2& x_a, const Points2& x_b) {
-  std::vector<double> d(x_a.size());
-  for (std::size_t i = 0; i < x_a.size(); ++i) d[i] = (x_b[i] - x_a[i]).norm();
+double median_motion(const Points2& x_a, const Points2& x_b, std::size_t stride) {
+  std::vector<double> d;
+  d.reserve(x_a.size() / stride + 1);
+  for (std::size_t i = 0; i < x_a.size(); i += stride) d.push_back((x_b[i] - x_a[i]).norm());
   return internal::median_in_place(&d, 0.0);
 }
 
@@ -70,12 +82,14 @@ Status check_pair(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d&
                   const DegeneracyOptions& options) {
   if (x_a.size() < static_cast<std::size_t>(FundamentalEstimator::kSampleSize))
     return Status::kTooFewMatches;
-  if (!(min_spread(x_a) >= options.min_spread_px) || !(min_spread(x_b) >= options.min_spread_px))
+  const std::size_t stride = gate_stride(x_a.size());
+  if (!(min_spread(x_a, stride) >= options.min_spread_px) ||
+      !(min_spread(x_b, stride) >= options.min_spread_px))
     return Status::kDegenerate;
-  if (!(min_ray_spread(x_a, K) >= options.min_spread_px) ||
-      !(min_ray_spread(x_b, K) >= options.min_spread_px))
+  if (!(min_ray_spread(x_a, K, stride) >= options.min_spread_px) ||
+      !(min_ray_spread(x_b, K, stride) >= options.min_spread_px))
     return Status::kDegenerate;
-  if (median_motion(x_a, x_b) < options.no_motion_px) return Status::kNoMotion;
+  if (median_motion(x_a, x_b, stride) < options.no_motion_px) return Status::kNoMotion;
   return Status::kOk;
 }
 
