@@ -1,6 +1,7 @@
 #include "mvfilter/essential.h"
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 
@@ -82,6 +83,13 @@ EssentialResult recover_pose(const Eigen::Matrix3d& F, const Eigen::Matrix3d& K,
 
   std::vector<Eigen::Vector3d> n_a, n_b;
   std::vector<std::size_t> index;
+  const std::size_t used =
+      inliers.empty() ? x_a.size()
+                      : static_cast<std::size_t>(std::count_if(
+                            inliers.begin(), inliers.end(), [](std::uint8_t m) { return m != 0; }));
+  n_a.reserve(used);
+  n_b.reserve(used);
+  index.reserve(used);
   for (std::size_t i = 0; i < x_a.size(); ++i) {
     if (!inliers.empty() && !inliers[i]) continue;
     n_a.push_back(K_inv * x_a[i].homogeneous());
