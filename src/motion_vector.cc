@@ -48,15 +48,18 @@ bool MotionVectorOptions::validate(std::string* why) const {
 
 bool abs_cos_alpha(const Point2& x_a_rotated, const Point2& x_b, const Eigen::Vector3d& e,
                    double min_motion_px, double min_epipole_distance_px, double* abs_cos) {
+  // In squared lengths, so that one square root serves both norms (this runs per match, twice
+  // per call of select()).
   const Eigen::Vector2d mv = x_b - x_a_rotated;
-  const double mv_norm = mv.norm();
-  if (!(mv_norm > min_motion_px) || mv_norm == 0.0) return false;
+  const double mv_sq = mv.squaredNorm();
+  if (!(mv_sq > min_motion_px * min_motion_px) || mv_sq == 0.0) return false;
   // l = x_b x e; (l_1, l_2) is the line's normal, |(l_1, l_2)| = |e_z| * |x_b - e| for finite e.
   const Eigen::Vector3d l = x_b.homogeneous().cross(e);
-  const double n_norm = std::sqrt(l.x() * l.x() + l.y() * l.y());  // no overflow below 1e150
-  if (!(n_norm > std::abs(e.z()) * min_epipole_distance_px) || n_norm == 0.0) return false;
-  // |MV . d| with d = (l_2, -l_1).
-  const double c = std::abs(mv.x() * l.y() - mv.y() * l.x()) / (mv_norm * n_norm);
+  const double n_sq = l.x() * l.x() + l.y() * l.y();  // no overflow below 1e150
+  const double n_min = std::abs(e.z()) * min_epipole_distance_px;
+  if (!(n_sq > n_min * n_min) || n_sq == 0.0) return false;
+  // |MV . d| / (|MV| |d|) with d = (l_2, -l_1).
+  const double c = std::abs(mv.x() * l.y() - mv.y() * l.x()) / std::sqrt(mv_sq * n_sq);
   *abs_cos = std::min(c, 1.0);
   return true;
 }
@@ -82,21 +85,28 @@ namespace {
 bool calibrated_test(const Point2& x_a_rot, const Point2& x_b, const Eigen::Vector3d& e,
                      double sigma, double k, double min_epipole_distance_px, bool* perp_ok,
                      bool* along_ok, double* lambda_i) {
+  // With g = e_xy - e_z x_a' (the rigid direction, unnormalised): perp = |mv x g| / |g|,
+  // along = mv.g / |g|, s = |e_z x_b - e_xy| / |g|. The comparisons below are these, squared and
+  // multiplied through by |g|^2, so that a match costs one square root and one division.
   const Eigen::Vector2d g = e.head<2>() - e.z() * x_a_rot;
-  const double g_norm = g.norm();
+  const double g_sq = g.squaredNorm();
   // |x_a' - e| = |g| / |e_z| for finite e.
-  if (!(g_norm > std::abs(e.z()) * min_epipole_distance_px) || g_norm == 0.0) return false;
-  const Eigen::Vector2d g_hat = g / g_norm;
+  const double g_min = std::abs(e.z()) * min_epipole_distance_px;
+  if (!(g_sq > g_min * g_min) || g_sq == 0.0) return false;
   const Eigen::Vector2d mv = x_b - x_a_rot;
-  const double perp = std::abs(mv.x() * g_hat.y() - mv.y() * g_hat.x());
-  const double along = mv.dot(g_hat);
-  const double s = (e.z() * x_b - e.head<2>()).norm() / g_norm;
-  const double sigma_perp = sigma * std::sqrt(1.0 + s * s);
-  *perp_ok = perp <= k * sigma_perp;
-  *along_ok = along >= -k * std::sqrt(2.0) * sigma;
-  const double mv_norm = mv.norm();
-  const double ratio = mv_norm > 0.0 ? k * sigma_perp / mv_norm : 1.0;
-  *lambda_i = ratio >= 1.0 ? 0.0 : std::sqrt(1.0 - ratio * ratio);
+  const double cross = mv.x() * g.y() - mv.y() * g.x();
+  const double dot = mv.dot(g);
+  // sigma_perp^2 |g|^2 = sigma^2 (|g|^2 + |e_z x_b - e_xy|^2).
+  const double sigma_perp_sq_g_sq =
+      sigma * sigma * (g_sq + (e.z() * x_b - e.head<2>()).squaredNorm());
+  const double bound_sq_g_sq = k * k * sigma_perp_sq_g_sq;  // (k sigma_perp)^2 |g|^2
+  *perp_ok = cross * cross <= bound_sq_g_sq;
+  // along >= -k sqrt(2) sigma.
+  *along_ok = dot >= 0.0 || dot * dot <= 2.0 * k * k * sigma * sigma * g_sq;
+  const double mv_sq = mv.squaredNorm();
+  // ratio = k sigma_perp / |mv|; lambda_i = sqrt(1 - ratio^2), 0 once ratio >= 1.
+  const double ratio_sq = mv_sq > 0.0 ? bound_sq_g_sq / (g_sq * mv_sq) : 1.0;
+  *lambda_i = ratio_sq >= 1.0 ? 0.0 : std::sqrt(1.0 - ratio_sq);
   return true;
 }
 
