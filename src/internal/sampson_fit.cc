@@ -77,12 +77,13 @@ SampsonFitResult fit_sampson(const Points2& x_a, const Points2& x_b, const int* 
     for (int j = 0; j < 3; ++j) dE[j] = tR * skew(Eigen::Vector3d::Unit(j));
     dE[3] = skew(u) * p.R;
     dE[4] = skew(v) * p.R;
-    // Dt[j] = vec(dF / dtheta_j), row-major.
-    double Dt[5][9];
+    // Column m of Dt is d vec(F)_m / dtheta (row-major vec), padded to six rows so that the
+    // per-match product below runs on pairs of parameters.
+    Eigen::Matrix<double, 6, 9> Dt = Eigen::Matrix<double, 6, 9>::Zero();
     for (int j = 0; j < 5; ++j) {
       const Eigen::Matrix3d dF = K_inv.transpose() * dE[j] * K_inv;
       for (int r = 0; r < 3; ++r)
-        for (int c = 0; c < 3; ++c) Dt[j][3 * r + c] = dF(r, c);
+        for (int c = 0; c < 3; ++c) Dt(j, 3 * r + c) = dF(r, c);
     }
 
     // Gauss-Newton normal equations, upper triangle of H (row by row) and g.
@@ -105,21 +106,11 @@ SampsonFitResult fit_sampson(const Points2& x_a, const Points2& x_b, const int* 
       // s dr/dF_rc = b_r a_c - (r / s) (dg/dF_rc) / 2, with a_2 = b_2 = 1 and
       // dg/dF_rc / 2 = (F a)_r a_c [r < 2] + (F^T b)_c b_r [c < 2].
       const double c1 = r * inv_s;
-      const double jf[9] = {b0 * a0 - c1 * (fa0 * a0 + fb0 * b0),
-                            b0 * a1 - c1 * (fa0 * a1 + fb1 * b0),
-                            b0 - c1 * fa0,
-                            b1 * a0 - c1 * (fa1 * a0 + fb0 * b1),
-                            b1 * a1 - c1 * (fa1 * a1 + fb1 * b1),
-                            b1 - c1 * fa1,
-                            a0 - c1 * fb0,
-                            a1 - c1 * fb1,
-                            1.0};
-      double J[5];
-      for (int j = 0; j < 5; ++j) {
-        double sum = 0.0;
-        for (int m = 0; m < 9; ++m) sum += jf[m] * Dt[j][m];
-        J[j] = sum * inv_s;
-      }
+      Eigen::Matrix<double, 9, 1> jf;
+      jf << b0 * a0 - c1 * (fa0 * a0 + fb0 * b0), b0 * a1 - c1 * (fa0 * a1 + fb1 * b0),
+          b0 - c1 * fa0, b1 * a0 - c1 * (fa1 * a0 + fb0 * b1), b1 * a1 - c1 * (fa1 * a1 + fb1 * b1),
+          b1 - c1 * fa1, a0 - c1 * fb0, a1 - c1 * fb1, 1.0;
+      const Eigen::Matrix<double, 6, 1> J = inv_s * Dt.lazyProduct(jf);
       int slot = 0;
       for (int row = 0; row < 5; ++row) {
         const double wj = w * J[row];
