@@ -71,6 +71,47 @@ inline void add_product(const Quadratic& q, const Linear& l, Cubic* c) {
     for (int j = 0; j < 4; ++j) (*c)[kProducts.quadratic_linear[i][j]] += q[i] * l[j];
 }
 
+// The last four columns of Q in A^T = QR for the 5x9 design matrix A of five correspondences
+// (rows b^T (x) a^T, row-major vec of E), i.e. an orthonormal basis of its null space, as rows of
+// *Q. Householder QR written out for the fixed size on contiguous columns; Eigen's goes through
+// dynamic blocks at several times the cost.
+void null_space_5x9(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5], double Q[4][9]) {
+  double A[5][9];  // A[k] = column k of A^T
+  for (int k = 0; k < 5; ++k)
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) A[k][3 * r + c] = n_b[k](r) * n_a[k](c);
+  double beta[5];
+  for (int k = 0; k < 5; ++k) {
+    // Reflector I - beta v v^T (v stored over A[k][k..8]) mapping column k onto -sign * |x| e_k.
+    double* v = A[k];
+    double norm_sq = 0.0;
+    for (int i = k; i < 9; ++i) norm_sq += v[i] * v[i];
+    const double norm = std::sqrt(norm_sq);
+    const double alpha = v[k] > 0.0 ? -norm : norm;
+    v[k] -= alpha;
+    const double v_sq = norm_sq - 2.0 * alpha * (v[k] + alpha) + alpha * alpha;
+    beta[k] = v_sq > 0.0 ? 2.0 / v_sq : 0.0;
+    for (int c = k + 1; c < 5; ++c) {
+      double d = 0.0;
+      for (int i = k; i < 9; ++i) d += v[i] * A[c][i];
+      d *= beta[k];
+      for (int i = k; i < 9; ++i) A[c][i] -= d * v[i];
+    }
+  }
+  // Q e_{5+j} = H_0 ... H_4 e_{5+j}.
+  for (int j = 0; j < 4; ++j) {
+    double* q = Q[j];
+    for (int i = 0; i < 9; ++i) q[i] = i == 5 + j ? 1.0 : 0.0;
+    for (int k = 4; k >= 0; --k) {
+      const double* v = A[k];
+      double d = 0.0;
+      for (int i = k; i < 9; ++i) d += v[i] * q[i];
+      d *= beta[k];
+      for (int i = k; i < 9; ++i) q[i] -= d * v[i];
+    }
+  }
+}
+
 // Least-squares solution of the 6x5 system A u = rhs by Householder QR, written out for the fixed
 // size (Eigen's QR goes through dynamic blocks, several times the flops at this size). False when A
 // is rank deficient.
@@ -128,14 +169,16 @@ bool gauss_jordan(Cubic rows[10], Eigen::Matrix<double, 10, 10>* C) {
       if (std::abs(rows[r][col]) > std::abs(rows[pivot][col])) pivot = r;
     if (!(std::abs(rows[pivot][col]) > 1e-14 * scale)) return false;
     if (pivot != col) std::swap(rows[pivot], rows[col]);
+    // Whole rows, a fixed trip count that the compiler vectorises: the entries left of col + 1
+    // are never read again.
     Cubic& p = rows[col];
     const double inv = 1.0 / p[col];
-    for (int c = col + 1; c < kMonomials; ++c) p[c] *= inv;
+    for (int c = 0; c < kMonomials; ++c) p[c] *= inv;
     for (int r = 0; r < 10; ++r) {
       if (r == col) continue;
       const double f = rows[r][col];
       if (f == 0.0) continue;
-      for (int c = col + 1; c < kMonomials; ++c) rows[r][c] -= f * p[c];
+      for (int c = 0; c < kMonomials; ++c) rows[r][c] -= f * p[c];
     }
   }
   for (int r = 0; r < 10; ++r)
@@ -150,22 +193,13 @@ void five_point(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5],
   // Null space of the 5x9 design matrix: the last four columns of Q in A^T = QR. (Measured
   // against a Gauss-Jordan null space, with or without Gram-Schmidt: faster, but the rotation
   // errors on the JHU endoscopy pairs were higher over eight RANSAC seeds.)
-  Eigen::Matrix<double, 9, 5> At;
-  for (int k = 0; k < 5; ++k) {
-    const Eigen::Vector3d& a = n_a[k];
-    const Eigen::Vector3d& b = n_b[k];
-    At.col(k) << b.x() * a.x(), b.x() * a.y(), b.x() * a.z(), b.y() * a.x(), b.y() * a.y(),
-        b.y() * a.z(), b.z() * a.x(), b.z() * a.y(), b.z() * a.z();
-  }
-  // Only Q's last four columns are needed: the reflectors applied to e_5 .. e_8.
-  Eigen::Matrix<double, 9, 4> Q = Eigen::Matrix<double, 9, 4>::Zero();
-  for (int k = 0; k < 4; ++k) Q(5 + k, k) = 1.0;
-  Q.applyOnTheLeft(Eigen::HouseholderQR<Eigen::Matrix<double, 9, 5>>(At).householderQ());
+  double Q[4][9];
+  null_space_5x9(n_a, n_b, Q);
   // E(r, c) as a polynomial x E1 + y E2 + z E3 + E4.
   Linear E[3][3];
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c)
-      for (int k = 0; k < 4; ++k) E[r][c][k] = Q(3 * r + c, k);
+      for (int k = 0; k < 4; ++k) E[r][c][k] = Q[k][3 * r + c];
   // The ten constraints: det E = 0, and 2 E E^T E - tr(E E^T) E = 0, written as
   // sum_k W_rk E_kc = 0 with W = 2 E E^T - tr(E E^T) I (quadratic entries).
   Cubic rows[10] = {};
@@ -227,7 +261,7 @@ void five_point(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5],
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 3; ++c)
         Ek(r, c) =
-            x * Q(3 * r + c, 0) + y * Q(3 * r + c, 1) + z * Q(3 * r + c, 2) + Q(3 * r + c, 3);
+            x * Q[0][3 * r + c] + y * Q[1][3 * r + c] + z * Q[2][3 * r + c] + Q[3][3 * r + c];
     const double norm = Ek.norm();
     if (!(norm > 0.0) || !Ek.allFinite()) continue;
     solutions->push_back(Ek / norm);
