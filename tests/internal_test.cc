@@ -8,6 +8,7 @@
 
 #include "internal/real_eigenvalues.h"
 #include "internal/sampson_fit.h"
+#include "internal/statistics.h"
 #include "synthetic.h"
 
 namespace mvfilter {
@@ -63,6 +64,33 @@ TEST(RealEigenvalues, HessenbergFormIsSimilar) {
 
 // On noise-free matches the Sampson fit moves a perturbed pose back to the truth.
 constexpr double kFitRotationDeg = 1e-6;
+
+// The branch-free quickselect returns exactly std::nth_element's value, on random arrays with and
+// without ties (values drawn from 3 levels up to continuous), every size to 200 and every k.
+TEST(KthSmallest, AgreesWithNthElement) {
+  std::mt19937 rng(3);
+  for (int levels : {3, 50, 0}) {
+    std::uniform_int_distribution<int> level(0, std::max(levels - 1, 0));
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    for (std::size_t n = 1; n <= 200; ++n) {
+      std::vector<double> v(n);
+      for (double& x : v) x = levels > 0 ? level(rng) : u(rng);
+      for (std::size_t k = 0; k < n; ++k) {
+        std::vector<double> a = v, b = v;
+        std::nth_element(b.begin(), b.begin() + static_cast<std::ptrdiff_t>(k), b.end());
+        ASSERT_EQ(internal::kth_smallest(a.data(), n, k), b[k]) << "n " << n << " k " << k;
+        std::sort(a.begin(), a.end());  // a is a permutation of v
+        std::sort(b.begin(), b.end());
+        ASSERT_EQ(a, b);
+      }
+    }
+  }
+  std::vector<double> big(5001);
+  for (std::size_t i = 0; i < big.size(); ++i) big[i] = static_cast<double>((i * 7919) % 5001);
+  EXPECT_EQ(internal::median_in_place(&big, -1.0), 2500.0);
+  std::vector<double> none;
+  EXPECT_EQ(internal::median_in_place(&none, -1.0), -1.0);
+}
 
 TEST(SampsonFit, ConvergesToTheTruePoseWithoutNoise) {
   synthetic::SceneOptions o;

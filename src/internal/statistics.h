@@ -3,17 +3,54 @@
 #define MVFILTER_INTERNAL_STATISTICS_H_
 
 #include <algorithm>
+#include <cstddef>
+#include <utility>
 #include <vector>
 
 namespace mvfilter {
 namespace internal {
 
+// The k-th smallest of a[0 .. n) (a reordered), k < n: the value std::nth_element would put at
+// a + k. Quickselect with a branch-free partition: a[s] and a[i] swap unconditionally and s
+// advances by the comparison, so that the hot loop has no data-dependent branch (std::nth_element
+// mispredicts about every other comparison on residuals, about 1500 times on a 1400-value
+// median, which was a third of the motion-vector stage's time).
+inline double kth_smallest(double* a, std::size_t n, std::size_t k) {
+  std::size_t lo = 0, hi = n;  // k in [lo, hi)
+  while (hi - lo > 32) {
+    const double x = a[lo], y = a[lo + (hi - lo) / 2], z = a[hi - 1];
+    const double pivot = std::max(std::min(x, y), std::min(std::max(x, y), z));  // median of 3
+    std::size_t s = lo;
+    for (std::size_t i = lo; i < hi; ++i) {  // a[lo .. s) < pivot <= a[s .. i)
+      const double v = a[i];
+      a[i] = a[s];
+      a[s] = v;
+      s += v < pivot;
+    }
+    if (k < s) {
+      hi = s;
+      continue;
+    }
+    if (s == lo) {  // pivot is the least value: split off the values equal to it
+      for (std::size_t i = lo; i < hi; ++i) {
+        const double v = a[i];
+        a[i] = a[s];
+        a[s] = v;
+        s += v <= pivot;
+      }
+      if (s == lo) break;  // no order among the values (NaN): leave it to std::nth_element
+      if (k < s) return pivot;
+    }
+    lo = s;
+  }
+  std::nth_element(a + lo, a + k, a + hi);
+  return a[k];
+}
+
 // The upper median of v (v reordered); `empty` when v is empty.
 inline double median_in_place(std::vector<double>* v, double empty) {
   if (v->empty()) return empty;
-  const auto mid = v->begin() + static_cast<std::ptrdiff_t>(v->size() / 2);
-  std::nth_element(v->begin(), mid, v->end());
-  return *mid;
+  return kth_smallest(v->data(), v->size(), v->size() / 2);
 }
 
 }  // namespace internal
