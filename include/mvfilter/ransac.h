@@ -306,16 +306,25 @@ template <typename Estimator>
 double score_and_collect(const Estimator& est, const typename Estimator::Model& model,
                          double tau_sq, RansacScoring scoring, std::vector<int>* inliers,
                          const std::vector<int>* among = nullptr) {
-  inliers->clear();
+  // Every index is written and the count advances by the verdict: no branch on it, which
+  // mispredicts on about every third match at 30 % outliers.
+  const int n = est.num_data();
+  inliers->resize(among ? among->size() : static_cast<std::size_t>(n));
+  int* out = inliers->data();
+  std::size_t count = 0;
   double cost = 0.0;
   if (among) {
-    for (const int i : *among)
-      if (add_residual(est.squared_error(model, i), tau_sq, scoring, &cost)) inliers->push_back(i);
-    return cost;
+    for (const int i : *among) {
+      out[count] = i;
+      count += add_residual(est.squared_error(model, i), tau_sq, scoring, &cost);
+    }
+  } else {
+    for (int i = 0; i < n; ++i) {
+      out[count] = i;
+      count += add_residual(est.squared_error(model, i), tau_sq, scoring, &cost);
+    }
   }
-  const int n = est.num_data();
-  for (int i = 0; i < n; ++i)
-    if (add_residual(est.squared_error(model, i), tau_sq, scoring, &cost)) inliers->push_back(i);
+  inliers->resize(count);
   return cost;
 }
 
