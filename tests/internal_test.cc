@@ -16,8 +16,8 @@ namespace {
 
 // Eigen's EigenSolver calls an eigenvalue real below this relative imaginary part.
 constexpr double kRealTolerance = 1e-8;
-// Our eigenvalues agree with Eigen's to this relative error; measured worst 1e-12 over 20000
-// random matrices.
+// Our eigenvalues agree with Eigen's to this relative error; measured worst 2.5e-10 over 20000
+// random matrices (deflation at 1e-12 relative, see real_eigenvalues.cc).
 constexpr double kEigenvalueRelError = 1e-9;
 
 TEST(RealEigenvalues, AgreeWithEigenOnRandomMatrices) {
