@@ -72,8 +72,8 @@ inline void add_product(const Quadratic& q, const Linear& l, Cubic* c) {
 }
 
 // The last four columns of Q in A^T = QR for the 5x9 design matrix A of five correspondences
-// (rows b^T (x) a^T, row-major vec of E), i.e. an orthonormal basis of its null space, as rows of
-// *Q. Householder QR written out for the fixed size on contiguous columns; Eigen's goes through
+// (rows b^T (x) a^T, row-major vec of E), i.e. an orthonormal basis of its null space, as the rows
+// of Q. Householder QR written out for the fixed size on contiguous columns; Eigen's goes through
 // dynamic blocks at several times the cost.
 void null_space_5x9(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5], double Q[4][9]) {
   double A[5][9];  // A[k] = column k of A^T

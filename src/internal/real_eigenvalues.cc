@@ -37,10 +37,11 @@ void to_hessenberg(Eigen::Matrix<double, 10, 10>* A) {
 // only eigenvalues are needed: 1x1 and 2x2 blocks deflate off the bottom. Complex pairs are
 // skipped. Returns how many were written to roots, or -1 when QR did not converge.
 int hessenberg_real_eigenvalues(Eigen::Matrix<double, 10, 10>& H, double* roots) {
-  // A subdiagonal entry below this relative size deflates. Eigenvalues to about 1e-12 relative are
-  // far finer than any use of the five-point solutions (noisy data, refits after RANSAC), and stop
-  // the iteration about one sweep per block earlier than machine epsilon would (5 % fewer
-  // instructions per five-point solve; the random-problem shares in five_point_test.cc unchanged).
+  // A subdiagonal entry below this relative size deflates. The eigenvalues come out within about
+  // 1e-10 relative (worst 2.5e-10 on 20000 random matrices), far finer than any use of the
+  // five-point solutions (noisy data, refits after RANSAC), and the iteration stops about one
+  // sweep per block earlier than at machine epsilon (5 % fewer instructions per five-point solve;
+  // the random-problem shares in five_point_test.cc unchanged).
   constexpr double kDeflation = 1e-12;
   int count = 0;
   int hi = 9;
