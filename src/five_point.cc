@@ -89,7 +89,8 @@ void null_space_5x9(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5], 
     const double norm = std::sqrt(norm_sq);
     const double alpha = v[k] > 0.0 ? -norm : norm;
     v[k] -= alpha;
-    const double v_sq = norm_sq - 2.0 * alpha * (v[k] + alpha) + alpha * alpha;
+    const double v_sq =
+        norm_sq - 2.0 * alpha * (v[k] + alpha) + alpha * alpha;  // |x - alpha e_k|^2
     beta[k] = v_sq > 0.0 ? 2.0 / v_sq : 0.0;
     for (int c = k + 1; c < 5; ++c) {
       double d = 0.0;

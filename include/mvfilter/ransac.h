@@ -313,17 +313,14 @@ double score_and_collect(const Estimator& est, const typename Estimator::Model& 
   int* out = inliers->data();
   std::size_t count = 0;
   double cost = 0.0;
-  if (among) {
-    for (const int i : *among) {
-      out[count] = i;
-      count += add_residual(est.squared_error(model, i), tau_sq, scoring, &cost);
-    }
-  } else {
-    for (int i = 0; i < n; ++i) {
-      out[count] = i;
-      count += add_residual(est.squared_error(model, i), tau_sq, scoring, &cost);
-    }
-  }
+  const auto take = [&](int i) {
+    out[count] = i;
+    count += add_residual(est.squared_error(model, i), tau_sq, scoring, &cost);
+  };
+  if (among)
+    for (const int i : *among) take(i);
+  else
+    for (int i = 0; i < n; ++i) take(i);
   inliers->resize(count);
   return cost;
 }

@@ -4,40 +4,41 @@
 
 #include <algorithm>
 #include <cstddef>
-#include <utility>
 #include <vector>
 
 namespace mvfilter {
 namespace internal {
 
+// Moves the values of a[lo .. hi) that satisfy `before` to the front, branch-free: a[s] and a[i]
+// swap unconditionally and s advances by the test. Returns the end of the front part.
+template <typename Before>
+std::size_t partition_branch_free(double* a, std::size_t lo, std::size_t hi, Before before) {
+  std::size_t s = lo;
+  for (std::size_t i = lo; i < hi; ++i) {  // a[lo .. s) before, a[s .. i) not
+    const double v = a[i];
+    a[i] = a[s];
+    a[s] = v;
+    s += before(v);
+  }
+  return s;
+}
+
 // The k-th smallest of a[0 .. n) (a reordered), k < n: the value std::nth_element would put at
-// a + k. Quickselect with a branch-free partition: a[s] and a[i] swap unconditionally and s
-// advances by the comparison, so that the hot loop has no data-dependent branch (std::nth_element
-// mispredicts about every other comparison on residuals, about 1500 times on a 1400-value
-// median, which was a third of the motion-vector stage's time).
+// a + k. Quickselect with branch-free partitions, so that the hot loop has no data-dependent
+// branch (std::nth_element mispredicts about every other comparison on residuals, about 1500
+// times on a 1400-value median, which was a third of the motion-vector stage's time).
 inline double kth_smallest(double* a, std::size_t n, std::size_t k) {
   std::size_t lo = 0, hi = n;  // k in [lo, hi)
   while (hi - lo > 32) {
     const double x = a[lo], y = a[lo + (hi - lo) / 2], z = a[hi - 1];
     const double pivot = std::max(std::min(x, y), std::min(std::max(x, y), z));  // median of 3
-    std::size_t s = lo;
-    for (std::size_t i = lo; i < hi; ++i) {  // a[lo .. s) < pivot <= a[s .. i)
-      const double v = a[i];
-      a[i] = a[s];
-      a[s] = v;
-      s += v < pivot;
-    }
+    std::size_t s = partition_branch_free(a, lo, hi, [pivot](double v) { return v < pivot; });
     if (k < s) {
       hi = s;
       continue;
     }
     if (s == lo) {  // pivot is the least value: split off the values equal to it
-      for (std::size_t i = lo; i < hi; ++i) {
-        const double v = a[i];
-        a[i] = a[s];
-        a[s] = v;
-        s += v <= pivot;
-      }
+      s = partition_branch_free(a, lo, hi, [pivot](double v) { return v <= pivot; });
       if (s == lo) break;  // no order among the values (NaN): leave it to std::nth_element
       if (k < s) return pivot;
     }
