@@ -271,21 +271,16 @@ void five_point(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5],
 
 CalibratedEstimatorBase::CalibratedEstimatorBase(const Points2& x_a, const Points2& x_b,
                                                  const Eigen::Matrix3d& K)
-    : x_a_(x_a), x_b_(x_b), K_(K), K_inv_(K.inverse()) {
-  n_a_.resize(x_a.size());
-  n_b_.resize(x_b.size());
-  for (std::size_t i = 0; i < x_a.size(); ++i) {
-    n_a_[i] = K_inv_ * x_a[i].homogeneous();
-    n_b_[i] = K_inv_ * x_b[i].homogeneous();
-  }
-}
+    : x_a_(x_a), x_b_(x_b), K_(K), K_inv_(K.inverse()) {}
 
 void CalibratedEstimatorBase::solve_on_rays(const int* sample, int count, RaySolver solver,
                                             std::vector<Model>* models) const {
+  // The rays of the sampled matches only: a sample is a handful of points, so there is nothing to
+  // gain from holding the rays of all the data.
   Eigen::Vector3d a[7], b[7];
   for (int k = 0; k < count; ++k) {
-    a[k] = n_a_[sample[k]];
-    b[k] = n_b_[sample[k]];
+    a[k] = K_inv_ * x_a_[sample[k]].homogeneous();
+    b[k] = K_inv_ * x_b_[sample[k]].homogeneous();
   }
   scratch_.clear();
   solver(a, b, &scratch_);

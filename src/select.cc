@@ -57,7 +57,8 @@ double min_ray_spread(const Points2& x, const Eigen::Matrix3d& K, std::size_t st
   Eigen::Matrix3d moments = Eigen::Matrix3d::Zero();
   std::size_t count = 0;
   for (std::size_t i = 0; i < x.size(); i += stride, ++count) {
-    const Eigen::Vector3d r = (K_inv * x[i].homogeneous()).normalized();
+    const Eigen::Vector3d ray = K_inv * x[i].homogeneous();  // z = 1: never zero
+    const Eigen::Vector3d r = ray * (1.0 / std::sqrt(ray.squaredNorm()));
     mean += r;
     moments.noalias() += r * r.transpose();
   }
@@ -429,7 +430,7 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
 
   // Stages 2 to 5.
   Clock::time_point start = Clock::now();
-  const FirstPass pass = first_pass(x_a, x_b, K, options, distances, scales);
+  FirstPass pass = first_pass(x_a, x_b, K, options, distances, scales);
   s.times.epipolar_ms =
       ms_since(start) - pass.essential_ms - pass.compensation_ms - pass.motion_vector_ms;
   s.times.essential_ms = pass.essential_ms;
@@ -470,7 +471,10 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
     s.sampson_px = pass.epipolar.sampson_px;
     take_verdicts(pass.motion_vector, &s);
   } else {
-    Mask keep = pass.motion_vector.keep;
+    Mask keep = std::move(pass.motion_vector.keep);
+    // The rounds below replace every per-match result of the first pass: free them rather than
+    // hold both sets (which also keeps the heap from growing and shrinking by as much per call).
+    pass = FirstPass();
     for (int round = 0; round < options.refine_rounds; ++round) {
       start = Clock::now();
       const RefineResult refined = refine_pose(x_a, x_b, keep, K, pose, options.refine);

@@ -24,11 +24,11 @@ void five_point(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5],
                 std::vector<Eigen::Matrix3d>* solutions);
 
 // What the calibrated RANSAC adapters share (see ransac.h for the concept): the data, K, the
-// rays K^-1 [x; 1], Sampson errors in pixels and the refit. Models are fundamental matrices in
-// pixels, F = K^-T E K^-1 with unit norm, so that errors are Sampson distances in pixels as for the
-// eight-point estimator; E = K^T F K recovers the essential matrix. Refits are Levenberg-Marquardt
-// on the essential manifold (5 parameters) over the inliers' Sampson distances, so a refit model
-// is an essential matrix whatever the minimal solver gave.
+// sampled rays K^-1 [x; 1], Sampson errors in pixels and the refit. Models are fundamental matrices
+// in pixels, F = K^-T E K^-1 with unit norm, so that errors are Sampson distances in pixels as for
+// the eight-point estimator; E = K^T F K recovers the essential matrix. Refits are
+// Levenberg-Marquardt on the essential manifold (5 parameters) over the inliers' Sampson distances,
+// so a refit model is an essential matrix whatever the minimal solver gave.
 class CalibratedEstimatorBase {
  public:
   using Model = Eigen::Matrix3d;
@@ -51,7 +51,6 @@ class CalibratedEstimatorBase {
   Eigen::Matrix3d to_pixels(const Eigen::Matrix3d& E) const;
   const Points2& x_a_;
   const Points2& x_b_;
-  std::vector<Eigen::Vector3d> n_a_, n_b_;
   Eigen::Matrix3d K_, K_inv_;
   mutable std::vector<Eigen::Matrix3d> scratch_;  // minimal solutions, reused across samples
 };
