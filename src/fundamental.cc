@@ -274,6 +274,19 @@ bool EpipolarOptions::validate(std::string* why) const {
 
 namespace {
 
+// Whether the points spread by more than 1e-9 of their magnitude (root mean square distance from
+// the centroid; no square root per point).
+bool has_spread(const Points2& points) {
+  if (points.empty()) return false;
+  Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
+  for (const Point2& p : points) centroid += p;
+  centroid /= static_cast<double>(points.size());
+  double sum_sq = 0.0;
+  for (const Point2& p : points) sum_sq += (p - centroid).squaredNorm();
+  const double floor = 1e-9 * (1.0 + centroid.norm());
+  return sum_sq / static_cast<double>(points.size()) > floor * floor;
+}
+
 template <typename Estimator>
 void run_ransac(const Estimator& est, const Points2& x_a, const Points2& x_b,
                 const EpipolarOptions& options, const std::vector<int>& order,
@@ -370,8 +383,7 @@ EpipolarResult estimate(const Points2& x_a, const Points2& x_b, const Eigen::Mat
   const std::vector<int> order = distances.empty() || !options.prosac
                                      ? std::vector<int>()
                                      : rank_by_distance(distances, chosen, r_a.size());
-  Eigen::Matrix3d T_a, T_b;
-  if (!hartley_normalization(r_a, &T_a) || !hartley_normalization(r_b, &T_b)) {
+  if (!has_spread(r_a) || !has_spread(r_b)) {
     result.status = Status::kDegenerate;  // no spread in one of the images
     return result;
   }

@@ -145,8 +145,16 @@ class Sprt {
     outlier_step_ = std::log((1.0 - delta_) / (1.0 - epsilon_));  // > 0
     const double c = (1.0 - delta_) * outlier_step_ + delta_ * inlier_step_;
     const double k1 = solve_cost_ * c;
+    // A = k1 + 1 + log A by fixed-point iteration, which contracts by 1 / A per step: stop once a
+    // step moves A by less than 1e-9 relative (three or four steps; this runs after every SPRT
+    // rejection, so its logarithms add up).
     double a = k1 + 1.0;
-    for (int k = 0; k < 10; ++k) a = k1 + 1.0 + std::log(a);
+    for (int k = 0; k < 10; ++k) {
+      const double next = k1 + 1.0 + std::log(a);
+      const bool settled = std::abs(next - a) <= 1e-9 * std::abs(next);
+      a = next;
+      if (settled) break;
+    }
     log_a_ = std::log(std::max(a, 2.0));
   }
   double solve_cost_;
@@ -420,14 +428,21 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
   const int working_size = internal::kLoWorkingFactor * options.local_optimization_points;
   if (options.local_optimization_points > 0 && n > working_size) {
     if (order.empty()) {
-      std::vector<int> all(static_cast<std::size_t>(n));
-      for (int i = 0; i < n; ++i) all[static_cast<std::size_t>(i)] = i;
-      std::shuffle(all.begin(), all.end(), rng);
-      lo_working.assign(all.begin(), all.begin() + working_size);
-    } else {
-      lo_working.assign(order.begin(), order.begin() + working_size);
+      order.resize(static_cast<std::size_t>(n));
+      for (int i = 0; i < n; ++i) order[static_cast<std::size_t>(i)] = i;
+      std::shuffle(order.begin(), order.end(), rng);
     }
-    std::sort(lo_working.begin(), lo_working.end());
+    // The first working_size of the random order, listed in index order: flag them, then collect
+    // the flags (a pass over n bytes instead of sorting random indices, which mispredicts).
+    std::vector<std::uint8_t> picked(static_cast<std::size_t>(n), 0);
+    for (int k = 0; k < working_size; ++k) picked[static_cast<std::size_t>(order[k])] = 1;
+    lo_working.resize(static_cast<std::size_t>(working_size) + 1);  // + 1: the last write
+    std::size_t count = 0;
+    for (int i = 0; i < n; ++i) {
+      lo_working[count] = i;
+      count += picked[static_cast<std::size_t>(i)];
+    }
+    lo_working.resize(count);
   }
   const std::vector<int>* working = lo_working.empty() ? nullptr : &lo_working;
 
