@@ -118,7 +118,7 @@ TEST(Ransac, LocalOptimizationOnAWorkingSetScoresTheResultOnAllData) {
     opt.seed = seed;
     opt.final_refit = false;
     opt.local_optimization_points = 64;  // working set: 256 of the 5000
-    Eigen::Vector3d line;
+    Eigen::Vector3d line = Eigen::Vector3d::Zero();
     Mask mask;
     const double tau = 0.5;
     const RansacStats stats = ransac(est, tau, opt, &line, &mask);
@@ -237,7 +237,7 @@ TEST(Ransac, ProsacFindsTheLineWhenTheRankingIsInformative) {
     std::vector<int> order(pts.size());
     for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
     std::sort(order.begin(), order.end(), [&](int a, int b) { return quality[a] < quality[b]; });
-    Eigen::Vector3d line;
+    Eigen::Vector3d line = Eigen::Vector3d::Zero();
     Mask mask;
     auto found = [&](const RansacStats& st) {
       return st.success && st.num_inliers == 20 && std::abs(-line.x() / line.y() - 0.5) < 1e-2;
@@ -258,7 +258,7 @@ TEST(Ransac, SprtKeepsALowInlierStructure) {
     LineEstimator est{pts};
     RansacOptions opt;
     opt.sprt = sprt;
-    Eigen::Vector3d line;
+    Eigen::Vector3d line = Eigen::Vector3d::Zero();
     Mask mask;
     const RansacStats st = ransac(est, 0.5, opt, &line, &mask);
     ASSERT_TRUE(st.success) << "sprt " << sprt;

@@ -70,10 +70,11 @@ struct RansacOptions {
   // Each LO refit uses at most this many of the inliers, evenly spread (0 = all), and on more than
   // 4x this many data LO selects inliers and compares refits on a random working set of that size,
   // then scores its result once on all data. The point of LO is a model near the optimum to judge
-  // later samples by; a hundred-odd inliers give that (256 and a full re-scoring per round cost
-  // 11 % more instructions per select() at 2000 matches for the same accuracy,
-  // benchmarks/README.md), and the final refit still uses every inlier.
-  int local_optimization_points = 128;
+  // later samples by, and a few dozen inliers give that: 64 instead of 128 (working set 256
+  // instead of 512) take 4.7 % fewer instructions per select() at 2000 matches, with the held-out
+  // figures over 24 seeds the same or better (benchmarks/README.md); the refinement (stage 6) then
+  // fits the pose on up to 1000 survivors.
+  int local_optimization_points = 64;
   int local_optimization_rounds = 3;  // refit rounds per LO (the final refit: refit_rounds)
   bool sprt = true;  // early rejection of bad models by the sequential probability ratio test
 
