@@ -23,10 +23,10 @@ double ms_since(Clock::time_point start) {
 }
 
 // The pre-RANSAC gates below are statistics of the point clouds (a spread, a median), so they
-// run on an even subsample of at most this many matches: the spread of 1024 points is within a
-// few per cent of the spread of all (the spread gate, 1e-3 px, sits orders of magnitude below
-// any usable spread), and so is their median motion.
-constexpr std::size_t kGatePoints = 1024;
+// run on an even subsample of at most this many matches: the spread of 256 points is within about
+// 5 % of the spread of all (the spread gate, 1e-3 px, sits orders of magnitude below any usable
+// spread), and their median motion within a similar share of its spread (the gate is 0.5 px).
+constexpr std::size_t kGatePoints = 256;
 
 std::size_t gate_stride(std::size_t n) { return (n + kGatePoints - 1) / kGatePoints; }
 

@@ -33,7 +33,7 @@ struct DegeneracyOptions {
   // Points whose smaller principal spread is below this are collinear or identical, pixels; the
   // same bound applies to the spread of their viewing rays, in pixels at the focal length (points
   // far off the principal point see along one direction).
-  // (Above 1024 matches, the median and the spreads are taken over every ceil(n / 1024)-th match.)
+  // (Above 256 matches, the median and the spreads are taken over every ceil(n / 256)-th match.)
   double min_spread_px = 1e-3;
   // Homography versus epipolar model selection: detect pure rotation, and seed the pose from
   // the homography's decompositions when the scene is near-planar (the paper has neither).
