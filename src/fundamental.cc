@@ -292,8 +292,8 @@ void run_ransac(const Estimator& est, const Points2& x_a, const Points2& x_b,
                 const EpipolarOptions& options, const std::vector<int>& order,
                 EpipolarResult* result) {
   Eigen::Matrix3d F = Eigen::Matrix3d::Zero();
-  Mask sample_mask;
-  result->ransac = ransac(est, options.epsilon_px, options.ransac, &F, &sample_mask, order);
+  // No inlier mask from RANSAC: the model is scored on every match below.
+  result->ransac = ransac(est, options.epsilon_px, options.ransac, &F, nullptr, order);
   if (!result->ransac.success) {
     result->status = Status::kEstimationFailed;
     return;

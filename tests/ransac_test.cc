@@ -283,6 +283,24 @@ TEST(Ransac, ProsacSamplesAreDistinctAndFromTheRanking) {
   EXPECT_EQ(sampler.subset_size(), 50);  // grown to all data
 }
 
+// Without an inlier mask (the caller scores the model itself) RANSAC returns the same model.
+TEST(Ransac, ANullInlierMaskGivesTheSameModel) {
+  std::vector<int> truth;
+  const auto pts = line_with_outliers(500, 0.3, 7, &truth);
+  LineEstimator est{pts};
+  RansacOptions opt;
+  opt.seed = 7;
+  Eigen::Vector3d with_mask = Eigen::Vector3d::Zero(), without = Eigen::Vector3d::Zero();
+  Mask mask;
+  const RansacStats a = ransac(est, 0.5, opt, &with_mask, &mask);
+  const RansacStats b = ransac(est, 0.5, opt, &without, nullptr);
+  ASSERT_TRUE(a.success);
+  ASSERT_TRUE(b.success);
+  EXPECT_EQ(a.num_inliers, b.num_inliers);
+  EXPECT_EQ(a.iterations, b.iterations);
+  EXPECT_EQ(with_mask, without);
+}
+
 TEST(Ransac, TooFewDataIsNoSuccess) {
   const std::vector<Eigen::Vector2d> pts = {Eigen::Vector2d(0, 0)};
   LineEstimator est{pts};

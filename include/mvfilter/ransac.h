@@ -391,7 +391,8 @@ bool local_optimize(const Estimator& est, double tau_sq, const RansacOptions& op
 }  // namespace internal
 
 // Runs RANSAC. `max_error` is the inlier threshold in the estimator's units (pixels for F).
-// On return, *model holds the best model and *inlier_mask its inliers (size num_data()).
+// On return, *model holds the best model and *inlier_mask its inliers (size num_data()); pass a
+// null inlier_mask when the caller scores the model itself.
 // `order`, when not empty, ranks the data best first (a permutation of 0 .. num_data() - 1, e.g.
 // by descriptor distance): samples are then drawn PROSAC-style from a growing top of the ranking.
 template <typename Estimator>
@@ -402,7 +403,7 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
   constexpr int kSample = Estimator::kSampleSize;
   RansacStats stats;
   const int n = est.num_data();
-  inlier_mask->assign(static_cast<std::size_t>(std::max(n, 0)), 0);
+  if (inlier_mask) inlier_mask->assign(static_cast<std::size_t>(std::max(n, 0)), 0);
   if (n < kSample) return stats;
 
   const double tau_sq = max_error * max_error;
@@ -507,7 +508,8 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
                                &best_inliers, lo_inliers, lo_next, lo_subset))
     stats.refit_accepted = true;
 
-  for (int i = 0; i < n; ++i) (*inlier_mask)[i] = est.squared_error(best, i) < tau_sq ? 1 : 0;
+  if (inlier_mask)
+    for (int i = 0; i < n; ++i) (*inlier_mask)[i] = est.squared_error(best, i) < tau_sq ? 1 : 0;
   *model = best;
   stats.num_inliers = best_inliers;
   stats.inlier_ratio = static_cast<double>(best_inliers) / n;
