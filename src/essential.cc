@@ -81,34 +81,22 @@ EssentialResult recover_pose(const Eigen::Matrix3d& F, const Eigen::Matrix3d& K,
   const std::array<Pose, 4> candidates = decompose_essential(result.E);
   const Eigen::Matrix3d K_inv = K.inverse();
 
-  std::vector<Eigen::Vector3d> n_a, n_b;
-  std::vector<std::size_t> index;
-  const std::size_t used =
-      inliers.empty() ? x_a.size()
-                      : static_cast<std::size_t>(std::count_if(
-                            inliers.begin(), inliers.end(), [](std::uint8_t m) { return m != 0; }));
-  n_a.reserve(used);
-  n_b.reserve(used);
-  index.reserve(used);
-  for (std::size_t i = 0; i < x_a.size(); ++i) {
-    if (!inliers.empty() && !inliers[i]) continue;
-    n_a.push_back(K_inv * x_a[i].homogeneous());
-    n_b.push_back(K_inv * x_b[i].homogeneous());
-    index.push_back(i);
-  }
   // Flipping t flips the midpoint (X -> -X, both depths change sign), so one triangulation per
-  // rotation decides both (R, t) and (R, -t): two per match instead of four.
+  // rotation decides both (R, t) and (R, -t): two per match instead of four. The rays are made in
+  // the loop (no per-call copies of them).
   const double max_depth_sq = options.max_depth * options.max_depth;
-  std::vector<std::uint8_t> side(index.size() * 2, 0);  // per match and rotation: 1 = +t, 2 = -t
+  std::vector<std::uint8_t> side(x_a.size() * 2, 0);  // per match and rotation: 1 = +t, 2 = -t
   const internal::MidpointTriangulator triangulate[2] = {
       internal::MidpointTriangulator(candidates[0]), internal::MidpointTriangulator(candidates[2])};
-  for (std::size_t k = 0; k < index.size(); ++k) {
+  for (std::size_t i = 0; i < x_a.size(); ++i) {
+    if (!inliers.empty() && !inliers[i]) continue;
+    const Eigen::Vector3d n_a = K_inv * x_a[i].homogeneous();
+    const Eigen::Vector3d n_b = K_inv * x_b[i].homogeneous();
     for (int r = 0; r < 2; ++r) {
       Eigen::Vector3d X;
       double za, zb;
-      if (!triangulate[r](n_a[k], n_b[k], &X, &za, &zb) || !(X.squaredNorm() < max_depth_sq))
-        continue;
-      std::uint8_t& v = side[2 * k + static_cast<std::size_t>(r)];
+      if (!triangulate[r](n_a, n_b, &X, &za, &zb) || !(X.squaredNorm() < max_depth_sq)) continue;
+      std::uint8_t& v = side[2 * i + static_cast<std::size_t>(r)];
       if (za > 0.0 && zb > 0.0) v = 1;
       if (za < 0.0 && zb < 0.0) v = 2;
       if (v) ++result.votes[2 * r + v - 1];
@@ -122,8 +110,7 @@ EssentialResult recover_pose(const Eigen::Matrix3d& F, const Eigen::Matrix3d& K,
   result.num_in_front = result.votes[best];
   const std::size_t r = static_cast<std::size_t>(best / 2);
   const std::uint8_t want = static_cast<std::uint8_t>(best % 2 + 1);
-  for (std::size_t k = 0; k < index.size(); ++k)
-    result.in_front[index[k]] = side[2 * k + r] == want ? 1 : 0;
+  for (std::size_t i = 0; i < x_a.size(); ++i) result.in_front[i] = side[2 * i + r] == want ? 1 : 0;
   result.status = Status::kOk;
   return result;
 }
