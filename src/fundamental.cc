@@ -8,6 +8,7 @@
 #include <string>
 
 #include "internal/checks.h"
+#include "internal/geometry.h"
 #include "mvfilter/five_point.h"
 #include "mvfilter/sampson.h"
 
@@ -171,9 +172,7 @@ void seven_point(const Eigen::Vector3d a[7], const Eigen::Vector3d b[7],
 
 bool hartley_normalization(const Points2& points, Eigen::Matrix3d* T) {
   if (points.empty()) return false;
-  Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
-  for (const Point2& p : points) centroid += p;
-  centroid /= static_cast<double>(points.size());
+  const Eigen::Vector2d centroid = internal::centroid(points);
   double mean_dist = 0.0;
   for (const Point2& p : points) mean_dist += (p - centroid).norm();
   mean_dist /= static_cast<double>(points.size());
@@ -278,9 +277,7 @@ namespace {
 // the centroid; no square root per point).
 bool has_spread(const Points2& points) {
   if (points.empty()) return false;
-  Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
-  for (const Point2& p : points) centroid += p;
-  centroid /= static_cast<double>(points.size());
+  const Eigen::Vector2d centroid = internal::centroid(points);
   double sum_sq = 0.0;
   for (const Point2& p : points) sum_sq += (p - centroid).squaredNorm();
   const double floor = 1e-9 * (1.0 + centroid.norm());

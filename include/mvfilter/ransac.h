@@ -429,22 +429,18 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
   std::vector<int> lo_working;
   const int working_size = internal::kLoWorkingFactor * options.local_optimization_points;
   if (options.local_optimization_points > 0 && n > working_size) {
-    if (order.empty()) {
+    if (order.empty()) {  // the SPRT's random order, made here too when the SPRT is off
       order.resize(static_cast<std::size_t>(n));
       for (int i = 0; i < n; ++i) order[static_cast<std::size_t>(i)] = i;
       std::shuffle(order.begin(), order.end(), rng);
     }
     // The first working_size of the random order, listed in index order: flag them, then collect
-    // the flags (a pass over n bytes instead of sorting random indices, which mispredicts).
+    // the flags (one pass over n bytes instead of sorting random indices, which mispredicts).
     std::vector<std::uint8_t> picked(static_cast<std::size_t>(n), 0);
     for (int k = 0; k < working_size; ++k) picked[static_cast<std::size_t>(order[k])] = 1;
-    lo_working.resize(static_cast<std::size_t>(working_size) + 1);  // + 1: the last write
-    std::size_t count = 0;
-    for (int i = 0; i < n; ++i) {
-      lo_working[count] = i;
-      count += picked[static_cast<std::size_t>(i)];
-    }
-    lo_working.resize(count);
+    lo_working.reserve(static_cast<std::size_t>(working_size));
+    for (int i = 0; i < n; ++i)
+      if (picked[static_cast<std::size_t>(i)]) lo_working.push_back(i);
   }
   const std::vector<int>* working = lo_working.empty() ? nullptr : &lo_working;
 

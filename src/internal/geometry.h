@@ -5,10 +5,18 @@
 #include <Eigen/Core>
 #include <cmath>
 
+#include "mvfilter/essential.h"  // Pose
 #include "mvfilter/types.h"
 
 namespace mvfilter {
 namespace internal {
+
+// The mean of a non-empty point list.
+inline Eigen::Vector2d centroid(const Points2& points) {
+  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+  for (const Point2& p : points) sum += p;
+  return sum / static_cast<double>(points.size());
+}
 
 // [v]x, the cross-product matrix: skew(v) * w = v x w.
 inline Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
