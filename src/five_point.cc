@@ -7,6 +7,7 @@
 #include <array>
 #include <cmath>
 
+#include "internal/geometry.h"
 #include "internal/real_eigenvalues.h"
 #include "internal/sampson_fit.h"
 #include "mvfilter/essential.h"
@@ -285,6 +286,17 @@ void CalibratedEstimatorBase::solve_on_rays(const int* sample, int count, RaySol
   scratch_.clear();
   solver(a, b, &scratch_);
   for (const Eigen::Matrix3d& E : scratch_) models->push_back(to_pixels(E));
+}
+
+bool CalibratedEstimatorBase::oriented(const int* sample, int count, const Model& F) const {
+  // In pixels: for F = K^-T E K^-1 the products (e x x_b) . (F x_a) of an exact fit have the signs
+  // of the ray products, K having a positive determinant.
+  Eigen::Vector3d a[7], b[7];
+  for (int k = 0; k < count; ++k) {
+    a[k] = x_a_[sample[k]].homogeneous();
+    b[k] = x_b_[sample[k]].homogeneous();
+  }
+  return internal::oriented_epipolar_consistent(F, a, b, count);
 }
 
 Eigen::Matrix3d CalibratedEstimatorBase::to_pixels(const Eigen::Matrix3d& E) const {

@@ -6,9 +6,11 @@
 #include <random>
 #include <vector>
 
+#include "internal/geometry.h"
 #include "internal/real_eigenvalues.h"
 #include "internal/sampson_fit.h"
 #include "internal/statistics.h"
+#include "mvfilter/essential.h"
 #include "synthetic.h"
 
 namespace mvfilter {
@@ -110,6 +112,37 @@ TEST(SampsonFit, ConvergesToTheTruePoseWithoutNoise) {
   EXPECT_LT(r.final_cost, 1e-12 * r.initial_cost);
   EXPECT_LT(synthetic::rotation_error_deg(r.pose.R, s.b_from_a.R), kFitRotationDeg);
   EXPECT_LT(synthetic::direction_error_deg(r.pose.t, s.b_from_a.t), kFitRotationDeg);
+}
+
+// The oriented epipolar constraint: the true E (rays) and F (pixels) of a rigid scene keep every
+// point in front, so the signs agree; a point moved along its epipolar line to the far side of
+// the epipole still fits E exactly but would be behind a camera, and the test says so.
+TEST(OrientedEpipolar, AcceptsTheTrueGeometryAndRejectsAPointBehindACamera) {
+  for (std::uint64_t seed : {1u, 2u, 3u}) {
+    synthetic::SceneOptions o;
+    o.num_points = 5;
+    o.seed = seed;
+    const synthetic::Scene s = synthetic::make_scene(o);
+    const Eigen::Matrix3d K_inv = s.K.inverse();
+    const Eigen::Matrix3d E = essential_from_pose(s.b_from_a);
+    Eigen::Vector3d a[5], b[5], pa[5], pb[5];
+    for (int k = 0; k < 5; ++k) {
+      pa[k] = s.x_a[k].homogeneous();
+      pb[k] = s.x_b[k].homogeneous();
+      a[k] = K_inv * pa[k];
+      b[k] = K_inv * pb[k];
+    }
+    EXPECT_TRUE(internal::oriented_epipolar_consistent(E, a, b, 5)) << "seed " << seed;
+    EXPECT_TRUE(internal::oriented_epipolar_consistent(-E, a, b, 5)) << "seed " << seed;
+    EXPECT_TRUE(internal::oriented_epipolar_consistent(s.F, pa, pb, 5)) << "seed " << seed;
+    // Point 2's ray in B reflected through the epipole t: b' = 2 t / t_z - b stays on the line.
+    const Eigen::Vector3d e = s.b_from_a.t / s.b_from_a.t.z();
+    b[2] = 2.0 * e - b[2];
+    pb[2] = s.K * b[2];
+    EXPECT_NEAR(b[2].dot(E * a[2]), 0.0, 1e-12) << "seed " << seed;
+    EXPECT_FALSE(internal::oriented_epipolar_consistent(E, a, b, 5)) << "seed " << seed;
+    EXPECT_FALSE(internal::oriented_epipolar_consistent(s.F, pa, pb, 5)) << "seed " << seed;
+  }
 }
 
 }  // namespace

@@ -301,6 +301,53 @@ TEST(Ransac, ANullInlierMaskGivesTheSameModel) {
   EXPECT_EQ(with_mask, without);
 }
 
+// A line estimator whose plausible() says yes to its first `plausible_calls` questions only, and
+// that counts them.
+struct PickyLineEstimator : LineEstimator {
+  int plausible_calls = 0;
+  mutable int calls = 0;
+  mutable int scored = 0;
+  bool plausible(const int*, const Model&) const { return calls++ < plausible_calls; }
+  double squared_error(const Model& l, int i) const {
+    ++scored;
+    return LineEstimator::squared_error(l, i);
+  }
+};
+
+// With the SPRT on, a model the estimator calls implausible is not scored while the SPRT is not
+// active; once it is, every model is scored without asking. With the SPRT off (paper mode) the
+// hook is not used at all.
+TEST(Ransac, ImplausibleModelsAreSkippedOnlyUntilTheSprtIsActive) {
+  std::vector<int> truth;
+  const auto pts = line_with_outliers(500, 0.3, 8, &truth);
+  RansacOptions opt;
+  opt.seed = 8;
+  Eigen::Vector3d line = Eigen::Vector3d::Zero();
+  Mask mask;
+  // Nothing plausible: no model is ever scored, so there is no result.
+  PickyLineEstimator never{{pts}};
+  EXPECT_FALSE(ransac(never, 0.5, opt, &line, &mask).success);
+  EXPECT_EQ(never.scored, 0);
+  EXPECT_EQ(never.calls, opt.max_iterations);
+  // The same without the SPRT: the hook is ignored and the line is found.
+  RansacOptions no_sprt = opt;
+  no_sprt.sprt = false;
+  PickyLineEstimator ignored{{pts}};
+  ASSERT_TRUE(ransac(ignored, 0.5, no_sprt, &line, &mask).success);
+  EXPECT_EQ(ignored.calls, 0);
+  EXPECT_NEAR(-line.x() / line.y(), 0.5, 1e-3);
+  // The first model plausible: once it is scored the SPRT is active and no model is asked again,
+  // so the later ones, which the estimator would have called implausible, find the line.
+  PickyLineEstimator once{{pts}};
+  once.plausible_calls = 1;
+  const RansacStats stats = ransac(once, 0.5, opt, &line, &mask);
+  ASSERT_TRUE(stats.success);
+  EXPECT_EQ(stats.num_inliers, 350);
+  EXPECT_EQ(once.calls, 1);
+  EXPECT_GT(stats.iterations, 1);
+  EXPECT_NEAR(-line.x() / line.y(), 0.5, 1e-3);
+}
+
 TEST(Ransac, TooFewDataIsNoSuccess) {
   const std::vector<Eigen::Vector2d> pts = {Eigen::Vector2d(0, 0)};
   LineEstimator est{pts};

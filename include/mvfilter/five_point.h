@@ -43,6 +43,8 @@ class CalibratedEstimatorBase {
   bool refit(const std::vector<int>& inliers, Model* F) const;
 
  protected:
+  // The oriented epipolar constraint on `count` sampled matches (internal/geometry.h).
+  bool oriented(const int* sample, int count, const Model& F) const;
   using RaySolver = void (*)(const Eigen::Vector3d* n_a, const Eigen::Vector3d* n_b,
                              std::vector<Eigen::Matrix3d>* solutions);
   // The minimal models of `count` (<= 7) sampled matches: `solver` on their rays, then in pixels.
@@ -65,6 +67,10 @@ class EssentialEstimator : public CalibratedEstimatorBase {
 
   EssentialEstimator(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K);
   void solve_minimal(const int* sample, std::vector<Model>* models) const;
+  // False when no camera placement puts the sample in front of both cameras (ransac.h).
+  bool plausible(const int* sample, const Model& F) const {
+    return oriented(sample, kSampleSize, F);
+  }
 };
 
 // Seven-point samples (seven_point() on the rays): minimal models are fundamental matrices with
@@ -79,6 +85,10 @@ class SevenPointEssentialEstimator : public CalibratedEstimatorBase {
 
   SevenPointEssentialEstimator(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K);
   void solve_minimal(const int* sample, std::vector<Model>* models) const;
+  // False when no camera placement puts the sample in front of both cameras (ransac.h).
+  bool plausible(const int* sample, const Model& F) const {
+    return oriented(sample, kSampleSize, F);
+  }
 };
 
 }  // namespace mvfilter

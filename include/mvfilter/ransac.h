@@ -15,6 +15,10 @@
 //   // Optional: the cost of one solve_minimal call in squared_error calls (SPRT uses it; 100 if
 //   // absent).
 //   static constexpr double kSolveCost;
+//   // Optional: false for a model of `sample` that cannot be the scene's (e.g. no camera placement
+//   // puts the sample in front of both cameras); such models are not scored while the SPRT is
+//   // not yet active (see below). All models are plausible if absent.
+//   bool plausible(const int* sample, const Model& model) const;
 //
 // Scoring is MSAC (Torr & Zisserman 2000): sum_i min(r_i^2, tau^2), lower is better, or plain
 // inlier counting. The iteration count adapts to the inlier ratio w of the best model so far:
@@ -37,6 +41,13 @@
 // rate seen in dropped models, initially 0.05. The test runs only once a best model exists and
 // its epsilon exceeds 1.5 delta: with a guessed epsilon instead, a true structure holding fewer
 // matches than the guess would be rejected systematically (its likelihood ratio drifts upwards).
+// Until then every model is scored in full, so with the SPRT on, models the estimator calls
+// implausible are skipped unscored until it is active. Only until then: an implausible model
+// is usually from an outlier-contaminated sample, but at small baselines keypoint noise can put
+// a sample point of a near-true model behind a camera (measured for the oriented epipolar
+// constraint, five_point.h: 0.6-1.4 % of the near-true five-point solutions of noisy forward
+// motions; dropping them throughout raised the JHU sinus errors of one sequence), and once the
+// SPRT is active, scoring a bad model costs a few dozen points anyway.
 #ifndef MVFILTER_RANSAC_H_
 #define MVFILTER_RANSAC_H_
 
@@ -47,6 +58,8 @@
 #include <optional>
 #include <random>
 #include <string>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "mvfilter/types.h"
@@ -114,6 +127,21 @@ template <typename E>
 struct SolveCost<E, std::void_t<decltype(E::kSolveCost)>> {
   static constexpr double value = E::kSolveCost;
 };
+
+// est.plausible(sample, model) when the estimator has it, else true.
+template <typename E, typename = void>
+struct HasPlausible : std::false_type {};
+template <typename E>
+struct HasPlausible<E, std::void_t<decltype(std::declval<const E&>().plausible(
+                           std::declval<const int*>(), std::declval<const typename E::Model&>()))>>
+    : std::true_type {};
+template <typename Estimator>
+bool plausible(const Estimator& est, const int* sample, const typename Estimator::Model& model) {
+  if constexpr (HasPlausible<Estimator>::value)
+    return est.plausible(sample, model);
+  else
+    return true;
+}
 
 // The SPRT state: log of the likelihood-ratio steps and of the decision threshold A.
 class Sprt {
@@ -462,6 +490,7 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
     models.clear();
     est.solve_minimal(sample, &models);
     for (const Model& m : models) {
+      if (options.sprt && !sprt.active() && !internal::plausible(est, sample, m)) continue;
       int inliers = 0;
       const double cost =
           sprt.active()  // only ever with options.sprt: set_epsilon is called then alone

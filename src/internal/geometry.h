@@ -3,6 +3,7 @@
 #define MVFILTER_INTERNAL_GEOMETRY_H_
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>  // cross
 #include <cmath>
 
 #include "mvfilter/essential.h"  // Pose
@@ -23,6 +24,28 @@ inline Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
   Eigen::Matrix3d S;
   S << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
   return S;
+}
+
+// The oriented epipolar constraint (Chum, Werner & Matas 2004) on rays a_k, b_k that E fits:
+// with e the epipole in image B (E^T e = 0), a point in front of both cameras has
+// (e x b_k) . (E a_k) of one sign for all k, since lambda_b (t x b) = lambda_a E a for
+// E = [t]x R and depths lambda_a, lambda_b > 0. False when two of the points disagree: no
+// placement of the cameras puts them all in front, so E cannot be the scene's. A point on an
+// epipole (a product that vanishes) casts no vote; so does every point when E has no epipole.
+inline bool oriented_epipolar_consistent(const Eigen::Matrix3d& E, const Eigen::Vector3d* a,
+                                         const Eigen::Vector3d* b, int count) {
+  // e is orthogonal to E's columns: the longest cross product of two of them.
+  const Eigen::Vector3d c01 = E.col(0).cross(E.col(1)), c02 = E.col(0).cross(E.col(2)),
+                        c12 = E.col(1).cross(E.col(2));
+  const double n01 = c01.squaredNorm(), n02 = c02.squaredNorm(), n12 = c12.squaredNorm();
+  const Eigen::Vector3d& e = n01 >= n02 ? (n01 >= n12 ? c01 : c12) : (n02 >= n12 ? c02 : c12);
+  bool positive = false, negative = false;
+  for (int k = 0; k < count; ++k) {
+    const double s = e.cross(b[k]).dot(E * a[k]);
+    positive = positive || s > 0.0;
+    negative = negative || s < 0.0;
+  }
+  return !(positive && negative);
 }
 
 // Midpoint triangulation against one pose (mvfilter::triangulate_midpoint), with the per-pose
