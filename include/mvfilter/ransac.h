@@ -45,7 +45,7 @@
 // implausible are skipped unscored until it is active. Only until then: an implausible model
 // is usually from an outlier-contaminated sample, but at small baselines keypoint noise can put
 // a sample point of a near-true model behind a camera (measured for the oriented epipolar
-// constraint, five_point.h: 0.6-1.4 % of the near-true five-point solutions of noisy forward
+// constraint, internal/geometry.h: 0.6-1.4 % of the near-true five-point solutions of noisy forward
 // motions; dropping them throughout raised the JHU sinus errors of one sequence), and once the
 // SPRT is active, scoring a bad model costs a few dozen points anyway.
 #ifndef MVFILTER_RANSAC_H_
