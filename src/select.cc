@@ -174,6 +174,14 @@ constexpr int kModelSelectionPoints = 256;
 // noise would pass only 89 % of its matches.
 constexpr double kTransferPerSampson = 1.766;
 
+// Only a homography holding at least this fraction of the share that a decision needs (the
+// smaller of planar_share and pure_rotation_share) on the subsample is refitted and counted on all
+// matches; a smaller one means a general scene. A refit moves a minimal-sample homography's
+// support by some percent, not by a factor of two. (In the benchmark's 3D scene the best holds
+// about 27 % of the subsample against the 70 % a planar verdict needs; the rendered tissue pairs
+// are near-planar, 70-97 %, and take the full path.)
+constexpr double kCandidateFraction = 0.5;
+
 HomographyResult homography_on_support(const Points2& x_a, const Points2& x_b,
                                        const Eigen::Matrix3d& K, const Mask& support,
                                        const Options& options) {
@@ -190,12 +198,19 @@ HomographyResult homography_on_support(const Points2& x_a, const Points2& x_b,
   h_ransac.local_optimization = false;  // a decision, not an estimate: the final refit suffices
   h_ransac.final_refit = true;
   h_ransac.refit_rounds = 3;  // the support settles within a few rounds; a share is all we need
+  h_ransac.final_refit_min_inlier_ratio =
+      kCandidateFraction *
+      std::min(options.degeneracy.planar_share, options.degeneracy.pure_rotation_share);
   h_ransac.max_iterations = ransac_required_iterations(
       options.degeneracy.planar_share, HomographyEstimator::kSampleSize, h_ransac.confidence,
       h_ransac.min_iterations, h_ransac.max_iterations);
   const double tau = kTransferPerSampson * options.epipolar.epsilon_px;
   HomographyResult h = estimate_homography(sub_a, sub_b, K, tau, h_ransac);
   if (h.status != Status::kOk) return h;
+  if (!(h.ransac.inlier_ratio >= h_ransac.final_refit_min_inlier_ratio)) {
+    h.status = Status::kEstimationFailed;  // no candidate: neither verdict can be reached
+    return h;
+  }
   // Counts over all matches, as the caller compares them with the full epipolar support.
   const Eigen::Matrix3d H_rot = K * h.rotation * K.inverse();
   const double tau_sq = tau * tau;

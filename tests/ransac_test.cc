@@ -348,6 +348,32 @@ TEST(Ransac, ImplausibleModelsAreSkippedOnlyUntilTheSprtIsActive) {
   EXPECT_NEAR(-line.x() / line.y(), 0.5, 1e-3);
 }
 
+// The final refit runs only for a best model holding at least final_refit_min_inlier_ratio of
+// the data: the 70 % line is refitted under a bound of 0.6 and left as sampled under 0.8.
+TEST(Ransac, FinalRefitOnlyAboveTheMinimumInlierRatio) {
+  std::vector<int> truth;
+  const auto pts = line_with_outliers(500, 0.3, 9, &truth);
+  RansacOptions opt;
+  opt.seed = 9;
+  opt.local_optimization = false;  // only the final refit calls refit()
+  Eigen::Vector3d line = Eigen::Vector3d::Zero();
+  Mask mask;
+  for (const double bound : {0.0, 0.6, 0.8}) {
+    opt.final_refit_min_inlier_ratio = bound;
+    CountingLineEstimator est{{pts}};
+    const RansacStats stats = ransac(est, 0.5, opt, &line, &mask);
+    ASSERT_TRUE(stats.success) << bound;
+    EXPECT_EQ(stats.num_inliers, 350) << bound;
+    if (bound < 0.7) {
+      EXPECT_GT(est.refits, 0) << bound;
+      EXPECT_EQ(est.largest_refit, 350u) << bound;
+    } else {
+      EXPECT_EQ(est.refits, 0) << bound;
+      EXPECT_FALSE(stats.refit_accepted) << bound;
+    }
+  }
+}
+
 TEST(Ransac, TooFewDataIsNoSuccess) {
   const std::vector<Eigen::Vector2d> pts = {Eigen::Vector2d(0, 0)};
   LineEstimator est{pts};
@@ -370,6 +396,10 @@ TEST(RansacOptions, ValidateNamesTheField) {
   o.max_iterations = 5;
   EXPECT_FALSE(o.validate(&why));
   EXPECT_NE(why.find("max_iterations"), std::string::npos);
+  o = RansacOptions{};
+  o.final_refit_min_inlier_ratio = 1.5;
+  EXPECT_FALSE(o.validate(&why));
+  EXPECT_NE(why.find("final_refit_min_inlier_ratio"), std::string::npos);
 }
 
 }  // namespace

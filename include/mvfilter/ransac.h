@@ -77,7 +77,10 @@ struct RansacOptions {
   int max_iterations = 10000;  // hard cap on minimal samples drawn
   std::uint64_t seed = 0;      // seed of the per-call RNG: the same seed gives the same result
   RansacScoring scoring = RansacScoring::kMsac;
-  bool final_refit = true;         // least-squares refit on all inliers of the best model
+  bool final_refit = true;  // least-squares refit on all inliers of the best model
+  // ... but only when the best model holds at least this share of the data (0 = always): a caller
+  // that only asks whether a model holds a large share can leave a clearly smaller one unrefitted.
+  double final_refit_min_inlier_ratio = 0.0;
   int refit_rounds = 10;           // at most this many refit / re-select rounds (>= 1)
   bool local_optimization = true;  // run the refit rounds on every new best model (LO-RANSAC)
   // Each LO refit uses at most this many of the inliers, evenly spread (0 = all), and on more than
@@ -529,6 +532,7 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
   if (!have_best || best_inliers < kSample) return stats;
 
   if (options.final_refit &&
+      best_inliers >= options.final_refit_min_inlier_ratio * static_cast<double>(n) &&
       internal::local_optimize(est, tau_sq, options, options.refit_rounds, 0, &best, &best_cost,
                                &best_inliers, lo_inliers, lo_next, lo_subset))
     stats.refit_accepted = true;
@@ -551,6 +555,8 @@ inline bool RansacOptions::validate(std::string* why) const {
   if (!(confidence > 0.0 && confidence < 1.0)) return fail("ransac.confidence must be in (0, 1)");
   if (min_iterations < 1) return fail("ransac.min_iterations must be >= 1");
   if (refit_rounds < 1) return fail("ransac.refit_rounds must be >= 1");
+  if (!(final_refit_min_inlier_ratio >= 0.0 && final_refit_min_inlier_ratio <= 1.0))
+    return fail("ransac.final_refit_min_inlier_ratio must be in [0, 1]");
   if (local_optimization_rounds < 1) return fail("ransac.local_optimization_rounds must be >= 1");
   if (local_optimization_points < 0)
     return fail("ransac.local_optimization_points must be >= 0 (0 = all)");
