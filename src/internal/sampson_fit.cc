@@ -63,12 +63,17 @@ SampsonFitResult fit_sampson(const Points2& x_a, const Points2& x_b, const int* 
   result.pose.t.normalize();
   const double delta = options.huber_delta_px;
   Eigen::Matrix3d F = pixel_fundamental(result.pose, K_inv);
-  double cost = total_cost(x_a, x_b, index, count, F, delta);
-  result.initial_cost = result.final_cost = cost;
-  if (count < 5 || !std::isfinite(cost)) return result;
+  if (count < 5) {
+    result.initial_cost = result.final_cost = total_cost(x_a, x_b, index, count, F, delta);
+    return result;
+  }
+  // The start's cost comes out of the first Jacobian pass (the same sums in the same order as
+  // total_cost), which saves one pass over the matches per fit; later costs come from the steps.
+  double cost = 0.0;
 
   double mu = 1e-4;  // Levenberg-Marquardt damping, relative to the diagonal
   for (int it = 0; it < options.max_iterations; ++it) {
+    const bool first = it == 0;
     const Pose& p = result.pose;
     const Eigen::Vector3d u = p.t.unitOrthogonal(), v = p.t.cross(u);
     // dF/dtheta: columns are vec(K^-T dE K^-1) for the five parameters, row-major vec.
@@ -100,6 +105,7 @@ SampsonFitResult fit_sampson(const Points2& x_a, const Points2& x_b, const int* 
       const double e = b0 * fa0 + b1 * fa1 + fa2;
       const double gg = fa0 * fa0 + fa1 * fa1 + fb0 * fb0 + fb1 * fb1;
       if (!(gg > 0.0)) continue;
+      if (first) cost += half_rho(e * e / gg, delta);
       const double inv_s = 1.0 / std::sqrt(gg);
       const double r = e * inv_s;
       const double w = irls_weight(r * r, delta);
@@ -117,6 +123,10 @@ SampsonFitResult fit_sampson(const Points2& x_a, const Points2& x_b, const int* 
         gv[row] += wj * r;
         for (int col = row; col < 5; ++col) h[slot++] += wj * J[col];
       }
+    }
+    if (first) {
+      result.initial_cost = result.final_cost = cost;
+      if (!std::isfinite(cost)) return result;
     }
     Eigen::Matrix<double, 5, 5> H;
     Eigen::Matrix<double, 5, 1> g;
