@@ -7,6 +7,7 @@
 
 #include "internal/checks.h"
 #include "internal/geometry.h"
+#include "internal/stages.h"
 
 namespace mvfilter {
 
@@ -73,7 +74,12 @@ EssentialResult recover_pose(const Eigen::Matrix3d& F, const Eigen::Matrix3d& K,
     throw InvalidInput("recover_pose: inlier mask size differs from the number of matches");
   std::string why;
   internal::check_options(options.validate(&why), why);
+  return internal::recover_pose_core(F, K, x_a, x_b, inliers, options);
+}
 
+EssentialResult internal::recover_pose_core(const Eigen::Matrix3d& F, const Eigen::Matrix3d& K,
+                                            const Points2& x_a, const Points2& x_b,
+                                            const Mask& inliers, const EssentialOptions& options) {
   EssentialResult result;
   result.in_front.assign(x_a.size(), 0);
   if (!F.allFinite() || F.isZero(0.0)) return result;

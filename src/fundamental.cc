@@ -9,6 +9,7 @@
 
 #include "internal/checks.h"
 #include "internal/geometry.h"
+#include "internal/stages.h"
 #include "mvfilter/five_point.h"
 #include "mvfilter/sampson.h"
 
@@ -345,19 +346,19 @@ std::vector<int> rank_by_distance(const std::vector<double>& distances,
 EpipolarResult estimate(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d* K,
                         const EpipolarOptions& options, const std::vector<double>& distances) {
   internal::check_matches(x_a, x_b);
-  if (!distances.empty()) {
-    if (distances.size() != x_a.size())
-      throw InvalidInput("estimate_fundamental: " + std::to_string(distances.size()) +
-                         " distances for " + std::to_string(x_a.size()) + " matches");
-    for (std::size_t i = 0; i < distances.size(); ++i)
-      if (!std::isfinite(distances[i]))
-        throw InvalidInput("estimate_fundamental: distance " + std::to_string(i) +
-                           " is not finite");
-  }
+  internal::check_distances(distances, x_a.size(), "estimate_fundamental");
   if (K) internal::check_intrinsics(*K);
   std::string why;
   internal::check_options(options.validate(&why), why);
+  return internal::estimate_fundamental_core(x_a, x_b, K, options, distances);
+}
 
+}  // namespace
+
+EpipolarResult internal::estimate_fundamental_core(const Points2& x_a, const Points2& x_b,
+                                                   const Eigen::Matrix3d* K,
+                                                   const EpipolarOptions& options,
+                                                   const std::vector<double>& distances) {
   EpipolarResult result;
   result.inlier_mask.assign(x_a.size(), 0);
   result.sampson_px.assign(x_a.size(), std::numeric_limits<double>::infinity());
@@ -392,8 +393,6 @@ EpipolarResult estimate(const Points2& x_a, const Points2& x_b, const Eigen::Mat
     run_ransac(FundamentalEstimator(r_a, r_b), x_a, x_b, options, order, &result);
   return result;
 }
-
-}  // namespace
 
 EpipolarResult estimate_fundamental(const Points2& x_a, const Points2& x_b,
                                     const Eigen::Matrix3d& K, const EpipolarOptions& options) {

@@ -6,6 +6,7 @@
 #include <opencv2/core/eigen.hpp>
 
 #include "internal/checks.h"
+#include "internal/stages.h"
 #include "mvfilter/fundamental.h"
 
 namespace mvfilter {
@@ -77,6 +78,12 @@ HomographyResult estimate_homography(const Points2& x_a, const Points2& x_b,
   internal::check_options(options.validate(&why), why);
   internal::check_options(max_error_px > 0.0 && std::isfinite(max_error_px),
                           "homography threshold must be a finite number > 0");
+  return internal::estimate_homography_core(x_a, x_b, K, max_error_px, options);
+}
+
+HomographyResult internal::estimate_homography_core(const Points2& x_a, const Points2& x_b,
+                                                    const Eigen::Matrix3d& K, double max_error_px,
+                                                    const RansacOptions& options) {
   HomographyResult r;
   r.inlier_mask.assign(x_a.size(), 0);
   if (x_a.size() < 4) {

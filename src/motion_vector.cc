@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "internal/checks.h"
+#include "internal/stages.h"
 #include "internal/statistics.h"
 
 namespace mvfilter {
@@ -81,7 +82,8 @@ double estimate_noise_sigma(const std::vector<double>& sampson_px, double window
 namespace {
 
 // The noise-calibrated verdict of one match (see the header). Returns false when it has no
-// rigid direction (x_a' on the epipole). *perp_ok / *along_ok say which test it passed.
+// rigid direction (x_a' on the epipole). *perp_ok / *along_ok say which test it passed;
+// *lambda_i is written when lambda_i is not null.
 bool calibrated_test(const Point2& x_a_rot, const Point2& x_b, const Eigen::Vector3d& e,
                      double sigma, double k, double min_epipole_distance_px, bool* perp_ok,
                      bool* along_ok, double* lambda_i) {
@@ -103,6 +105,7 @@ bool calibrated_test(const Point2& x_a_rot, const Point2& x_b, const Eigen::Vect
   *perp_ok = cross * cross <= bound_sq_g_sq;
   // along >= -k sqrt(2) sigma.
   *along_ok = dot >= 0.0 || dot * dot <= 2.0 * k * k * sigma * sigma * g_sq;
+  if (!lambda_i) return true;
   const double mv_sq = mv.squaredNorm();
   // ratio = k sigma_perp / |mv|; lambda_i = sqrt(1 - ratio^2), 0 once ratio >= 1.
   const double ratio_sq = mv_sq > 0.0 ? bound_sq_g_sq / (g_sq * mv_sq) : 1.0;
@@ -125,20 +128,37 @@ MotionVectorResult motion_vector_test(const CompensationResult& compensated, con
     throw InvalidInput("motion_vector_test: the epipole must be finite and non-zero");
   std::string why;
   internal::check_options(options.validate(&why), why);
-  const bool calibrated = options.lambda_policy == LambdaPolicy::kNoiseCalibrated;
-  if (calibrated && (!(sigma_px > 0.0) || !std::isfinite(sigma_px)))
+  if (options.lambda_policy == LambdaPolicy::kNoiseCalibrated &&
+      (!(sigma_px > 0.0) || !std::isfinite(sigma_px)))
     throw InvalidInput("motion_vector_test: kNoiseCalibrated needs a finite sigma_px > 0");
+  return internal::motion_vector_core(compensated, x_b, epipole, candidates, options, sigma_px,
+                                      noise_scales, false);
+}
+
+MotionVectorResult internal::motion_vector_core(const CompensationResult& compensated,
+                                                const Points2& x_b, const Eigen::Vector3d& epipole,
+                                                const Mask& candidates,
+                                                const MotionVectorOptions& options, double sigma_px,
+                                                const std::vector<double>& noise_scales,
+                                                bool verdicts_only) {
+  const std::size_t n = x_b.size();
+  const bool calibrated = options.lambda_policy == LambdaPolicy::kNoiseCalibrated;
+  // Only the calibrated verdicts can do without |cos alpha| (the other policies' lambda is made
+  // of them).
+  const bool lean = verdicts_only && calibrated;
 
   MotionVectorResult r;
-  r.abs_cos_alpha.assign(n, std::numeric_limits<double>::quiet_NaN());
-  r.lambda_i.assign(n, std::numeric_limits<double>::quiet_NaN());
+  if (!lean) {
+    r.abs_cos_alpha.assign(n, std::numeric_limits<double>::quiet_NaN());
+    r.lambda_i.assign(n, std::numeric_limits<double>::quiet_NaN());
+  }
   r.verdicts.assign(n, Verdict::kEpipolarOutlier);
   r.keep.assign(n, 0);
   r.sigma_px = calibrated ? sigma_px : 0.0;
   double sum = 0.0;
   int determined = 0;
   std::vector<double> lambdas;
-  lambdas.reserve(calibrated ? n : 0);
+  lambdas.reserve(calibrated && !lean ? n : 0);
   for (std::size_t i = 0; i < n; ++i) {
     if (!candidates.empty() && !candidates[i]) continue;
     ++r.num_tested;
@@ -146,23 +166,26 @@ MotionVectorResult motion_vector_test(const CompensationResult& compensated, con
       r.verdicts[i] = Verdict::kUndetermined;
       continue;
     }
-    double c;
+    double c = 0.0;
     // |cos alpha| as the paper measures it, reported in every mode.
-    const bool has_angle = abs_cos_alpha(compensated.x_a_rotated[i], x_b[i], epipole,
-                                         calibrated ? 0.0 : options.min_motion_px,
-                                         options.min_epipole_distance_px, &c);
+    const bool has_angle = !lean && abs_cos_alpha(compensated.x_a_rotated[i], x_b[i], epipole,
+                                                  calibrated ? 0.0 : options.min_motion_px,
+                                                  options.min_epipole_distance_px, &c);
     if (has_angle) r.abs_cos_alpha[i] = c;
     if (calibrated) {
       bool perp_ok, along_ok;
       double lambda_i;
       const double sigma_i = sigma_px * internal::noise_scale(noise_scales, i);
       if (!calibrated_test(compensated.x_a_rotated[i], x_b[i], epipole, sigma_i, options.noise_k,
-                           options.min_epipole_distance_px, &perp_ok, &along_ok, &lambda_i)) {
+                           options.min_epipole_distance_px, &perp_ok, &along_ok,
+                           lean ? nullptr : &lambda_i)) {
         r.verdicts[i] = Verdict::kUndetermined;
         continue;
       }
-      r.lambda_i[i] = lambda_i;
-      lambdas.push_back(lambda_i);
+      if (!lean) {
+        r.lambda_i[i] = lambda_i;
+        lambdas.push_back(lambda_i);
+      }
       const bool backward = options.signed_direction && !along_ok;
       r.verdicts[i] = perp_ok && !backward ? Verdict::kKept : Verdict::kMotionVectorOutlier;
       r.num_backward += perp_ok && backward;

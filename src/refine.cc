@@ -11,6 +11,7 @@
 #include "internal/checks.h"
 #include "internal/geometry.h"
 #include "internal/sampson_fit.h"
+#include "internal/stages.h"
 #include "mvfilter/sampson.h"
 
 namespace mvfilter {
@@ -155,7 +156,12 @@ RefineResult refine_pose(const Points2& x_a, const Points2& x_b, const Mask& use
     throw InvalidInput("refine_pose: mask size differs from the number of matches");
   std::string why;
   internal::check_options(options.validate(&why), why);
+  return internal::refine_pose_core(x_a, x_b, use, K, initial, options);
+}
 
+RefineResult internal::refine_pose_core(const Points2& x_a, const Points2& x_b, const Mask& use,
+                                        const Eigen::Matrix3d& K, const Pose& initial,
+                                        const RefineOptions& options) {
   RefineResult result;
   result.b_from_a = initial;
   const Intrinsics k{K(0, 0), K(1, 1), K(0, 1), K(0, 2), K(1, 2)};

@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 
 #include "internal/checks.h"
+#include "internal/stages.h"
 
 namespace mvfilter {
 
@@ -18,6 +19,11 @@ CompensationResult compensate_rotation(const Points2& x_a, const Eigen::Matrix3d
                                        const Eigen::Matrix3d& R) {
   internal::check_matches(x_a, x_a);
   internal::check_intrinsics(K);
+  return internal::compensate_rotation_core(x_a, K, R);
+}
+
+CompensationResult internal::compensate_rotation_core(const Points2& x_a, const Eigen::Matrix3d& K,
+                                                      const Eigen::Matrix3d& R) {
   // 1e-6: orthonormality that a rotation estimate in double precision meets with room to spare.
   constexpr double kRotationTolerance = 1e-6;
   if (!R.allFinite() || !(R.transpose() * R).isIdentity(kRotationTolerance) ||

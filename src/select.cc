@@ -8,6 +8,7 @@
 
 #include "internal/checks.h"
 #include "internal/geometry.h"
+#include "internal/stages.h"
 #include "internal/statistics.h"
 #include "mvfilter/five_point.h"
 #include "mvfilter/homography.h"
@@ -137,7 +138,7 @@ Pose best_seed(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
   quick.enabled = true;
   const Eigen::Matrix3d K_inv = K.inverse();
   for (const Pose& seed : seeds) {
-    const RefineResult r = refine_pose(x_a, x_b, inliers, K, seed, quick);
+    const RefineResult r = internal::refine_pose_core(x_a, x_b, inliers, K, seed, quick);
     const Eigen::Matrix3d F = fundamental_from_essential(essential_from_pose(r.b_from_a), K);
     const internal::MidpointTriangulator triangulate(r.b_from_a);
     int support = 0;
@@ -205,7 +206,7 @@ HomographyResult homography_on_support(const Points2& x_a, const Points2& x_b,
       options.degeneracy.planar_share, HomographyEstimator::kSampleSize, h_ransac.confidence,
       h_ransac.min_iterations, h_ransac.max_iterations);
   const double tau = kTransferPerSampson * options.epipolar.epsilon_px;
-  HomographyResult h = estimate_homography(sub_a, sub_b, K, tau, h_ransac);
+  HomographyResult h = internal::estimate_homography_core(sub_a, sub_b, K, tau, h_ransac);
   if (h.status != Status::kOk) return h;
   if (!(h.ransac.inlier_ratio >= h_ransac.final_refit_min_inlier_ratio)) {
     h.status = Status::kEstimationFailed;  // no candidate: neither verdict can be reached
@@ -240,9 +241,12 @@ struct FirstPass {
   double essential_ms = 0, compensation_ms = 0, motion_vector_ms = 0;
 };
 
+// The input is checked (select() and calibrate_lambda() do it once). With verdicts_only, the
+// motion-vector result holds the verdicts alone (internal/stages.h): the refinement rounds only
+// need the survivors and replace the rest.
 FirstPass first_pass(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
                      const Options& options, const std::vector<double>& distances,
-                     const std::vector<double>& scales) {
+                     const std::vector<double>& scales, bool verdicts_only) {
   FirstPass pass;
   pass.status = check_pair(x_a, x_b, K, options.degeneracy);
   if (pass.status != Status::kOk) return pass;
@@ -250,7 +254,7 @@ FirstPass first_pass(const Points2& x_a, const Points2& x_b, const Eigen::Matrix
   // Without stage 6, RANSAC's own final refit is the only polish the geometry gets.
   EpipolarOptions epipolar = options.epipolar;
   if (!options.refine.enabled) epipolar.ransac.final_refit = true;
-  pass.epipolar = estimate_fundamental(x_a, x_b, K, epipolar, distances);  // Eq. 1
+  pass.epipolar = internal::estimate_fundamental_core(x_a, x_b, &K, epipolar, distances);  // Eq. 1
   pass.status = pass.epipolar.status;
   if (pass.status != Status::kOk) return pass;
   if (options.degeneracy.significance_sigmas > 0.0 &&
@@ -260,8 +264,8 @@ FirstPass first_pass(const Points2& x_a, const Points2& x_b, const Eigen::Matrix
   }
 
   Clock::time_point start = Clock::now();
-  pass.essential =
-      recover_pose(pass.epipolar.F, K, x_a, x_b, pass.epipolar.inlier_mask, options.essential);
+  pass.essential = internal::recover_pose_core(pass.epipolar.F, K, x_a, x_b,
+                                               pass.epipolar.inlier_mask, options.essential);
   pass.essential_ms = ms_since(start);
   pass.status = pass.essential.status;
   if (pass.status != Status::kOk) return pass;
@@ -286,16 +290,17 @@ FirstPass first_pass(const Points2& x_a, const Points2& x_b, const Eigen::Matrix
   }
 
   start = Clock::now();
-  const CompensationResult compensated = compensate_rotation(x_a, K, pass.essential.b_from_a.R);
+  const CompensationResult compensated =
+      internal::compensate_rotation_core(x_a, K, pass.essential.b_from_a.R);
   pass.compensation_ms = ms_since(start);  // Eq. 2
 
   start = Clock::now();
   pass.sigma_px =
       estimate_noise_sigma(pass.epipolar.sampson_px, kNoiseWindow * options.epipolar.epsilon_px,
                            options.motion_vector.noise_floor_px, scales);
-  pass.motion_vector =
-      motion_vector_test(compensated, x_b, K * pass.essential.b_from_a.t, pass.epipolar.inlier_mask,
-                         options.motion_vector, pass.sigma_px, scales);
+  pass.motion_vector = internal::motion_vector_core(
+      compensated, x_b, K * pass.essential.b_from_a.t, pass.epipolar.inlier_mask,
+      options.motion_vector, pass.sigma_px, scales, verdicts_only);
   pass.motion_vector_ms = ms_since(start);  // Eq. 3
   return pass;
 }
@@ -328,11 +333,11 @@ PosePass score_pose(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3
                                     options.motion_vector.noise_floor_px, scales);
   times->epipolar_ms += ms_since(start);
   start = Clock::now();
-  const CompensationResult compensated = compensate_rotation(x_a, K, pose.R);
+  const CompensationResult compensated = internal::compensate_rotation_core(x_a, K, pose.R);
   times->compensation_ms += ms_since(start);
   start = Clock::now();
-  p.motion_vector = motion_vector_test(compensated, x_b, K * pose.t, gate, options.motion_vector,
-                                       p.sigma_px, scales);
+  p.motion_vector = internal::motion_vector_core(compensated, x_b, K * pose.t, gate,
+                                                 options.motion_vector, p.sigma_px, scales, false);
   times->motion_vector_ms += ms_since(start);
   return p;
 }
@@ -427,9 +432,7 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
   const Clock::time_point start_total = Clock::now();
   internal::check_matches(x_a, x_b);
   const std::vector<double>& distances = priors.distances;
-  if (!distances.empty() && distances.size() != x_a.size())
-    throw InvalidInput("select: " + std::to_string(distances.size()) + " distances for " +
-                       std::to_string(x_a.size()) + " matches");
+  internal::check_distances(distances, x_a.size(), "select");
   internal::check_noise_scales(priors.noise_scales, x_a.size(), "select");
   static const std::vector<double> kNoScales;
   const std::vector<double>& scales = options.use_noise_scales ? priors.noise_scales : kNoScales;
@@ -447,7 +450,7 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
 
   // Stages 2 to 5.
   Clock::time_point start = Clock::now();
-  FirstPass pass = first_pass(x_a, x_b, K, options, distances, scales);
+  FirstPass pass = first_pass(x_a, x_b, K, options, distances, scales, options.refine.enabled);
   s.times.epipolar_ms =
       ms_since(start) - pass.essential_ms - pass.compensation_ms - pass.motion_vector_ms;
   s.times.essential_ms = pass.essential_ms;
@@ -494,7 +497,8 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
     pass = FirstPass();
     for (int round = 0; round < options.refine_rounds; ++round) {
       start = Clock::now();
-      const RefineResult refined = refine_pose(x_a, x_b, keep, K, pose, options.refine);
+      const RefineResult refined =
+          internal::refine_pose_core(x_a, x_b, keep, K, pose, options.refine);
       s.times.refine_ms += ms_since(start);
       if (round == 0 || refined.success) s.refine = refined;
       pose = refined.b_from_a;
@@ -544,7 +548,7 @@ double calibrate_lambda(const std::vector<RigidPair>& rigid_pairs, const Options
   for (const RigidPair& pair : rigid_pairs) {
     internal::check_matches(pair.x_a, pair.x_b);
     internal::check_intrinsics(pair.K);
-    const FirstPass pass = first_pass(pair.x_a, pair.x_b, pair.K, options, {}, {});
+    const FirstPass pass = first_pass(pair.x_a, pair.x_b, pair.K, options, {}, {}, false);
     if (pass.status != Status::kOk) continue;
     for (double c : pass.motion_vector.abs_cos_alpha) {
       if (std::isnan(c)) continue;

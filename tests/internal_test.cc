@@ -9,8 +9,10 @@
 #include "internal/geometry.h"
 #include "internal/real_eigenvalues.h"
 #include "internal/sampson_fit.h"
+#include "internal/stages.h"
 #include "internal/statistics.h"
 #include "mvfilter/essential.h"
+#include "mvfilter/rotation_compensation.h"
 #include "synthetic.h"
 
 namespace mvfilter {
@@ -142,6 +144,46 @@ TEST(OrientedEpipolar, AcceptsTheTrueGeometryAndRejectsAPointBehindACamera) {
     EXPECT_NEAR(b[2].dot(E * a[2]), 0.0, 1e-12) << "seed " << seed;
     EXPECT_FALSE(internal::oriented_epipolar_consistent(E, a, b, 5)) << "seed " << seed;
     EXPECT_FALSE(internal::oriented_epipolar_consistent(s.F, pa, pb, 5)) << "seed " << seed;
+  }
+}
+
+// The verdicts-only motion-vector core (select()'s first pass) gives the full core's verdicts,
+// survivors and counts, on a scene with mismatches, non-rigid matches and noise under the true
+// pose; it leaves the per-match angles and bounds out. Other policies ignore the flag.
+TEST(MotionVectorCore, VerdictsOnlyAgreesWithTheFullTest) {
+  synthetic::SceneOptions so;
+  so.num_points = 800;
+  so.noise_px = 0.5;
+  so.outlier_ratio = 0.2;
+  so.nonrigid_ratio = 0.2;
+  so.seed = 21;
+  const synthetic::Scene scene = synthetic::make_scene(so);
+  const CompensationResult compensated = compensate_rotation(scene.x_a, scene.K, scene.b_from_a.R);
+  const Eigen::Vector3d e = scene.K * scene.b_from_a.t;
+  Mask candidates(scene.x_a.size(), 1);
+  for (std::size_t i = 0; i < candidates.size(); i += 7) candidates[i] = 0;  // an epipolar gate
+  for (const LambdaPolicy policy : {LambdaPolicy::kNoiseCalibrated, LambdaPolicy::kPairMean}) {
+    MotionVectorOptions o;
+    o.lambda_policy = policy;
+    const MotionVectorResult full =
+        internal::motion_vector_core(compensated, scene.x_b, e, candidates, o, 0.5, {}, false);
+    const MotionVectorResult lean =
+        internal::motion_vector_core(compensated, scene.x_b, e, candidates, o, 0.5, {}, true);
+    EXPECT_EQ(lean.verdicts, full.verdicts);
+    EXPECT_EQ(lean.keep, full.keep);
+    EXPECT_EQ(lean.num_kept, full.num_kept);
+    EXPECT_EQ(lean.num_rejected, full.num_rejected);
+    EXPECT_EQ(lean.num_undetermined, full.num_undetermined);
+    EXPECT_EQ(lean.num_backward, full.num_backward);
+    EXPECT_GT(full.num_rejected, 100);  // the outliers are there to be found
+    if (policy == LambdaPolicy::kNoiseCalibrated) {
+      EXPECT_TRUE(lean.abs_cos_alpha.empty());
+      EXPECT_TRUE(lean.lambda_i.empty());
+      EXPECT_EQ(full.abs_cos_alpha.size(), scene.x_a.size());
+    } else {
+      EXPECT_EQ(lean.abs_cos_alpha.size(), scene.x_a.size());
+      EXPECT_EQ(lean.lambda, full.lambda);
+    }
   }
 }
 

@@ -43,6 +43,16 @@ void check_noise_scales(const std::vector<double>& scales, std::size_t n, const 
     }
 }
 
+void check_distances(const std::vector<double>& distances, std::size_t n, const char* who) {
+  if (distances.empty()) return;
+  if (distances.size() != n)
+    throw InvalidInput(std::string(who) + ": " + std::to_string(distances.size()) +
+                       " distances for " + std::to_string(n) + " matches");
+  for (std::size_t i = 0; i < n; ++i)
+    if (!std::isfinite(distances[i]))
+      throw InvalidInput(std::string(who) + ": distance " + std::to_string(i) + " is not finite");
+}
+
 void check_intrinsics(const Eigen::Matrix3d& K) {
   std::ostringstream msg;
   if (!K.allFinite()) {

@@ -20,6 +20,9 @@ inline double noise_scale(const std::vector<double>& scales, std::size_t i) {
   return scales.empty() ? 1.0 : scales[i];
 }
 
+// Descriptor distances: empty, or `n` finite values. `who` names the caller in the error.
+void check_distances(const std::vector<double>& distances, std::size_t n, const char* who);
+
 // Finite entries, fx > 0, fy > 0, last row (0, 0, 1).
 void check_intrinsics(const Eigen::Matrix3d& K);
 
