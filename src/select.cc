@@ -180,7 +180,7 @@ constexpr double kTransferPerSampson = 1.766;
 // matches; a smaller one means a general scene. A refit moves a minimal-sample homography's
 // support by some percent, not by a factor of two. (In the benchmark's 3D scene the best holds
 // about 27 % of the subsample against the 70 % a planar verdict needs; the rendered tissue pairs
-// are near-planar, 70-97 %, and take the full path.)
+// are near-planar, 68-97 %, and take the full path.)
 constexpr double kCandidateFraction = 0.5;
 
 HomographyResult homography_on_support(const Points2& x_a, const Points2& x_b,
