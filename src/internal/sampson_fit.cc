@@ -63,12 +63,13 @@ SampsonFitResult fit_sampson(const Points2& x_a, const Points2& x_b, const int* 
   result.pose.t.normalize();
   const double delta = options.huber_delta_px;
   Eigen::Matrix3d F = pixel_fundamental(result.pose, K_inv);
-  if (count < 5) {
+  if (count < 5 || options.max_iterations < 1) {
     result.initial_cost = result.final_cost = total_cost(x_a, x_b, index, count, F, delta);
     return result;
   }
-  // The start's cost comes out of the first Jacobian pass (the same sums in the same order as
-  // total_cost), which saves one pass over the matches per fit; later costs come from the steps.
+  // Otherwise the start's cost comes out of the first Jacobian pass (the same sums in the same
+  // order as total_cost), which saves one pass over the matches per fit; later costs come from
+  // the steps.
   double cost = 0.0;
 
   double mu = 1e-4;  // Levenberg-Marquardt damping, relative to the diagonal
