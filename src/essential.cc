@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 
 #include "internal/checks.h"
 #include "internal/geometry.h"
@@ -79,7 +80,8 @@ EssentialResult recover_pose(const Eigen::Matrix3d& F, const Eigen::Matrix3d& K,
 
 EssentialResult internal::recover_pose_core(const Eigen::Matrix3d& F, const Eigen::Matrix3d& K,
                                             const Points2& x_a, const Points2& x_b,
-                                            const Mask& inliers, const EssentialOptions& options) {
+                                            const Mask& inliers, const EssentialOptions& options,
+                                            bool winner_only) {
   EssentialResult result;
   result.in_front.assign(x_a.size(), 0);
   if (!F.allFinite() || F.isZero(0.0)) return result;
@@ -91,32 +93,64 @@ EssentialResult internal::recover_pose_core(const Eigen::Matrix3d& F, const Eige
   // rotation decides both (R, t) and (R, -t): two per match instead of four. The rays are made in
   // the loop (no per-call copies of them).
   const double max_depth_sq = options.max_depth * options.max_depth;
-  std::vector<std::uint8_t> side(x_a.size() * 2, 0);  // per match and rotation: 1 = +t, 2 = -t
+  const std::size_t n = x_a.size();
+  std::vector<std::uint8_t> side(n * 2, 0);  // per match and rotation: 1 = +t, 2 = -t
   const internal::MidpointTriangulator triangulate[2] = {
       internal::MidpointTriangulator(candidates[0]), internal::MidpointTriangulator(candidates[2])};
-  for (std::size_t i = 0; i < x_a.size(); ++i) {
-    if (!inliers.empty() && !inliers[i]) continue;
-    const Eigen::Vector3d n_a = K_inv * x_a[i].homogeneous();
-    const Eigen::Vector3d n_b = K_inv * x_b[i].homogeneous();
-    for (int r = 0; r < 2; ++r) {
-      Eigen::Vector3d X;
-      double za, zb;
-      if (!triangulate[r](n_a, n_b, &X, &za, &zb) || !(X.squaredNorm() < max_depth_sq)) continue;
-      std::uint8_t& v = side[2 * i + static_cast<std::size_t>(r)];
-      if (za > 0.0 && zb > 0.0) v = 1;
-      if (za < 0.0 && zb < 0.0) v = 2;
-      if (v) ++result.votes[2 * r + v - 1];
+  // Votes of the matches from `begin` on (inliers only) under the rotations in [r0, r1); stops
+  // after `limit` inliers and returns the index after the last one taken.
+  const auto vote = [&](std::size_t begin, int r0, int r1, std::size_t limit, std::size_t* taken) {
+    std::size_t i = begin;
+    for (; i < n && *taken < limit; ++i) {
+      if (!inliers.empty() && !inliers[i]) continue;
+      ++*taken;
+      const Eigen::Vector3d n_a = K_inv * x_a[i].homogeneous();
+      const Eigen::Vector3d n_b = K_inv * x_b[i].homogeneous();
+      for (int r = r0; r < r1; ++r) {
+        Eigen::Vector3d X;
+        double za, zb;
+        if (!triangulate[r](n_a, n_b, &X, &za, &zb) || !(X.squaredNorm() < max_depth_sq)) continue;
+        std::uint8_t& v = side[2 * i + static_cast<std::size_t>(r)];
+        if (za > 0.0 && zb > 0.0) v = 1;
+        if (za < 0.0 && zb < 0.0) v = 2;
+        if (v) ++result.votes[2 * r + v - 1];
+      }
+    }
+    return i;
+  };
+  const auto leader = [&result] {
+    int best = 0;
+    for (int c = 1; c < 4; ++c)
+      if (result.votes[c] > result.votes[best]) best = c;
+    return best;
+  };
+  const std::size_t all = std::numeric_limits<std::size_t>::max();
+  std::size_t taken = 0;
+  if (!winner_only) {
+    vote(0, 0, 2, all, &taken);
+  } else {
+    // Both rotations on the first kWinnerDecidePoints inliers, then the leading rotation alone;
+    // the other is counted as well unless even all the inliers it skipped could not lift it to the
+    // leader's final count, so the winner is the one the full vote picks.
+    const std::size_t resume = vote(0, 0, 2, kWinnerDecidePoints, &taken);
+    const int lead = leader() / 2, other = 1 - lead;
+    std::size_t skipped = 0;
+    vote(resume, lead, lead + 1, all, &skipped);
+    const int lead_votes = std::max(result.votes[2 * lead], result.votes[2 * lead + 1]);
+    const int other_bound =
+        std::max(result.votes[2 * other], result.votes[2 * other + 1]) + static_cast<int>(skipped);
+    if (!(lead_votes > other_bound)) {
+      std::size_t again = 0;
+      vote(resume, other, other + 1, all, &again);
     }
   }
-  int best = 0;
-  for (int c = 1; c < 4; ++c)
-    if (result.votes[c] > result.votes[best]) best = c;
+  const int best = leader();
   if (result.votes[best] == 0) return result;
   result.b_from_a = candidates[best];
   result.num_in_front = result.votes[best];
   const std::size_t r = static_cast<std::size_t>(best / 2);
   const std::uint8_t want = static_cast<std::uint8_t>(best % 2 + 1);
-  for (std::size_t i = 0; i < x_a.size(); ++i) result.in_front[i] = side[2 * i + r] == want ? 1 : 0;
+  for (std::size_t i = 0; i < n; ++i) result.in_front[i] = side[2 * i + r] == want ? 1 : 0;
   result.status = Status::kOk;
   return result;
 }

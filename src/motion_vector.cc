@@ -47,8 +47,11 @@ bool MotionVectorOptions::validate(std::string* why) const {
   return true;
 }
 
-bool abs_cos_alpha(const Point2& x_a_rotated, const Point2& x_b, const Eigen::Vector3d& e,
-                   double min_motion_px, double min_epipole_distance_px, double* abs_cos) {
+namespace {
+
+// abs_cos_alpha with internal linkage, so that the test's loop inlines it.
+bool angle_to_epipolar_line(const Point2& x_a_rotated, const Point2& x_b, const Eigen::Vector3d& e,
+                            double min_motion_px, double min_epipole_distance_px, double* abs_cos) {
   // In squared lengths, so that one square root serves both norms (this runs per match, twice
   // per call of select()).
   const Eigen::Vector2d mv = x_b - x_a_rotated;
@@ -63,6 +66,14 @@ bool abs_cos_alpha(const Point2& x_a_rotated, const Point2& x_b, const Eigen::Ve
   const double c = std::abs(mv.x() * l.y() - mv.y() * l.x()) / std::sqrt(mv_sq * n_sq);
   *abs_cos = std::min(c, 1.0);
   return true;
+}
+
+}  // namespace
+
+bool abs_cos_alpha(const Point2& x_a_rotated, const Point2& x_b, const Eigen::Vector3d& e,
+                   double min_motion_px, double min_epipole_distance_px, double* abs_cos) {
+  return angle_to_epipolar_line(x_a_rotated, x_b, e, min_motion_px, min_epipole_distance_px,
+                                abs_cos);
 }
 
 double estimate_noise_sigma(const std::vector<double>& sampson_px, double window_px,
@@ -168,9 +179,10 @@ MotionVectorResult internal::motion_vector_core(const CompensationResult& compen
     }
     double c = 0.0;
     // |cos alpha| as the paper measures it, reported in every mode.
-    const bool has_angle = !lean && abs_cos_alpha(compensated.x_a_rotated[i], x_b[i], epipole,
-                                                  calibrated ? 0.0 : options.min_motion_px,
-                                                  options.min_epipole_distance_px, &c);
+    const bool has_angle =
+        !lean && angle_to_epipolar_line(compensated.x_a_rotated[i], x_b[i], epipole,
+                                        calibrated ? 0.0 : options.min_motion_px,
+                                        options.min_epipole_distance_px, &c);
     if (has_angle) r.abs_cos_alpha[i] = c;
     if (calibrated) {
       bool perp_ok, along_ok;

@@ -6,13 +6,22 @@
 #include "internal/stages.h"
 
 namespace mvfilter {
+namespace {
 
-bool compensate_rotation(const Eigen::Matrix3d& H, const Point2& x_a, Point2* x_a_rotated) {
+// The per-point body, with internal linkage so that the loop below inlines it (a call to the
+// public function is not inlined: about 30 instructions per point, 1.5 % of a select()).
+bool rotate_point(const Eigen::Matrix3d& H, const Point2& x_a, Point2* x_a_rotated) {
   const Eigen::Vector3d p = H * x_a.homogeneous();
   // w <= 0: the rotated ray points away from image B's front half-space.
   if (!(p.z() > 0.0)) return false;
   *x_a_rotated = p.head<2>() / p.z();
   return x_a_rotated->allFinite();
+}
+
+}  // namespace
+
+bool compensate_rotation(const Eigen::Matrix3d& H, const Point2& x_a, Point2* x_a_rotated) {
+  return rotate_point(H, x_a, x_a_rotated);
 }
 
 CompensationResult compensate_rotation(const Points2& x_a, const Eigen::Matrix3d& K,
@@ -34,7 +43,7 @@ CompensationResult internal::compensate_rotation_core(const Points2& x_a, const 
   result.x_a_rotated.assign(x_a.size(), Point2::Zero());
   result.valid.assign(x_a.size(), 0);
   for (std::size_t i = 0; i < x_a.size(); ++i)
-    result.valid[i] = compensate_rotation(H, x_a[i], &result.x_a_rotated[i]) ? 1 : 0;
+    result.valid[i] = rotate_point(H, x_a[i], &result.x_a_rotated[i]) ? 1 : 0;
   return result;
 }
 

@@ -306,9 +306,12 @@ double score_model_sprt(const Estimator& est, const typename Estimator::Model& m
   const double spread = best_ratio * (1.0 - best_ratio) / std::max(n - 1, 1);
   double cost = 0.0, log_lambda = 0.0;
   int inliers = 0;
+  static_assert(kBailOutStart % kBailOutStride == 0, "the first test falls on the stride");
+  int next_test = kBailOutStart - 1;  // the k at which seen = k + 1 is due for the next test
   for (int k = 0; k < n; ++k) {
-    const int seen = k + 1;
-    if (seen >= kBailOutStart && seen % kBailOutStride == 0) {
+    if (k == next_test) {
+      next_test += kBailOutStride;
+      const int seen = k + 1;
       const double sd = std::sqrt(seen * spread * (n - seen));
       if (inliers < best_ratio * seen - kBailOutSigmas * sd) {
         *num_inliers = inliers;

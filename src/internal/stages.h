@@ -25,9 +25,14 @@ EpipolarResult estimate_fundamental_core(const Points2& x_a, const Points2& x_b,
                                          const Eigen::Matrix3d* K, const EpipolarOptions& options,
                                          const std::vector<double>& distances);
 
+// recover_pose. With winner_only, the rotation that leads on the first kWinnerDecidePoints
+// inliers is counted on the rest alone when the other cannot catch up: the winner, num_in_front
+// and in_front are those of the full vote, but the losing rotation's two votes may count only
+// those first inliers.
+constexpr std::size_t kWinnerDecidePoints = 256;
 EssentialResult recover_pose_core(const Eigen::Matrix3d& F, const Eigen::Matrix3d& K,
                                   const Points2& x_a, const Points2& x_b, const Mask& inliers,
-                                  const EssentialOptions& options);
+                                  const EssentialOptions& options, bool winner_only = false);
 
 HomographyResult estimate_homography_core(const Points2& x_a, const Points2& x_b,
                                           const Eigen::Matrix3d& K, double max_error_px,
