@@ -3,6 +3,8 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <array>
+#include <cmath>
 #include <random>
 #include <vector>
 
@@ -183,6 +185,74 @@ TEST(MotionVectorCore, VerdictsOnlyAgreesWithTheFullTest) {
     } else {
       EXPECT_EQ(lean.abs_cos_alpha.size(), scene.x_a.size());
       EXPECT_EQ(lean.lambda, full.lambda);
+    }
+  }
+}
+
+// Matches of points in front of both cameras of `pose`, drawn from [-2, 2]^2 x [z_min, z_max] in
+// camera A's frame (the draws behind camera B are discarded); false when too few fall in front.
+bool add_matches(const Pose& pose, const Eigen::Matrix3d& K, int count, double z_min, double z_max,
+                 std::mt19937_64* rng, Points2* x_a, Points2* x_b) {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int tries = 0; count > 0 && tries < 1000000; ++tries) {
+    const Eigen::Vector3d X(4.0 * u(*rng) - 2.0, 4.0 * u(*rng) - 2.0,
+                            z_min + (z_max - z_min) * u(*rng));
+    const Eigen::Vector3d Y = pose.R * X + pose.t;
+    if (!(Y.z() > 0.05)) continue;
+    x_a->push_back((K * X).hnormalized());
+    x_b->push_back((K * Y).hnormalized());
+    --count;
+  }
+  return count == 0;
+}
+
+TEST(RecoverPoseCore, WinnerOnlyAgreesWithTheFullVote) {
+  Eigen::Matrix3d K;
+  K << 500, 0, 320, 0, 500, 240, 0, 0, 1;
+  const Pose truth{Eigen::AngleAxisd(0.1, Eigen::Vector3d(0.2, 1.0, 0.1).normalized()).matrix(),
+                   Eigen::Vector3d(0.8, 0.1, 0.2).normalized()};
+  // The twisted pair of the truth (rotated by pi about the baseline): the same E up to sign.
+  const Pose twisted{Eigen::AngleAxisd(M_PI, truth.t).matrix() * truth.R, truth.t};
+  const Eigen::Matrix3d F = fundamental_from_essential(essential_from_pose(truth), K);
+  std::mt19937_64 rng(5);
+  // Clean: the truth leads from the start and the losing rotation is never counted past the
+  // first internal::kWinnerDecidePoints inliers. Mixed: the first inliers favour the twisted pair,
+  // so the other rotation could still catch up and both are counted in full.
+  for (const int twisted_first : {0, 200}) {
+    Points2 x_a, x_b;
+    // The twisted pair's points lie close to camera A (it turns camera B around).
+    ASSERT_TRUE(add_matches(twisted, K, twisted_first, 0.05, 1.0, &rng, &x_a, &x_b));
+    ASSERT_TRUE(add_matches(truth, K, 800, 4.0, 8.0, &rng, &x_a, &x_b));
+    Mask inliers(x_a.size(), 1);
+    for (std::size_t i = 3; i < inliers.size(); i += 11) inliers[i] = 0;
+    const EssentialResult full =
+        internal::recover_pose_core(F, K, x_a, x_b, inliers, EssentialOptions{}, false);
+    const EssentialResult lean =
+        internal::recover_pose_core(F, K, x_a, x_b, inliers, EssentialOptions{}, true);
+    ASSERT_EQ(full.status, Status::kOk);
+    ASSERT_EQ(lean.status, Status::kOk);
+    EXPECT_LT((full.b_from_a.R - truth.R).norm(), 1e-9);
+    EXPECT_EQ(lean.b_from_a.R, full.b_from_a.R);
+    EXPECT_EQ(lean.b_from_a.t, full.b_from_a.t);
+    EXPECT_EQ(lean.num_in_front, full.num_in_front);
+    EXPECT_EQ(lean.in_front, full.in_front);
+    const std::array<Pose, 4> candidates = decompose_essential(full.E);
+    const int losing =
+        candidates[0].R == full.b_from_a.R ? 1 : 0;  // candidates 2 losing, 2 losing + 1
+    int lost_full = 0, lost_lean = 0;
+    for (int c = 0; c < 4; ++c) {
+      if (c / 2 == losing) continue;
+      EXPECT_EQ(lean.votes[c], full.votes[c]);  // the winner's rotation: counted on all
+    }
+    for (int c = 2 * losing; c < 2 * losing + 2; ++c) {
+      lost_full += full.votes[c];
+      lost_lean += lean.votes[c];
+    }
+    if (twisted_first == 0) {
+      EXPECT_EQ(lost_full, 0);  // no point of the scene is in front of the twisted pair
+    } else {
+      EXPECT_EQ(lost_lean, lost_full);  // fell back to the full count
+      EXPECT_GE(lost_full, 150);        // the twisted matches vote for it
     }
   }
 }
