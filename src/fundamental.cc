@@ -196,10 +196,6 @@ bool normalize_pairs(const Points2& x_a, const Points2& x_b, Eigen::Matrix3d* T_
   return true;
 }
 
-double sampson_distance(const Eigen::Matrix3d& F, const Point2& x_a, const Point2& x_b) {
-  return std::sqrt(internal::sampson_squared(F, x_a, x_b));
-}
-
 bool eight_point(const Points2& x_a, const Points2& x_b, Eigen::Matrix3d* F) {
   internal::check_matches(x_a, x_b);
   if (x_a.size() < 8) return false;
@@ -301,7 +297,7 @@ void run_ransac(const Estimator& est, const Points2& x_a, const Points2& x_b,
   const double eps = options.epsilon_px;
   result->num_inliers = 0;
   for (std::size_t i = 0; i < x_a.size(); ++i) {
-    result->sampson_px[i] = std::sqrt(internal::sampson_squared(F, x_a[i], x_b[i]));
+    result->sampson_px[i] = sampson_distance(F, x_a[i], x_b[i]);
     result->inlier_mask[i] = result->sampson_px[i] < eps ? 1 : 0;
     result->num_inliers += result->inlier_mask[i];
   }

@@ -13,7 +13,6 @@
 #include "mvfilter/five_point.h"
 #include "mvfilter/homography.h"
 #include "mvfilter/rotation_compensation.h"
-#include "mvfilter/sampson.h"
 
 namespace mvfilter {
 namespace {
@@ -144,8 +143,7 @@ Pose best_seed(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
     const internal::MidpointTriangulator triangulate(r.b_from_a);
     int support = 0;
     for (std::size_t i = 0; i < x_a.size(); ++i) {
-      if (!(std::sqrt(internal::sampson_squared(F, x_a[i], x_b[i])) < options.epipolar.epsilon_px))
-        continue;
+      if (!(sampson_distance(F, x_a[i], x_b[i]) < options.epipolar.epsilon_px)) continue;
       Eigen::Vector3d X;
       double za, zb;
       support +=
@@ -327,7 +325,7 @@ PosePass score_pose(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3
   p.sampson_px.resize(n);
   Mask gate(n, 0);
   for (std::size_t i = 0; i < n; ++i) {
-    p.sampson_px[i] = std::sqrt(internal::sampson_squared(p.F, x_a[i], x_b[i]));
+    p.sampson_px[i] = sampson_distance(p.F, x_a[i], x_b[i]);
     const double epsilon = options.epipolar.epsilon_px * internal::noise_scale(scales, i);
     gate[i] = p.sampson_px[i] < epsilon ? 1 : 0;
   }

@@ -11,6 +11,7 @@
 #define MVFILTER_FUNDAMENTAL_H_
 
 #include <Eigen/Core>
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -34,8 +35,11 @@ bool eight_point(const Points2& x_a, const Points2& x_b, Eigen::Matrix3d* F);
 void seven_point(const Eigen::Vector3d a[7], const Eigen::Vector3d b[7],
                  std::vector<Eigen::Matrix3d>* solutions);
 
-// Sampson distance in pixels (not squared) of one correspondence to F.
-double sampson_distance(const Eigen::Matrix3d& F, const Point2& x_a, const Point2& x_b);
+// Sampson distance in pixels (not squared) of one correspondence to F. Inline, for the per-match
+// loops that call it.
+inline double sampson_distance(const Eigen::Matrix3d& F, const Point2& x_a, const Point2& x_b) {
+  return std::sqrt(internal::sampson_squared(F, x_a, x_b));
+}
 
 // Similarity T with T [x; 1] centred on the points' centroid at mean distance sqrt(2).
 // Returns false when the points have no spread.
