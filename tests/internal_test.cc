@@ -14,7 +14,10 @@
 #include "internal/stages.h"
 #include "internal/statistics.h"
 #include "mvfilter/essential.h"
+#include "mvfilter/five_point.h"
+#include "mvfilter/ransac.h"
 #include "mvfilter/rotation_compensation.h"
+#include "mvfilter/sampson.h"
 #include "synthetic.h"
 
 namespace mvfilter {
@@ -116,6 +119,111 @@ TEST(SampsonFit, ConvergesToTheTruePoseWithoutNoise) {
   EXPECT_LT(r.final_cost, 1e-12 * r.initial_cost);
   EXPECT_LT(synthetic::rotation_error_deg(r.pose.R, s.b_from_a.R), kFitRotationDeg);
   EXPECT_LT(synthetic::direction_error_deg(r.pose.t, s.b_from_a.t), kFitRotationDeg);
+}
+
+// The two-lane Sampson kernel (two matches per SIMD instruction) must give each match exactly the
+// one-match value, in either lane, also where the gradient vanishes (0 when the numerator does
+// too, +inf otherwise): exact equality, no tolerance.
+TEST(SampsonLanes, PairsAgreeBitForBitWithOneMatchAtATime) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> px(0.0, 640.0);
+  Eigen::Matrix3d F;
+  for (int i = 0; i < 9; ++i) F.data()[i] = std::uniform_real_distribution<double>(-1, 1)(rng);
+  F /= F.norm();
+  Eigen::Matrix3d only_f22 = Eigen::Matrix3d::Zero();  // no gradient, numerator 1
+  only_f22(2, 2) = 1.0;
+  const Eigen::Matrix3d zero = Eigen::Matrix3d::Zero();  // no gradient, numerator 0
+  for (const Eigen::Matrix3d& model : {F, only_f22, zero}) {
+    for (int trial = 0; trial < 200; ++trial) {
+      const Point2 a0(px(rng), px(rng)), b0(px(rng), px(rng));
+      const Point2 a1(px(rng), px(rng)), b1(px(rng), px(rng));
+      double r2[2];
+      internal::sampson_squared(model, internal::MatchLanes(a0, b0, a1, b1), r2);
+      EXPECT_EQ(r2[0], internal::sampson_squared(model, a0, b0));
+      EXPECT_EQ(r2[1], internal::sampson_squared(model, a1, b1));
+    }
+  }
+  double r2[2];
+  internal::sampson_squared(only_f22, internal::MatchLanes({1, 2}, {3, 4}, {5, 6}, {7, 8}), r2);
+  EXPECT_EQ(r2[0], std::numeric_limits<double>::infinity());
+  internal::sampson_squared(zero, internal::MatchLanes({1, 2}, {3, 4}, {5, 6}, {7, 8}), r2);
+  EXPECT_EQ(r2[1], 0.0);
+}
+
+// The Sampson fit takes its matches two at a time; its costs must still be the plain sequential
+// sums, for odd and even counts, plain and Huber: sampson_cost (the cost pass) and the start's
+// cost out of the first Jacobian pass both equal a one-match-at-a-time sum here, exactly.
+TEST(SampsonFit, CostsAreSequentialSumsForOddAndEvenCounts) {
+  synthetic::SceneOptions o;
+  o.num_points = 41;
+  const synthetic::Scene s = synthetic::make_scene(o);
+  const Eigen::Matrix3d K_inv = s.K.inverse();
+  Pose start = s.b_from_a;  // off the truth, so that residuals straddle the Huber scale
+  start.R = start.R * synthetic::rotation_from_axis_angle(Eigen::Vector3d(0.004, -0.003, 0.002));
+  start.t.normalize();  // as the fit takes it
+  const Eigen::Matrix3d F = internal::pixel_fundamental(start, K_inv);
+  std::vector<int> index(41);
+  for (int i = 0; i < 41; ++i) index[i] = (i * 17) % 41;  // not in data order
+  for (const double delta : {0.0, 0.5}) {
+    for (const int count : {40, 41}) {
+      double expected = 0.0;
+      for (int k = 0; k < count; ++k) {
+        const double r2 = internal::sampson_squared(F, s.x_a[index[k]], s.x_b[index[k]]);
+        expected += delta <= 0.0 || r2 <= delta * delta
+                        ? 0.5 * r2
+                        : delta * std::sqrt(r2) - 0.5 * delta * delta;
+      }
+      EXPECT_EQ(internal::sampson_cost(s.x_a, s.x_b, index.data(), count, K_inv, start, delta),
+                expected);
+      internal::SampsonFitOptions fit;
+      fit.huber_delta_px = delta;
+      fit.max_iterations = 1;
+      EXPECT_EQ(
+          internal::fit_sampson(s.x_a, s.x_b, index.data(), count, K_inv, start, fit).initial_cost,
+          expected);
+    }
+  }
+}
+
+// RANSAC scores in pairs through the estimator's squared_errors; the costs and inlier lists must
+// be exactly those of one squared_error call per datum, for odd and even sizes, in index order and
+// over a given list.
+TEST(RansacScoring, PairedScoringEqualsOneDatumAtATime) {
+  synthetic::SceneOptions o;
+  o.num_points = 301;
+  o.outlier_ratio = 0.3;
+  const synthetic::Scene s = synthetic::make_scene(o);
+  const EssentialEstimator est(s.x_a, s.x_b, s.K);
+  const Eigen::Matrix3d F = fundamental_from_essential(essential_from_pose(s.b_from_a), s.K);
+  const double tau_sq = 1.0;
+  for (const int size : {300, 301}) {
+    std::vector<int> among;
+    for (int k = 0; k < size; ++k) among.push_back((k * 7) % 301);
+    double expected_cost = 0.0;
+    std::vector<int> expected_inliers;
+    for (const int i : among) {
+      const double r2 = est.squared_error(F, i);
+      expected_cost += std::min(r2, tau_sq);
+      if (r2 < tau_sq) expected_inliers.push_back(i);
+    }
+    std::vector<int> inliers;
+    EXPECT_EQ(internal::score_and_collect(est, F, tau_sq, RansacScoring::kMsac, &inliers, &among),
+              expected_cost);
+    EXPECT_EQ(inliers, expected_inliers);
+  }
+  double expected_cost = 0.0;
+  int expected_count = 0;
+  for (int i = 0; i < 301; ++i) {
+    const double r2 = est.squared_error(F, i);
+    expected_cost += std::min(r2, tau_sq);
+    expected_count += r2 < tau_sq;
+  }
+  int count = 0;
+  EXPECT_EQ(internal::score_model(est, F, tau_sq, RansacScoring::kMsac,
+                                  std::numeric_limits<double>::infinity(), &count),
+            expected_cost);
+  EXPECT_EQ(count, expected_count);
+  EXPECT_GT(expected_count, 150);  // the true model: most of the 70 % inliers
 }
 
 // The oriented epipolar constraint: the true E (rays) and F (pixels) of a rigid scene keep every

@@ -69,6 +69,9 @@ class FundamentalEstimator {
   double squared_error(const Model& F, int i) const {  // inline: the scoring loops' hot path
     return internal::sampson_squared(F, x_a_[i], x_b_[i]);
   }
+  EIGEN_ALWAYS_INLINE void squared_errors(const Model& F, int i, int j, double* r2) const {
+    internal::sampson_squared(F, internal::MatchLanes(x_a_[i], x_b_[i], x_a_[j], x_b_[j]), r2);
+  }
   bool refit(const std::vector<int>& inliers, Model* F) const;
 
  private:

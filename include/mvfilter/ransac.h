@@ -9,6 +9,9 @@
 //   // estimator that does not allocate keeps the loop allocation-free).
 //   void solve_minimal(const int* sample, std::vector<Model>* models) const;
 //   double squared_error(const Model& model, int i) const;   // in the estimator's units squared
+//   // Optional: the squared errors of data i and j at once (two SIMD lanes, say), each exactly
+//   // what squared_error gives; the scoring loops take data in pairs through it.
+//   void squared_errors(const Model& model, int i, int j, double* r2) const;  // r2[0], r2[1]
 //   // Least-squares fit on a set of inliers, starting from *model (the current best); false when
 //   // the set is degenerate.
 //   bool refit(const std::vector<int>& inliers, Model* model) const;
@@ -146,6 +149,26 @@ bool plausible(const Estimator& est, const int* sample, const typename Estimator
     return true;
 }
 
+// est.squared_errors(model, i, j, r2) when the estimator has it, else two squared_error calls.
+template <typename E, typename = void>
+struct HasPairErrors : std::false_type {};
+template <typename E>
+struct HasPairErrors<E,
+                     std::void_t<decltype(std::declval<const E&>().squared_errors(
+                         std::declval<const typename E::Model&>(), 0, 0, std::declval<double*>()))>>
+    : std::true_type {};
+template <typename Estimator>
+EIGEN_ALWAYS_INLINE void squared_errors(const Estimator& est,
+                                        const typename Estimator::Model& model, int i, int j,
+                                        double* r2) {
+  if constexpr (HasPairErrors<Estimator>::value) {
+    est.squared_errors(model, i, j, r2);
+  } else {
+    r2[0] = est.squared_error(model, i);
+    r2[1] = est.squared_error(model, j);
+  }
+}
+
 // The SPRT state: log of the likelihood-ratio steps and of the decision threshold A.
 class Sprt {
  public:
@@ -270,8 +293,10 @@ double score_model(const Estimator& est, const typename Estimator::Model& model,
   const int n = est.num_data();
   double cost = 0.0;
   int inliers = 0;
+  double r2[2];
   for (int i = 0; i < n; ++i) {
-    inliers += add_residual(est.squared_error(model, i), tau_sq, scoring, &cost);
+    if ((i & 1) == 0) squared_errors(est, model, i, std::min(i + 1, n - 1), r2);
+    inliers += add_residual(r2[i & 1], tau_sq, scoring, &cost);
     // MSAC cost only grows: bail out once this model cannot win.
     if (scoring == RansacScoring::kMsac && cost > bail_out) {
       *num_inliers = inliers;
@@ -308,31 +333,38 @@ double score_model_sprt(const Estimator& est, const typename Estimator::Model& m
   int inliers = 0;
   static_assert(kBailOutStart % kBailOutStride == 0, "the first test falls on the stride");
   int next_test = kBailOutStart - 1;  // the k at which seen = k + 1 is due for the next test
-  for (int k = 0; k < n; ++k) {
-    if (k == next_test) {
-      next_test += kBailOutStride;
-      const int seen = k + 1;
-      const double sd = std::sqrt(seen * spread * (n - seen));
-      if (inliers < best_ratio * seen - kBailOutSigmas * sd) {
+  const double inlier_step = sprt->inlier_step(), outlier_step = sprt->outlier_step();
+  const double log_a = sprt->log_a();
+  for (int pair_start = 0; pair_start < n; pair_start += 2) {
+    double pair[2];
+    squared_errors(est, model, order[static_cast<std::size_t>(pair_start)],
+                   order[static_cast<std::size_t>(std::min(pair_start + 1, n - 1))], pair);
+    const int pair_end = std::min(pair_start + 2, n);
+    for (int k = pair_start; k < pair_end; ++k) {
+      if (k == next_test) {
+        next_test += kBailOutStride;
+        const int seen = k + 1;
+        const double sd = std::sqrt(seen * spread * (n - seen));
+        if (inliers < best_ratio * seen - kBailOutSigmas * sd) {
+          *num_inliers = inliers;
+          return std::numeric_limits<double>::infinity();
+        }
+      }
+      if (add_residual(pair[k - pair_start], tau_sq, scoring, &cost)) {
+        ++inliers;
+        log_lambda += inlier_step;
+      } else {
+        log_lambda += outlier_step;
+      }
+      if (log_lambda > log_a) {
+        sprt->record_rejection(k + 1, inliers);
         *num_inliers = inliers;
         return std::numeric_limits<double>::infinity();
       }
-    }
-    const double r2 = est.squared_error(model, order[static_cast<std::size_t>(k)]);
-    if (add_residual(r2, tau_sq, scoring, &cost)) {
-      ++inliers;
-      log_lambda += sprt->inlier_step();
-    } else {
-      log_lambda += sprt->outlier_step();
-    }
-    if (log_lambda > sprt->log_a()) {
-      sprt->record_rejection(k + 1, inliers);
-      *num_inliers = inliers;
-      return std::numeric_limits<double>::infinity();
-    }
-    if (scoring == RansacScoring::kMsac && cost > bail_out) {
-      *num_inliers = inliers;
-      return std::numeric_limits<double>::infinity();
+      if (scoring == RansacScoring::kMsac && cost > bail_out) {
+        *num_inliers = inliers;
+        return std::numeric_limits<double>::infinity();
+      }
     }
   }
   *num_inliers = inliers;
@@ -356,14 +388,20 @@ double score_and_collect(const Estimator& est, const typename Estimator::Model& 
   int* out = inliers->data();
   std::size_t count = 0;
   double cost = 0.0;
-  const auto take = [&](int i) {
-    out[count] = i;
-    count += add_residual(est.squared_error(model, i), tau_sq, scoring, &cost);
+  const auto take_all = [&](int size, auto index) {  // data index(0 .. size), in pairs
+    double r2[2];
+    for (int k = 0; k < size; ++k) {
+      const int i = index(k);
+      if ((k & 1) == 0) squared_errors(est, model, i, index(std::min(k + 1, size - 1)), r2);
+      out[count] = i;
+      count += add_residual(r2[k & 1], tau_sq, scoring, &cost);
+    }
   };
   if (among)
-    for (const int i : *among) take(i);
+    take_all(static_cast<int>(among->size()),
+             [among](int k) { return (*among)[static_cast<std::size_t>(k)]; });
   else
-    for (int i = 0; i < n; ++i) take(i);
+    take_all(n, [](int k) { return k; });
   inliers->resize(count);
   return cost;
 }

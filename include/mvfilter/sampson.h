@@ -9,17 +9,35 @@
 namespace mvfilter {
 namespace internal {
 
-// The numerator x_b^T F x_a and the squared gradient norm of the Sampson distance, pixels.
-inline void sampson_parts(const Eigen::Matrix3d& F, const Eigen::Vector2d& a,
-                          const Eigen::Vector2d& b, double* num, double* den) {
-  const double fa0 = F(0, 0) * a.x() + F(0, 1) * a.y() + F(0, 2);
-  const double fa1 = F(1, 0) * a.x() + F(1, 1) * a.y() + F(1, 2);
-  const double fa2 = F(2, 0) * a.x() + F(2, 1) * a.y() + F(2, 2);
-  const double fb0 = F(0, 0) * b.x() + F(1, 0) * b.y() + F(2, 0);
-  const double fb1 = F(0, 1) * b.x() + F(1, 1) * b.y() + F(2, 1);
-  *num = b.x() * fa0 + b.y() * fa1 + fa2;
+// The numerator x_b^T F x_a and the squared gradient norm of the Sampson distance, pixels, from
+// the coordinates of a match. T is double, or Eigen::Array2d for two matches at a time, one per
+// SIMD lane; each lane runs the same operations in the same order, so its values are bit for bit
+// the one-match ones (IEEE arithmetic without fused multiply-adds, as on x86-64 with SSE2; a build
+// that contracts into FMAs may round the two paths differently).
+template <typename T>
+inline void sampson_parts(const Eigen::Matrix3d& F, const T& ax, const T& ay, const T& bx,
+                          const T& by, T* num, T* den) {
+  const T fa0 = F(0, 0) * ax + F(0, 1) * ay + F(0, 2);
+  const T fa1 = F(1, 0) * ax + F(1, 1) * ay + F(1, 2);
+  const T fa2 = F(2, 0) * ax + F(2, 1) * ay + F(2, 2);
+  const T fb0 = F(0, 0) * bx + F(1, 0) * by + F(2, 0);
+  const T fb1 = F(0, 1) * bx + F(1, 1) * by + F(2, 1);
+  *num = bx * fa0 + by * fa1 + fa2;
   *den = fa0 * fa0 + fa1 * fa1 + fb0 * fb0 + fb1 * fb1;
 }
+
+inline void sampson_parts(const Eigen::Matrix3d& F, const Eigen::Vector2d& a,
+                          const Eigen::Vector2d& b, double* num, double* den) {
+  sampson_parts(F, a.x(), a.y(), b.x(), b.y(), num, den);
+}
+
+// The coordinates of two matches, one per lane.
+struct MatchLanes {
+  Eigen::Array2d ax, ay, bx, by;
+  MatchLanes(const Eigen::Vector2d& a_0, const Eigen::Vector2d& b_0, const Eigen::Vector2d& a_1,
+             const Eigen::Vector2d& b_1)
+      : ax(a_0.x(), a_1.x()), ay(a_0.y(), a_1.y()), bx(b_0.x(), b_1.x()), by(b_0.y(), b_1.y()) {}
+};
 
 // Squared norm of the gradient of x_b^T F x_a with respect to (x_a, x_b), pixels.
 inline double sampson_gradient_squared(const Eigen::Matrix3d& F, const Eigen::Vector2d& a,
@@ -36,6 +54,23 @@ inline double sampson_squared(const Eigen::Matrix3d& F, const Eigen::Vector2d& a
   sampson_parts(F, a, b, &num, &den);
   if (!(den > 0.0)) return num == 0.0 ? 0.0 : std::numeric_limits<double>::infinity();
   return num * num / den;
+}
+
+// Squared Sampson distances of two matches, one per lane, each exactly sampson_squared's.
+EIGEN_ALWAYS_INLINE void sampson_squared(const Eigen::Matrix3d& F, const MatchLanes& m,
+                                         double* r2) {
+  Eigen::Array2d num, den;
+  sampson_parts(F, m.ax, m.ay, m.bx, m.by, &num, &den);
+  const Eigen::Array2d q = num * num / den;
+  if (den[0] > 0.0 && den[1] > 0.0) {  // the rule; the rest as sampson_squared has it
+    r2[0] = q[0];
+    r2[1] = q[1];
+    return;
+  }
+  for (int lane = 0; lane < 2; ++lane)
+    r2[lane] = den[lane] > 0.0    ? q[lane]
+               : num[lane] == 0.0 ? 0.0
+                                  : std::numeric_limits<double>::infinity();
 }
 
 }  // namespace internal

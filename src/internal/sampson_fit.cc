@@ -32,14 +32,80 @@ Pose retract(const Pose& p, const Eigen::Matrix<double, 5, 1>& d, const Eigen::V
   return q;
 }
 
+// What one match adds to the normal equations: the numerator e = x_b^T F x_a, the squared
+// gradient norm gg, the residual r = e / sqrt(gg) and its Jacobian J (5 parameters).
+struct MatchTerms {
+  double e, gg, r, J[5];
+};
+
+// The per-match arithmetic of a Jacobian pass, on two matches at a time, one per SIMD lane
+// (Eigen's Array2d: SSE2 on x86-64, scalar code elsewhere). Each lane runs the same operations in
+// the same order as a one-match loop would, so its values are bit for bit the scalar ones; the
+// caller keeps the sums over matches sequential.
+class JacobianPass {
+ public:
+  using Lanes = Eigen::Array2d;
+
+  // F in pixels, and Dt = d vec(F) / dtheta (row-major vec of F, one row per parameter).
+  JacobianPass(const Eigen::Matrix3d& F, const Eigen::Matrix<double, 5, 9>& Dt) {
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) f_[3 * r + c] = Lanes::Constant(F(r, c));
+    for (int j = 0; j < 5; ++j)
+      for (int m = 0; m < 9; ++m) d_[j][m] = Lanes::Constant(Dt(j, m));
+  }
+
+  void run(const MatchLanes& m, MatchTerms t[2]) const {
+    const Lanes &a0 = m.ax, &a1 = m.ay, &b0 = m.bx, &b1 = m.by;
+    const Lanes fa0 = f_[0] * a0 + f_[1] * a1 + f_[2];
+    const Lanes fa1 = f_[3] * a0 + f_[4] * a1 + f_[5];
+    const Lanes fa2 = f_[6] * a0 + f_[7] * a1 + f_[8];
+    const Lanes fb0 = f_[0] * b0 + f_[3] * b1 + f_[6];
+    const Lanes fb1 = f_[1] * b0 + f_[4] * b1 + f_[7];
+    const Lanes e = b0 * fa0 + b1 * fa1 + fa2;
+    const Lanes gg = fa0 * fa0 + fa1 * fa1 + fb0 * fb0 + fb1 * fb1;
+    const Lanes inv_s = Lanes::Ones() / gg.sqrt();
+    const Lanes r = e * inv_s;
+    // s dr/dF_rc = b_r a_c - (r / s) (dg/dF_rc) / 2, with a_2 = b_2 = 1 and
+    // dg/dF_rc / 2 = (F a)_r a_c [r < 2] + (F^T b)_c b_r [c < 2]; the ninth entry is 1.
+    const Lanes c1 = r * inv_s;
+    const Lanes jf[8] = {b0 * a0 - c1 * (fa0 * a0 + fb0 * b0),
+                         b0 * a1 - c1 * (fa0 * a1 + fb1 * b0),
+                         b0 - c1 * fa0,
+                         b1 * a0 - c1 * (fa1 * a0 + fb0 * b1),
+                         b1 * a1 - c1 * (fa1 * a1 + fb1 * b1),
+                         b1 - c1 * fa1,
+                         a0 - c1 * fb0,
+                         a1 - c1 * fb1};
+    Lanes J[5];
+    for (int j = 0; j < 5; ++j) {
+      Lanes sum = d_[j][0] * jf[0];
+      for (int m = 1; m < 8; ++m) sum = sum + d_[j][m] * jf[m];
+      J[j] = inv_s * (sum + d_[j][8]);
+    }
+    for (int lane = 0; lane < 2; ++lane) {
+      t[lane].e = e[lane];
+      t[lane].gg = gg[lane];
+      t[lane].r = r[lane];
+      for (int j = 0; j < 5; ++j) t[lane].J[j] = J[j][lane];
+    }
+  }
+
+ private:
+  Lanes f_[9];     // F, row-major, one value in both lanes
+  Lanes d_[5][9];  // Dt
+};
+
 double total_cost(const Points2& x_a, const Points2& x_b, const int* index, int count,
                   const Eigen::Matrix3d& F, double delta) {
   double cost = 0.0;
-  for (int k = 0; k < count; ++k) {
-    const int i = index[k];
-    double num, den;
-    sampson_parts(F, x_a[i], x_b[i], &num, &den);
-    if (den > 0.0) cost += half_rho(num * num / den, delta);
+  for (int k = 0; k < count; k += 2) {  // two matches per step, as in the Jacobian pass
+    const int lanes = count - k >= 2 ? 2 : 1;
+    const int i0 = index[k], i1 = index[k + lanes - 1];
+    const MatchLanes m(x_a[i0], x_b[i0], x_a[i1], x_b[i1]);
+    Eigen::Array2d num, den;
+    sampson_parts(F, m.ax, m.ay, m.bx, m.by, &num, &den);
+    for (int lane = 0; lane < lanes; ++lane)
+      if (den[lane] > 0.0) cost += half_rho(num[lane] * num[lane] / den[lane], delta);
   }
   return cost;
 }
@@ -83,9 +149,8 @@ SampsonFitResult fit_sampson(const Points2& x_a, const Points2& x_b, const int* 
     for (int j = 0; j < 3; ++j) dE[j] = tR * skew(Eigen::Vector3d::Unit(j));
     dE[3] = skew(u) * p.R;
     dE[4] = skew(v) * p.R;
-    // Column m of Dt is d vec(F)_m / dtheta (row-major vec), padded to six rows so that the
-    // per-match product below runs on pairs of parameters.
-    Eigen::Matrix<double, 6, 9> Dt = Eigen::Matrix<double, 6, 9>::Zero();
+    // Row j of Dt is d vec(F) / dtheta_j (row-major vec).
+    Eigen::Matrix<double, 5, 9> Dt;
     for (int j = 0; j < 5; ++j) {
       const Eigen::Matrix3d dF = K_inv.transpose() * dE[j] * K_inv;
       for (int r = 0; r < 3; ++r)
@@ -94,35 +159,25 @@ SampsonFitResult fit_sampson(const Points2& x_a, const Points2& x_b, const int* 
 
     // Gauss-Newton normal equations, upper triangle of H (row by row) and g.
     double h[15] = {}, gv[5] = {};
-    for (int k = 0; k < count; ++k) {
-      const int i = index[k];
-      const double a0 = x_a[i].x(), a1 = x_a[i].y();
-      const double b0 = x_b[i].x(), b1 = x_b[i].y();
-      const double fa0 = F(0, 0) * a0 + F(0, 1) * a1 + F(0, 2);
-      const double fa1 = F(1, 0) * a0 + F(1, 1) * a1 + F(1, 2);
-      const double fa2 = F(2, 0) * a0 + F(2, 1) * a1 + F(2, 2);
-      const double fb0 = F(0, 0) * b0 + F(1, 0) * b1 + F(2, 0);
-      const double fb1 = F(0, 1) * b0 + F(1, 1) * b1 + F(2, 1);
-      const double e = b0 * fa0 + b1 * fa1 + fa2;
-      const double gg = fa0 * fa0 + fa1 * fa1 + fb0 * fb0 + fb1 * fb1;
-      if (!(gg > 0.0)) continue;
-      if (first) cost += half_rho(e * e / gg, delta);
-      const double inv_s = 1.0 / std::sqrt(gg);
-      const double r = e * inv_s;
-      const double w = irls_weight(r * r, delta);
-      // s dr/dF_rc = b_r a_c - (r / s) (dg/dF_rc) / 2, with a_2 = b_2 = 1 and
-      // dg/dF_rc / 2 = (F a)_r a_c [r < 2] + (F^T b)_c b_r [c < 2].
-      const double c1 = r * inv_s;
-      Eigen::Matrix<double, 9, 1> jf;
-      jf << b0 * a0 - c1 * (fa0 * a0 + fb0 * b0), b0 * a1 - c1 * (fa0 * a1 + fb1 * b0),
-          b0 - c1 * fa0, b1 * a0 - c1 * (fa1 * a0 + fb0 * b1), b1 * a1 - c1 * (fa1 * a1 + fb1 * b1),
-          b1 - c1 * fa1, a0 - c1 * fb0, a1 - c1 * fb1, 1.0;
-      const Eigen::Matrix<double, 6, 1> J = inv_s * Dt.lazyProduct(jf);
-      int slot = 0;
-      for (int row = 0; row < 5; ++row) {
-        const double wj = w * J[row];
-        gv[row] += wj * r;
-        for (int col = row; col < 5; ++col) h[slot++] += wj * J[col];
+    const JacobianPass pass(F, Dt);
+    for (int k = 0; k < count; k += 2) {
+      // Two matches per call, one per lane; an odd count's last call repeats the last match in
+      // the second lane and uses only the first.
+      const int lanes = count - k >= 2 ? 2 : 1;
+      const int i0 = index[k], i1 = index[k + lanes - 1];
+      MatchTerms t[2];
+      pass.run(MatchLanes(x_a[i0], x_b[i0], x_a[i1], x_b[i1]), t);
+      for (int lane = 0; lane < lanes; ++lane) {
+        const MatchTerms& m = t[lane];
+        if (!(m.gg > 0.0)) continue;
+        if (first) cost += half_rho(m.e * m.e / m.gg, delta);
+        const double w = irls_weight(m.r * m.r, delta);
+        int slot = 0;
+        for (int row = 0; row < 5; ++row) {
+          const double wj = w * m.J[row];
+          gv[row] += wj * m.r;
+          for (int col = row; col < 5; ++col) h[slot++] += wj * m.J[col];
+        }
       }
     }
     if (first) {
