@@ -296,8 +296,8 @@ void run_ransac(const Estimator& est, const Points2& x_a, const Points2& x_b,
   result->F = F;
   const double eps = options.epsilon_px;
   result->num_inliers = 0;
+  internal::sampson_distances(F, x_a, x_b, result->sampson_px.data());
   for (std::size_t i = 0; i < x_a.size(); ++i) {
-    result->sampson_px[i] = sampson_distance(F, x_a[i], x_b[i]);
     result->inlier_mask[i] = result->sampson_px[i] < eps ? 1 : 0;
     result->num_inliers += result->inlier_mask[i];
   }

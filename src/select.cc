@@ -13,6 +13,7 @@
 #include "mvfilter/five_point.h"
 #include "mvfilter/homography.h"
 #include "mvfilter/rotation_compensation.h"
+#include "mvfilter/sampson.h"
 
 namespace mvfilter {
 namespace {
@@ -323,9 +324,9 @@ PosePass score_pose(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3
   p.E = essential_from_pose(pose);
   p.F = fundamental_from_essential(p.E, K);
   p.sampson_px.resize(n);
+  internal::sampson_distances(p.F, x_a, x_b, p.sampson_px.data());
   Mask gate(n, 0);
   for (std::size_t i = 0; i < n; ++i) {
-    p.sampson_px[i] = sampson_distance(p.F, x_a[i], x_b[i]);
     const double epsilon = options.epipolar.epsilon_px * internal::noise_scale(scales, i);
     gate[i] = p.sampson_px[i] < epsilon ? 1 : 0;
   }

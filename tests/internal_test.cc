@@ -15,6 +15,7 @@
 #include "internal/statistics.h"
 #include "mvfilter/essential.h"
 #include "mvfilter/five_point.h"
+#include "mvfilter/fundamental.h"
 #include "mvfilter/ransac.h"
 #include "mvfilter/rotation_compensation.h"
 #include "mvfilter/sampson.h"
@@ -148,6 +149,17 @@ TEST(SampsonLanes, PairsAgreeBitForBitWithOneMatchAtATime) {
   EXPECT_EQ(r2[0], std::numeric_limits<double>::infinity());
   internal::sampson_squared(zero, internal::MatchLanes({1, 2}, {3, 4}, {5, 6}, {7, 8}), r2);
   EXPECT_EQ(r2[1], 0.0);
+  for (const std::size_t n : {std::size_t{1}, std::size_t{6}, std::size_t{7}}) {  // odd and even
+    Points2 x_a, x_b;
+    for (std::size_t i = 0; i < n; ++i) {
+      x_a.emplace_back(px(rng), px(rng));
+      x_b.emplace_back(px(rng), px(rng));
+    }
+    std::vector<double> d(n + 1, -1.0);  // one past the end: must stay untouched
+    internal::sampson_distances(F, x_a, x_b, d.data());
+    for (std::size_t i = 0; i < n; ++i) EXPECT_EQ(d[i], sampson_distance(F, x_a[i], x_b[i]));
+    EXPECT_EQ(d[n], -1.0);
+  }
 }
 
 // The Sampson fit takes its matches two at a time; its costs must still be the plain sequential

@@ -293,14 +293,16 @@ double score_model(const Estimator& est, const typename Estimator::Model& model,
   const int n = est.num_data();
   double cost = 0.0;
   int inliers = 0;
-  double r2[2];
-  for (int i = 0; i < n; ++i) {
-    if ((i & 1) == 0) squared_errors(est, model, i, std::min(i + 1, n - 1), r2);
-    inliers += add_residual(r2[i & 1], tau_sq, scoring, &cost);
-    // MSAC cost only grows: bail out once this model cannot win.
-    if (scoring == RansacScoring::kMsac && cost > bail_out) {
-      *num_inliers = inliers;
-      return std::numeric_limits<double>::infinity();
+  for (int i = 0; i < n; i += 2) {  // in pairs, each datum in turn
+    double r2[2];
+    squared_errors(est, model, i, std::min(i + 1, n - 1), r2);
+    for (int lane = 0; lane < 2 && i + lane < n; ++lane) {
+      inliers += add_residual(r2[lane], tau_sq, scoring, &cost);
+      // MSAC cost only grows: bail out once this model cannot win.
+      if (scoring == RansacScoring::kMsac && cost > bail_out) {
+        *num_inliers = inliers;
+        return std::numeric_limits<double>::infinity();
+      }
     }
   }
   *num_inliers = inliers;
@@ -335,36 +337,33 @@ double score_model_sprt(const Estimator& est, const typename Estimator::Model& m
   int next_test = kBailOutStart - 1;  // the k at which seen = k + 1 is due for the next test
   const double inlier_step = sprt->inlier_step(), outlier_step = sprt->outlier_step();
   const double log_a = sprt->log_a();
-  for (int pair_start = 0; pair_start < n; pair_start += 2) {
-    double pair[2];
-    squared_errors(est, model, order[static_cast<std::size_t>(pair_start)],
-                   order[static_cast<std::size_t>(std::min(pair_start + 1, n - 1))], pair);
-    const int pair_end = std::min(pair_start + 2, n);
-    for (int k = pair_start; k < pair_end; ++k) {
-      if (k == next_test) {
-        next_test += kBailOutStride;
-        const int seen = k + 1;
-        const double sd = std::sqrt(seen * spread * (n - seen));
-        if (inliers < best_ratio * seen - kBailOutSigmas * sd) {
-          *num_inliers = inliers;
-          return std::numeric_limits<double>::infinity();
-        }
-      }
-      if (add_residual(pair[k - pair_start], tau_sq, scoring, &cost)) {
-        ++inliers;
-        log_lambda += inlier_step;
-      } else {
-        log_lambda += outlier_step;
-      }
-      if (log_lambda > log_a) {
-        sprt->record_rejection(k + 1, inliers);
-        *num_inliers = inliers;
-        return std::numeric_limits<double>::infinity();
-      }
-      if (scoring == RansacScoring::kMsac && cost > bail_out) {
-        *num_inliers = inliers;
-        return std::numeric_limits<double>::infinity();
-      }
+  // Datum k (in `order`) with squared error r2; false once the model is dropped.
+  const auto take = [&](int k, double r2) {
+    if (k == next_test) {
+      next_test += kBailOutStride;
+      const int seen = k + 1;
+      const double sd = std::sqrt(seen * spread * (n - seen));
+      if (inliers < best_ratio * seen - kBailOutSigmas * sd) return false;
+    }
+    if (add_residual(r2, tau_sq, scoring, &cost)) {
+      ++inliers;
+      log_lambda += inlier_step;
+    } else {
+      log_lambda += outlier_step;
+    }
+    if (log_lambda > log_a) {
+      sprt->record_rejection(k + 1, inliers);
+      return false;
+    }
+    return !(scoring == RansacScoring::kMsac && cost > bail_out);
+  };
+  for (int k = 0; k < n; k += 2) {  // in pairs, each datum in turn
+    double r2[2];
+    squared_errors(est, model, order[static_cast<std::size_t>(k)],
+                   order[static_cast<std::size_t>(std::min(k + 1, n - 1))], r2);
+    if (!take(k, r2[0]) || (k + 1 < n && !take(k + 1, r2[1]))) {
+      *num_inliers = inliers;
+      return std::numeric_limits<double>::infinity();
     }
   }
   *num_inliers = inliers;
@@ -389,12 +388,15 @@ double score_and_collect(const Estimator& est, const typename Estimator::Model& 
   std::size_t count = 0;
   double cost = 0.0;
   const auto take_all = [&](int size, auto index) {  // data index(0 .. size), in pairs
-    double r2[2];
-    for (int k = 0; k < size; ++k) {
-      const int i = index(k);
-      if ((k & 1) == 0) squared_errors(est, model, i, index(std::min(k + 1, size - 1)), r2);
+    for (int k = 0; k < size; k += 2) {
+      const int i = index(k), j = index(std::min(k + 1, size - 1));
+      double r2[2];
+      squared_errors(est, model, i, j, r2);
       out[count] = i;
-      count += add_residual(r2[k & 1], tau_sq, scoring, &cost);
+      count += add_residual(r2[0], tau_sq, scoring, &cost);
+      if (k + 1 == size) break;
+      out[count] = j;
+      count += add_residual(r2[1], tau_sq, scoring, &cost);
     }
   };
   if (among)
@@ -579,7 +581,12 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
     stats.refit_accepted = true;
 
   if (inlier_mask)
-    for (int i = 0; i < n; ++i) (*inlier_mask)[i] = est.squared_error(best, i) < tau_sq ? 1 : 0;
+    for (int i = 0; i < n; i += 2) {
+      double r2[2];
+      internal::squared_errors(est, best, i, std::min(i + 1, n - 1), r2);
+      (*inlier_mask)[i] = r2[0] < tau_sq ? 1 : 0;
+      if (i + 1 < n) (*inlier_mask)[i + 1] = r2[1] < tau_sq ? 1 : 0;
+    }
   *model = best;
   stats.num_inliers = best_inliers;
   stats.inlier_ratio = static_cast<double>(best_inliers) / n;

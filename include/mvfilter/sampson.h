@@ -4,7 +4,10 @@
 #define MVFILTER_SAMPSON_H_
 
 #include <Eigen/Core>
+#include <algorithm>
+#include <cstddef>
 #include <limits>
+#include <vector>
 
 namespace mvfilter {
 namespace internal {
@@ -71,6 +74,21 @@ EIGEN_ALWAYS_INLINE void sampson_squared(const Eigen::Matrix3d& F, const MatchLa
     r2[lane] = den[lane] > 0.0    ? q[lane]
                : num[lane] == 0.0 ? 0.0
                                   : std::numeric_limits<double>::infinity();
+}
+
+// Sampson distances (not squared) of every match to F into out[0 .. n), two matches at a time;
+// each exactly std::sqrt(sampson_squared(F, x_a[i], x_b[i])).
+inline void sampson_distances(const Eigen::Matrix3d& F, const std::vector<Eigen::Vector2d>& x_a,
+                              const std::vector<Eigen::Vector2d>& x_b, double* out) {
+  const std::size_t n = x_a.size();
+  for (std::size_t i = 0; i < n; i += 2) {
+    const std::size_t j = std::min(i + 1, n - 1);
+    double r2[2];
+    sampson_squared(F, MatchLanes(x_a[i], x_b[i], x_a[j], x_b[j]), r2);
+    const Eigen::Array2d d = Eigen::Array2d(r2[0], r2[1]).sqrt();
+    out[i] = d[0];
+    if (j > i) out[j] = d[1];
+  }
 }
 
 }  // namespace internal
