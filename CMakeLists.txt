@@ -64,7 +64,7 @@ target_link_libraries(mvfilter
   PUBLIC Eigen3::Eigen opencv_core opencv_features2d
   PRIVATE opencv_calib3d
   PRIVATE Ceres::ceres)
-target_compile_options(mvfilter PRIVATE -Wall -Wextra -Wpedantic)
+target_compile_options(mvfilter PRIVATE -Wall -Wextra -Wpedantic -fno-math-errno)
 
 # Synthetic two-view scenes with known truth, for the tests, the demo and the benchmarks.
 if(MVFILTER_BUILD_TESTS OR MVFILTER_BUILD_EXAMPLES OR MVFILTER_BUILD_BENCHMARKS)

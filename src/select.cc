@@ -55,15 +55,26 @@ double min_spread(const Points2& x, std::size_t stride) {
 // second moments.)
 double min_ray_spread(const Points2& x, const Eigen::Matrix3d& K, std::size_t stride) {
   const Eigen::Matrix3d K_inv = K.inverse();
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  Eigen::Matrix3d moments = Eigen::Matrix3d::Zero();
+  // Plain scalars in the loop: Eigen's 3-vector temporaries went through the stack here, two
+  // 8-byte stores read back as one 16-byte load, which stalls store forwarding on every point.
+  double sum[3] = {0.0, 0.0, 0.0}, second[3][3] = {};
   std::size_t count = 0;
   for (std::size_t i = 0; i < x.size(); i += stride, ++count) {
-    const Eigen::Vector3d ray = K_inv * x[i].homogeneous();  // z = 1: never zero
-    const Eigen::Vector3d r = ray * (1.0 / std::sqrt(ray.squaredNorm()));
-    mean += r;
-    moments.noalias() += r * r.transpose();
+    double r[3];  // K^-1 [x; 1], z = 1: never zero; then normalised
+    for (int k = 0; k < 3; ++k)
+      r[k] = K_inv(k, 0) * x[i].x() + K_inv(k, 1) * x[i].y() + K_inv(k, 2);
+    const double inv_norm = 1.0 / std::sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
+    for (int k = 0; k < 3; ++k) {
+      r[k] *= inv_norm;
+      sum[k] += r[k];
+    }
+    for (int k = 0; k < 3; ++k)
+      for (int l = 0; l < 3; ++l) second[k][l] += r[k] * r[l];
   }
+  Eigen::Vector3d mean(sum[0], sum[1], sum[2]);
+  Eigen::Matrix3d moments;
+  for (int k = 0; k < 3; ++k)
+    for (int l = 0; l < 3; ++l) moments(k, l) = second[k][l];
   if (!(mean.norm() > 0.0)) return 0.0;
   mean.normalize();
   Eigen::Matrix<double, 3, 2> basis;
