@@ -39,9 +39,9 @@ struct MatchTerms {
 };
 
 // The per-match arithmetic of a Jacobian pass, on two matches at a time, one per SIMD lane
-// (Eigen's Array2d: SSE2 on x86-64, scalar code elsewhere). Each lane runs the same operations in
-// the same order as a one-match loop would, so its values are bit for bit the scalar ones; the
-// caller keeps the sums over matches sequential.
+// (Eigen's Array2d: an SSE2 register on x86-64). Each lane runs the same operations in the same
+// order as a one-match loop would, so its values are bit for bit the scalar ones (see
+// sampson_parts in mvfilter/sampson.h); the caller keeps the sums over matches sequential.
 class JacobianPass {
  public:
   using Lanes = Eigen::Array2d;
