@@ -188,14 +188,20 @@ bool gauss_jordan(Cubic rows[10], Eigen::Matrix<double, 10, 10>* C) {
   return C->allFinite();
 }
 
-}  // namespace
+// One five-point problem up to its eigenvalues: the rows of Q hold the null space of the design
+// matrix (E = x Q0 + y Q1 + z Q2 + Q3, row-major), M is the action matrix of x.
+struct ActionMatrix {
+  double Q[4][9];
+  Eigen::Matrix<double, 10, 10> M;
+};
 
-void five_point(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5],
-                std::vector<Eigen::Matrix3d>* solutions) {
+// The null-space basis and the action matrix of one five-point problem; false when the sample
+// admits no solution (a singular elimination).
+bool action_matrix(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5], ActionMatrix* p) {
   // Null space of the 5x9 design matrix: the last four columns of Q in A^T = QR. (Measured
   // against a Gauss-Jordan null space, with or without Gram-Schmidt: faster, but the rotation
   // errors on the JHU endoscopy pairs were higher over eight RANSAC seeds.)
-  double Q[4][9];
+  double(&Q)[4][9] = p->Q;
   null_space_5x9(n_a, n_b, Q);
   // E(r, c) as a polynomial x E1 + y E2 + z E3 + E4.
   Linear E[3][3];
@@ -229,21 +235,28 @@ void five_point(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5],
       for (int k = 0; k < 3; ++k) add_product(W[r][k], E[k][c], &rows[1 + 3 * r + c]);
   // Each cubic monomial as a combination of the basis: cubic = -C * basis, C = A_cubic^-1 A_basis.
   Eigen::Matrix<double, 10, 10> C;
-  if (!gauss_jordan(rows, &C)) return;
+  if (!gauss_jordan(rows, &C)) return false;
   // Multiplication by x on basis b = (x^2, xy, xz, y^2, yz, z^2, x, y, z, 1):
   // x * b_0..b_5 are the cubics x^3, x^2y, x^2z, xy^2, xyz, xz^2 (rows 0..5 of C);
   // x * x = x^2, x * y = xy, x * z = xz, x * 1 = x.
-  Eigen::Matrix<double, 10, 10> M = Eigen::Matrix<double, 10, 10>::Zero();
+  Eigen::Matrix<double, 10, 10>& M = p->M;
+  M.setZero();
   for (int i = 0; i < 6; ++i) M.row(i) = -C.row(i);
   M(6, 0) = 1.0;
   M(7, 1) = 1.0;
   M(8, 2) = 1.0;
   M(9, 6) = 1.0;
+  return true;
+}
+
+// The essential matrices of the real eigenvalues (x) of a problem's action matrix.
+void solutions_from_roots(const ActionMatrix& p, const double* real_roots, int num_real,
+                          std::vector<Eigen::Matrix3d>* solutions) {
+  const Eigen::Matrix<double, 10, 10>& M = p.M;
+  const double(&Q)[4][9] = p.Q;
   // Real eigenvalues only; each is x of a solution, and (y, z) follow linearly: with
   // b = (x^2, xy, xz, y^2, yz, z^2, x, y, z, 1) and u = (y, z, y^2, yz, z^2), rows 0..5 of
   // (M - x I) b = 0 are six linear equations in the five unknowns u (least squares).
-  double real_roots[10];
-  const int num_real = internal::real_eigenvalues(M, real_roots);
   for (int k = 0; k < num_real; ++k) {
     const double x = real_roots[k];
     Eigen::Matrix<double, 6, 10> D = M.topRows<6>();
@@ -270,6 +283,35 @@ void five_point(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5],
   }
 }
 
+}  // namespace
+
+void five_point(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5],
+                std::vector<Eigen::Matrix3d>* solutions) {
+  ActionMatrix p;
+  if (!action_matrix(n_a, n_b, &p)) return;
+  double roots[10];
+  const int num_real = internal::real_eigenvalues(p.M, roots);
+  solutions_from_roots(p, roots, num_real, solutions);
+}
+
+void five_point_pair(const Eigen::Vector3d n_a_1[5], const Eigen::Vector3d n_b_1[5],
+                     const Eigen::Vector3d n_a_2[5], const Eigen::Vector3d n_b_2[5],
+                     std::vector<Eigen::Matrix3d>* solutions_1,
+                     std::vector<Eigen::Matrix3d>* solutions_2) {
+  ActionMatrix p_1, p_2;
+  const bool ok_1 = action_matrix(n_a_1, n_b_1, &p_1), ok_2 = action_matrix(n_a_2, n_b_2, &p_2);
+  double roots_1[10], roots_2[10];
+  int num_1 = 0, num_2 = 0;
+  if (ok_1 && ok_2)
+    internal::real_eigenvalues_pair(p_1.M, roots_1, p_2.M, roots_2, &num_1, &num_2);
+  else if (ok_1)
+    num_1 = internal::real_eigenvalues(p_1.M, roots_1);
+  else if (ok_2)
+    num_2 = internal::real_eigenvalues(p_2.M, roots_2);
+  if (ok_1) solutions_from_roots(p_1, roots_1, num_1, solutions_1);
+  if (ok_2) solutions_from_roots(p_2, roots_2, num_2, solutions_2);
+}
+
 CalibratedEstimatorBase::CalibratedEstimatorBase(const Points2& x_a, const Points2& x_b,
                                                  const Eigen::Matrix3d& K)
     : x_a_(x_a), x_b_(x_b), K_(K), K_inv_(K.inverse()) {}
@@ -286,6 +328,24 @@ void CalibratedEstimatorBase::solve_on_rays(const int* sample, int count, RaySol
   scratch_.clear();
   solver(a, b, &scratch_);
   for (const Eigen::Matrix3d& E : scratch_) models->push_back(to_pixels(E));
+}
+
+void CalibratedEstimatorBase::solve_pair_on_rays(const int* sample_1, const int* sample_2,
+                                                 int count, PairRaySolver solver,
+                                                 std::vector<Model>* models_1,
+                                                 std::vector<Model>* models_2) const {
+  Eigen::Vector3d a_1[7], b_1[7], a_2[7], b_2[7];
+  for (int k = 0; k < count; ++k) {
+    a_1[k] = K_inv_ * x_a_[sample_1[k]].homogeneous();
+    b_1[k] = K_inv_ * x_b_[sample_1[k]].homogeneous();
+    a_2[k] = K_inv_ * x_a_[sample_2[k]].homogeneous();
+    b_2[k] = K_inv_ * x_b_[sample_2[k]].homogeneous();
+  }
+  scratch_.clear();
+  scratch_2_.clear();
+  solver(a_1, b_1, a_2, b_2, &scratch_, &scratch_2_);
+  for (const Eigen::Matrix3d& E : scratch_) models_1->push_back(to_pixels(E));
+  for (const Eigen::Matrix3d& E : scratch_2_) models_2->push_back(to_pixels(E));
 }
 
 bool CalibratedEstimatorBase::oriented(const int* sample, int count, const Model& F) const {
@@ -327,10 +387,17 @@ EssentialEstimator::EssentialEstimator(const Points2& x_a, const Points2& x_b,
                                        const Eigen::Matrix3d& K)
     : CalibratedEstimatorBase(x_a, x_b, K) {
   scratch_.reserve(kMaxModels);
+  scratch_2_.reserve(kMaxModels);
 }
 
 void EssentialEstimator::solve_minimal(const int* sample, std::vector<Model>* models) const {
   solve_on_rays(sample, kSampleSize, five_point, models);
+}
+
+void EssentialEstimator::solve_minimal_pair(const int* sample_1, const int* sample_2,
+                                            std::vector<Model>* models_1,
+                                            std::vector<Model>* models_2) const {
+  solve_pair_on_rays(sample_1, sample_2, kSampleSize, five_point_pair, models_1, models_2);
 }
 
 SevenPointEssentialEstimator::SevenPointEssentialEstimator(const Points2& x_a, const Points2& x_b,

@@ -59,6 +59,26 @@ TEST(RealEigenvalues, AgreeWithEigenOnRandomMatrices) {
   EXPECT_GT(compared, 2000);  // random 10x10s have several real eigenvalues each
 }
 
+// Two Hessenberg matrices iterated in step must give each exactly its one-matrix eigenvalues.
+TEST(RealEigenvalues, PairGivesExactlyTheSingleResults) {
+  std::mt19937 rng(13);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int trial = 0; trial < 500; ++trial) {
+    Eigen::Matrix<double, 10, 10> A, B;
+    for (int i = 0; i < 100; ++i) A.data()[i] = u(rng) * (trial % 3 == 0 ? 1e3 : 1.0);
+    for (int i = 0; i < 100; ++i) B.data()[i] = u(rng);
+    double single_a[10], single_b[10], pair_a[10], pair_b[10];
+    const int na = internal::real_eigenvalues(A, single_a);
+    const int nb = internal::real_eigenvalues(B, single_b);
+    int pa = -2, pb = -2;
+    internal::real_eigenvalues_pair(A, pair_a, B, pair_b, &pa, &pb);
+    ASSERT_EQ(pa, na);
+    ASSERT_EQ(pb, nb);
+    for (int k = 0; k < na; ++k) EXPECT_EQ(pair_a[k], single_a[k]);
+    for (int k = 0; k < nb; ++k) EXPECT_EQ(pair_b[k], single_b[k]);
+  }
+}
+
 TEST(RealEigenvalues, HessenbergFormIsSimilar) {
   std::mt19937 rng(3);
   std::uniform_real_distribution<double> u(-1.0, 1.0);

@@ -23,6 +23,14 @@ namespace mvfilter {
 void five_point(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5],
                 std::vector<Eigen::Matrix3d>* solutions);
 
+// five_point() on two problems at once, their eigenvalue iterations interleaved (each waits on its
+// own square roots and divisions, which the other fills): the solutions are exactly
+// five_point()'s for each, at less time than two calls.
+void five_point_pair(const Eigen::Vector3d n_a_1[5], const Eigen::Vector3d n_b_1[5],
+                     const Eigen::Vector3d n_a_2[5], const Eigen::Vector3d n_b_2[5],
+                     std::vector<Eigen::Matrix3d>* solutions_1,
+                     std::vector<Eigen::Matrix3d>* solutions_2);
+
 // What the calibrated RANSAC adapters share (see ransac.h for the concept): the data, K, the
 // sampled rays K^-1 [x; 1], Sampson errors in pixels and the refit. Models are fundamental matrices
 // in pixels, F = K^-T E K^-1 with unit norm, so that errors are Sampson distances in pixels as for
@@ -53,11 +61,19 @@ class CalibratedEstimatorBase {
   // The minimal models of `count` (<= 7) sampled matches: `solver` on their rays, then in pixels.
   void solve_on_rays(const int* sample, int count, RaySolver solver,
                      std::vector<Model>* models) const;
+  using PairRaySolver = void (*)(const Eigen::Vector3d* n_a_1, const Eigen::Vector3d* n_b_1,
+                                 const Eigen::Vector3d* n_a_2, const Eigen::Vector3d* n_b_2,
+                                 std::vector<Eigen::Matrix3d>* solutions_1,
+                                 std::vector<Eigen::Matrix3d>* solutions_2);
+  // The same for two samples at once.
+  void solve_pair_on_rays(const int* sample_1, const int* sample_2, int count, PairRaySolver solver,
+                          std::vector<Model>* models_1, std::vector<Model>* models_2) const;
   Eigen::Matrix3d to_pixels(const Eigen::Matrix3d& E) const;
   const Points2& x_a_;
   const Points2& x_b_;
   Eigen::Matrix3d K_, K_inv_;
-  mutable std::vector<Eigen::Matrix3d> scratch_;  // minimal solutions, reused across samples
+  mutable std::vector<Eigen::Matrix3d> scratch_;    // minimal solutions, reused across samples
+  mutable std::vector<Eigen::Matrix3d> scratch_2_;  // the second sample's, for pairs
 };
 
 // Five-point samples (five_point()): every minimal model is an essential matrix.
@@ -70,6 +86,9 @@ class EssentialEstimator : public CalibratedEstimatorBase {
 
   EssentialEstimator(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K);
   void solve_minimal(const int* sample, std::vector<Model>* models) const;
+  // Two samples at once (five_point_pair), each sample's models exactly solve_minimal's.
+  void solve_minimal_pair(const int* sample_1, const int* sample_2, std::vector<Model>* models_1,
+                          std::vector<Model>* models_2) const;
   // False when no camera placement puts the sample in front of both cameras (ransac.h).
   bool plausible(const int* sample, const Model& F) const {
     return oriented(sample, kSampleSize, F);

@@ -9,6 +9,11 @@
 //   // estimator that does not allocate keeps the loop allocation-free).
 //   void solve_minimal(const int* sample, std::vector<Model>* models) const;
 //   double squared_error(const Model& model, int i) const;   // in the estimator's units squared
+//   // Optional: the models of two samples at once, each exactly what solve_minimal gives (a
+//   // solver whose iterations wait on latency can interleave the two); RANSAC then draws the next
+//   // sample together with the current one, in the same order from the same RNG.
+//   void solve_minimal_pair(const int* sample_1, const int* sample_2, std::vector<Model>* models_1,
+//                           std::vector<Model>* models_2) const;
 //   // Optional: the squared errors of data i and j at once (two SIMD lanes, say), each exactly
 //   // what squared_error gives; the scoring loops take data in pairs through it.
 //   void squared_errors(const Model& model, int i, int j, double* r2) const;  // r2[0], r2[1]
@@ -148,6 +153,15 @@ bool plausible(const Estimator& est, const int* sample, const typename Estimator
   else
     return true;
 }
+
+// Whether the estimator solves two minimal samples at once (solve_minimal_pair).
+template <typename E, typename = void>
+struct HasPairSolve : std::false_type {};
+template <typename E>
+struct HasPairSolve<E, std::void_t<decltype(std::declval<const E&>().solve_minimal_pair(
+                           std::declval<const int*>(), std::declval<const int*>(),
+                           std::declval<std::vector<typename E::Model>*>(),
+                           std::declval<std::vector<typename E::Model>*>()))>> : std::true_type {};
 
 // est.squared_errors(model, i, j, r2) when the estimator has it, else two squared_error calls.
 template <typename E, typename = void>
@@ -482,9 +496,11 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
 
   const double tau_sq = max_error * max_error;
   std::mt19937_64 rng(options.seed);
-  std::vector<Model> models;
+  std::vector<Model> models, next_models;
   models.reserve(Estimator::kMaxModels);
-  int sample[kSample];
+  next_models.reserve(Estimator::kMaxModels);
+  int sample[kSample], next_sample[kSample];
+  bool have_next = false;
   std::vector<int> lo_inliers, lo_next, lo_subset;  // LO scratch, allocated once
   lo_inliers.reserve(static_cast<std::size_t>(n));
   lo_next.reserve(static_cast<std::size_t>(n));
@@ -529,12 +545,34 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
   int needed = options.max_iterations;
   int it = 0;
   for (; it < needed && it < options.max_iterations; ++it) {
-    if (prosac)
-      prosac->draw(rng, sample);
-    else
-      internal::draw_sample(n, kSample, rng, sample);
-    models.clear();
-    est.solve_minimal(sample, &models);
+    const auto draw = [&](int* out) {
+      if (prosac)
+        prosac->draw(rng, out);
+      else
+        internal::draw_sample(n, kSample, rng, out);
+    };
+    if (have_next) {  // drawn and solved with the previous sample
+      std::copy(next_sample, next_sample + kSample, sample);
+      models.swap(next_models);
+      have_next = false;
+    } else {
+      draw(sample);
+      models.clear();
+      if constexpr (internal::HasPairSolve<Estimator>::value) {
+        // The next sample too, when the loop will take it as things stand: the RNG gives the
+        // same samples in the same order, and a pair left unused at the end changes nothing.
+        if (it + 1 < needed && it + 1 < options.max_iterations) {
+          draw(next_sample);
+          next_models.clear();
+          est.solve_minimal_pair(sample, next_sample, &models, &next_models);
+          have_next = true;
+        } else {
+          est.solve_minimal(sample, &models);
+        }
+      } else {
+        est.solve_minimal(sample, &models);
+      }
+    }
     for (const Model& m : models) {
       if (options.sprt && !sprt.active() && !internal::plausible(est, sample, m)) continue;
       int inliers = 0;
