@@ -316,15 +316,20 @@ CalibratedEstimatorBase::CalibratedEstimatorBase(const Points2& x_a, const Point
                                                  const Eigen::Matrix3d& K)
     : x_a_(x_a), x_b_(x_b), K_(K), K_inv_(K.inverse()) {}
 
-void CalibratedEstimatorBase::solve_on_rays(const int* sample, int count, RaySolver solver,
-                                            std::vector<Model>* models) const {
+void CalibratedEstimatorBase::rays(const int* sample, int count, Eigen::Vector3d* a,
+                                   Eigen::Vector3d* b) const {
   // The rays of the sampled matches only: a sample is a handful of points, so there is nothing to
   // gain from holding the rays of all the data.
-  Eigen::Vector3d a[7], b[7];
   for (int k = 0; k < count; ++k) {
     a[k] = K_inv_ * x_a_[sample[k]].homogeneous();
     b[k] = K_inv_ * x_b_[sample[k]].homogeneous();
   }
+}
+
+void CalibratedEstimatorBase::solve_on_rays(const int* sample, int count, RaySolver solver,
+                                            std::vector<Model>* models) const {
+  Eigen::Vector3d a[7], b[7];
+  rays(sample, count, a, b);
   scratch_.clear();
   solver(a, b, &scratch_);
   for (const Eigen::Matrix3d& E : scratch_) models->push_back(to_pixels(E));
@@ -335,12 +340,8 @@ void CalibratedEstimatorBase::solve_pair_on_rays(const int* sample_1, const int*
                                                  std::vector<Model>* models_1,
                                                  std::vector<Model>* models_2) const {
   Eigen::Vector3d a_1[7], b_1[7], a_2[7], b_2[7];
-  for (int k = 0; k < count; ++k) {
-    a_1[k] = K_inv_ * x_a_[sample_1[k]].homogeneous();
-    b_1[k] = K_inv_ * x_b_[sample_1[k]].homogeneous();
-    a_2[k] = K_inv_ * x_a_[sample_2[k]].homogeneous();
-    b_2[k] = K_inv_ * x_b_[sample_2[k]].homogeneous();
-  }
+  rays(sample_1, count, a_1, b_1);
+  rays(sample_2, count, a_2, b_2);
   scratch_.clear();
   scratch_2_.clear();
   solver(a_1, b_1, a_2, b_2, &scratch_, &scratch_2_);

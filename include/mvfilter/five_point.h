@@ -56,6 +56,8 @@ class CalibratedEstimatorBase {
  protected:
   // The oriented epipolar constraint on `count` sampled matches (internal/geometry.h).
   bool oriented(const int* sample, int count, const Model& F) const;
+  // The rays K^-1 [x; 1] of `count` sampled matches into a[0 .. count), b[0 .. count).
+  void rays(const int* sample, int count, Eigen::Vector3d* a, Eigen::Vector3d* b) const;
   using RaySolver = void (*)(const Eigen::Vector3d* n_a, const Eigen::Vector3d* n_b,
                              std::vector<Eigen::Matrix3d>* solutions);
   // The minimal models of `count` (<= 7) sampled matches: `solver` on their rays, then in pixels.

@@ -543,14 +543,14 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
   bool have_best = false;
   int polished_inliers = 0;  // inliers of the best model after its last LO
   int needed = options.max_iterations;
+  const auto draw = [&](int* out) {
+    if (prosac)
+      prosac->draw(rng, out);
+    else
+      internal::draw_sample(n, kSample, rng, out);
+  };
   int it = 0;
   for (; it < needed && it < options.max_iterations; ++it) {
-    const auto draw = [&](int* out) {
-      if (prosac)
-        prosac->draw(rng, out);
-      else
-        internal::draw_sample(n, kSample, rng, out);
-    };
     if (have_next) {  // drawn and solved with the previous sample
       std::copy(next_sample, next_sample + kSample, sample);
       models.swap(next_models);

@@ -190,6 +190,9 @@ int hessenberg_real_eigenvalues(Eigen::Matrix<double, 10, 10>& H, double* roots)
   return qr.result();
 }
 
+namespace {
+
+// The two-matrix form of hessenberg_real_eigenvalues.
 void hessenberg_real_eigenvalues_pair(Eigen::Matrix<double, 10, 10>& H_1, double* roots_1,
                                       Eigen::Matrix<double, 10, 10>& H_2, double* roots_2,
                                       int* num_1, int* num_2) {
@@ -213,6 +216,8 @@ void hessenberg_real_eigenvalues_pair(Eigen::Matrix<double, 10, 10>& H_1, double
   *num_1 = a.result();
   *num_2 = b.result();
 }
+
+}  // namespace
 
 // The real eigenvalues of M, via its Hessenberg form.
 int real_eigenvalues(const Eigen::Matrix<double, 10, 10>& M, double* roots) {
