@@ -39,16 +39,23 @@ find_package(Ceres REQUIRED)
 
 add_library(mvfilter
   src/internal/checks.cc
+  src/internal/estimators.cc
+  src/internal/gates.cc
+  src/internal/model_selection.cc
   src/internal/real_eigenvalues.cc
   src/internal/sampson_fit.cc
+  src/solvers/eight_point.cc
+  src/solvers/five_point.cc
+  src/solvers/seven_point.cc
   src/matching.cc
-  src/fundamental.cc
-  src/five_point.cc
+  src/ransac.cc
+  src/epipolar.cc
   src/essential.cc
   src/homography.cc
   src/rotation_compensation.cc
   src/motion_vector.cc
   src/refine.cc
+  src/options.cc
   src/select.cc
   src/types.cc
 )
@@ -68,8 +75,8 @@ target_compile_options(mvfilter PRIVATE -Wall -Wextra -Wpedantic -fno-math-errno
 
 # Synthetic two-view scenes with known truth, for the tests, the demo and the benchmarks.
 if(MVFILTER_BUILD_TESTS OR MVFILTER_BUILD_EXAMPLES OR MVFILTER_BUILD_BENCHMARKS)
-  add_library(mvfilter_synthetic STATIC examples/common/synthetic.cc)
-  target_include_directories(mvfilter_synthetic PUBLIC ${PROJECT_SOURCE_DIR}/examples/common)
+  add_library(mvfilter_synthetic STATIC tests/support/synthetic.cc)
+  target_include_directories(mvfilter_synthetic PUBLIC ${PROJECT_SOURCE_DIR}/tests/support)
   target_link_libraries(mvfilter_synthetic PUBLIC mvfilter::mvfilter)
 endif()
 

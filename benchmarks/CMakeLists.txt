@@ -1,5 +1,7 @@
 find_package(benchmark REQUIRED)
 add_executable(mvfilter_benchmarks benchmarks.cc)
+# The solver and RANSAC benchmarks time the internal estimators.
+target_include_directories(mvfilter_benchmarks PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(mvfilter_benchmarks PRIVATE mvfilter::mvfilter mvfilter_synthetic
                                                   benchmark::benchmark opencv_calib3d opencv_imgproc)
 if(MVFILTER_BUILD_TESTS)

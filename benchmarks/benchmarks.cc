@@ -15,6 +15,8 @@
 #include <opencv2/imgproc.hpp>
 #include <tuple>
 
+#include "internal/estimators.h"
+#include "internal/ransac_impl.h"
 #include "synthetic.h"
 
 namespace {
@@ -146,7 +148,7 @@ BENCHMARK(BM_OpenCV_FindEssentialMat)->Apply(Sizes);
 
 void BM_EightPointSolve(benchmark::State& state) {
   const Scene& s = scene(2000, 30);
-  mvfilter::FundamentalEstimator est(s.x_a, s.x_b);
+  mvfilter::internal::FundamentalEstimator est(s.x_a, s.x_b);
   std::vector<Eigen::Matrix3d> models;
   models.reserve(1);
   const int sample[8] = {1, 2, 3, 4, 5, 6, 7, 8};
@@ -160,7 +162,7 @@ BENCHMARK(BM_EightPointSolve);
 
 void BM_FivePointSolve(benchmark::State& state) {
   const Scene& s = scene(2000, 30);
-  mvfilter::EssentialEstimator est(s.x_a, s.x_b, s.K);
+  mvfilter::internal::EssentialEstimator est(s.x_a, s.x_b, s.K);
   std::vector<Eigen::Matrix3d> models;
   models.reserve(10);
   const int sample[5] = {1, 2, 3, 4, 5};
@@ -174,7 +176,7 @@ BENCHMARK(BM_FivePointSolve);
 
 void BM_SevenPointSolve(benchmark::State& state) {
   const Scene& s = scene(2000, 30);
-  mvfilter::SevenPointEssentialEstimator est(s.x_a, s.x_b, s.K);
+  mvfilter::internal::SevenPointEssentialEstimator est(s.x_a, s.x_b, s.K);
   std::vector<Eigen::Matrix3d> models;
   models.reserve(3);
   const int sample[7] = {1, 2, 3, 4, 5, 6, 7};
@@ -191,7 +193,7 @@ void run_ransac(benchmark::State& state, const Estimator& est, const Scene& s) {
   Eigen::Matrix3d F;
   mvfilter::Mask mask;
   for (auto _ : state) {
-    mvfilter::ransac(est, kThresholdPx, mvfilter::RansacOptions{}, &F, &mask);
+    mvfilter::internal::ransac(est, kThresholdPx, mvfilter::RansacOptions{}, &F, &mask);
     benchmark::DoNotOptimize(F.data());
   }
   report(state, s, mask);
@@ -199,19 +201,19 @@ void run_ransac(benchmark::State& state, const Estimator& est, const Scene& s) {
 
 void BM_RansacEightPoint(benchmark::State& state) {
   const Scene& s = scene(2000, 30);
-  run_ransac(state, mvfilter::FundamentalEstimator(s.x_a, s.x_b), s);
+  run_ransac(state, mvfilter::internal::FundamentalEstimator(s.x_a, s.x_b), s);
 }
 BENCHMARK(BM_RansacEightPoint)->Unit(benchmark::kMillisecond);
 
 void BM_RansacFivePoint(benchmark::State& state) {
   const Scene& s = scene(2000, 30);
-  run_ransac(state, mvfilter::EssentialEstimator(s.x_a, s.x_b, s.K), s);
+  run_ransac(state, mvfilter::internal::EssentialEstimator(s.x_a, s.x_b, s.K), s);
 }
 BENCHMARK(BM_RansacFivePoint)->Unit(benchmark::kMillisecond);
 
 void BM_RansacSevenPoint(benchmark::State& state) {
   const Scene& s = scene(2000, 30);
-  run_ransac(state, mvfilter::SevenPointEssentialEstimator(s.x_a, s.x_b, s.K), s);
+  run_ransac(state, mvfilter::internal::SevenPointEssentialEstimator(s.x_a, s.x_b, s.K), s);
 }
 BENCHMARK(BM_RansacSevenPoint)->Unit(benchmark::kMillisecond);
 

@@ -26,7 +26,7 @@ void report(const char* name, const mvfilter::synthetic::Scene& scene,
   std::printf("| %-8s | %-6s | %4d | %4d | %6.1f | %9.1f | %6.1f | %9.1f | %8.3f | %7.1f |\n", name,
               mvfilter::to_string(s.status), tp, fp, ratio(fp, fp + tn), ratio(tp, tp + fp),
               ratio(tp, tp + fn), ratio(nonrigid_found, nonrigid),
-              mvfilter::synthetic::rotation_error_deg(s.R, scene.b_from_a.R), s.times.total_ms);
+              mvfilter::synthetic::rotation_error_deg(s.R, scene.b_from_a.R), s.time_ms);
 }
 
 }  // namespace

@@ -58,6 +58,14 @@ bool triangulate_midpoint(const Pose& b_from_a, const Eigen::Vector3d& n_a,
   return internal::MidpointTriangulator(b_from_a)(n_a, n_b, X_a, depth_a, depth_b);
 }
 
+namespace {
+
+// Both rotations vote on this many inliers before the leader is counted alone: by then the
+// winner of a geometry with any support is clear.
+constexpr std::size_t kDecidePoints = 256;
+
+}  // namespace
+
 bool EssentialOptions::validate(std::string* why) const {
   if (!(max_depth > 0.0)) {
     if (why) *why = "essential.max_depth must be > 0";
@@ -80,8 +88,7 @@ EssentialResult recover_pose(const Eigen::Matrix3d& F, const Eigen::Matrix3d& K,
 
 EssentialResult internal::recover_pose_core(const Eigen::Matrix3d& F, const Eigen::Matrix3d& K,
                                             const Points2& x_a, const Points2& x_b,
-                                            const Mask& inliers, const EssentialOptions& options,
-                                            bool winner_only) {
+                                            const Mask& inliers, const EssentialOptions& options) {
   EssentialResult result;
   result.in_front.assign(x_a.size(), 0);
   if (!F.allFinite() || F.isZero(0.0)) return result;
@@ -125,24 +132,20 @@ EssentialResult internal::recover_pose_core(const Eigen::Matrix3d& F, const Eige
     return best;
   };
   const std::size_t all = std::numeric_limits<std::size_t>::max();
+  // Both rotations on the first kDecidePoints inliers, then the leading rotation alone; the
+  // other is counted on the rest as well unless even all the inliers it skipped could not lift it
+  // to the leader's final count, so the winner is the one a full vote picks.
   std::size_t taken = 0;
-  if (!winner_only) {
-    vote(0, 0, 2, all, &taken);
-  } else {
-    // Both rotations on the first kWinnerDecidePoints inliers, then the leading rotation alone;
-    // the other is counted as well unless even all the inliers it skipped could not lift it to the
-    // leader's final count, so the winner is the one the full vote picks.
-    const std::size_t resume = vote(0, 0, 2, kWinnerDecidePoints, &taken);
-    const int lead = leader() / 2, other = 1 - lead;
-    std::size_t skipped = 0;
-    vote(resume, lead, lead + 1, all, &skipped);
-    const int lead_votes = std::max(result.votes[2 * lead], result.votes[2 * lead + 1]);
-    const int other_bound =
-        std::max(result.votes[2 * other], result.votes[2 * other + 1]) + static_cast<int>(skipped);
-    if (!(lead_votes > other_bound)) {
-      std::size_t again = 0;
-      vote(resume, other, other + 1, all, &again);
-    }
+  const std::size_t resume = vote(0, 0, 2, kDecidePoints, &taken);
+  const int lead = leader() / 2, other = 1 - lead;
+  std::size_t skipped = 0;
+  vote(resume, lead, lead + 1, all, &skipped);
+  const int lead_votes = std::max(result.votes[2 * lead], result.votes[2 * lead + 1]);
+  const int other_bound =
+      std::max(result.votes[2 * other], result.votes[2 * other + 1]) + static_cast<int>(skipped);
+  if (!(lead_votes > other_bound)) {
+    std::size_t again = 0;
+    vote(resume, other, other + 1, all, &again);
   }
   const int best = leader();
   if (result.votes[best] == 0) return result;

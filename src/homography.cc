@@ -7,7 +7,8 @@
 
 #include "internal/checks.h"
 #include "internal/stages.h"
-#include "mvfilter/fundamental.h"
+#include "internal/estimators.h"
+#include "internal/ransac_impl.h"
 
 namespace mvfilter {
 namespace {
@@ -26,12 +27,12 @@ Eigen::Matrix3d from_row_major(const Eigen::Matrix<double, 9, 1>& h) {
 
 }  // namespace
 
-HomographyEstimator::HomographyEstimator(const Points2& x_a, const Points2& x_b)
+internal::HomographyEstimator::HomographyEstimator(const Points2& x_a, const Points2& x_b)
     : x_a_(x_a), x_b_(x_b) {
   valid_ = normalize_pairs(x_a, x_b, &T_a_, &T_b_, &n_a_, &n_b_);
 }
 
-void HomographyEstimator::solve_minimal(const int* sample, std::vector<Model>* models) const {
+void internal::HomographyEstimator::solve_minimal(const int* sample, std::vector<Model>* models) const {
   // The 8x9 system with h_9 = 1: an 8x8 solve. In normalised coordinates h_9 = 0 would put the
   // image of A's centroid at infinity, which a homography between two views of a scene does not.
   Eigen::Matrix<double, 8, 8> A;
@@ -50,7 +51,7 @@ void HomographyEstimator::solve_minimal(const int* sample, std::vector<Model>* m
   models->push_back(H / H.norm());
 }
 
-bool HomographyEstimator::refit(const std::vector<int>& inliers, Model* H) const {
+bool internal::HomographyEstimator::refit(const std::vector<int>& inliers, Model* H) const {
   if (!valid_ || inliers.size() < 4) return false;
   // A^T A by rank-two updates of its lower triangle, which is all the eigensolver reads (a 9x2
   // by 2x9 product per point would go through Eigen's general matrix product).
@@ -90,13 +91,13 @@ HomographyResult internal::estimate_homography_core(const Points2& x_a, const Po
     r.status = Status::kTooFewMatches;
     return r;
   }
-  HomographyEstimator est(x_a, x_b);
+  internal::HomographyEstimator est(x_a, x_b);
   if (!est.valid()) {
     r.status = Status::kDegenerate;
     return r;
   }
   Eigen::Matrix3d H;
-  r.ransac = ransac(est, max_error_px, options, &H, &r.inlier_mask);
+  r.ransac = internal::ransac(est, max_error_px, options, &H, &r.inlier_mask);
   if (!r.ransac.success) return r;
   r.H = H;
   r.num_inliers = r.ransac.num_inliers;

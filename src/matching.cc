@@ -246,4 +246,17 @@ MatchResult match_orb(const cv::Mat& image_a, const cv::Mat& image_b,
                         options);
 }
 
+Selection select(const std::vector<cv::Point2f>& x_a, const std::vector<cv::Point2f>& x_b,
+                 const cv::Matx33d& K, const Options& options) {
+  Points2 a, b;
+  a.reserve(x_a.size());
+  b.reserve(x_b.size());
+  for (const cv::Point2f& p : x_a) a.emplace_back(p.x, p.y);
+  for (const cv::Point2f& p : x_b) b.emplace_back(p.x, p.y);
+  Eigen::Matrix3d K_e;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) K_e(r, c) = K(r, c);
+  return select(a, b, K_e, options);
+}
+
 }  // namespace mvfilter

@@ -143,15 +143,17 @@ MotionVectorResult motion_vector_test(const CompensationResult& compensated, con
       (!(sigma_px > 0.0) || !std::isfinite(sigma_px)))
     throw InvalidInput("motion_vector_test: kNoiseCalibrated needs a finite sigma_px > 0");
   return internal::motion_vector_core(compensated, x_b, epipole, candidates, options, sigma_px,
-                                      noise_scales, false);
+                                      noise_scales);
 }
 
-MotionVectorResult internal::motion_vector_core(const CompensationResult& compensated,
-                                                const Points2& x_b, const Eigen::Vector3d& epipole,
-                                                const Mask& candidates,
-                                                const MotionVectorOptions& options, double sigma_px,
-                                                const std::vector<double>& noise_scales,
-                                                bool verdicts_only) {
+namespace {
+
+// The test; with verdicts_only under kNoiseCalibrated, only verdicts, keep and the counts are
+// filled (the other policies need every |cos alpha| for lambda and fill all outputs).
+MotionVectorResult run_test(const CompensationResult& compensated, const Points2& x_b,
+                            const Eigen::Vector3d& epipole, const Mask& candidates,
+                            const MotionVectorOptions& options, double sigma_px,
+                            const std::vector<double>& noise_scales, bool verdicts_only) {
   const std::size_t n = x_b.size();
   const bool calibrated = options.lambda_policy == LambdaPolicy::kNoiseCalibrated;
   // Only the calibrated verdicts can do without |cos alpha| (the other policies' lambda is made
@@ -247,6 +249,24 @@ MotionVectorResult internal::motion_vector_core(const CompensationResult& compen
   }
   for (std::uint8_t k : r.keep) r.num_kept += k;
   return r;
+}
+
+}  // namespace
+
+MotionVectorResult internal::motion_vector_core(const CompensationResult& compensated,
+                                                const Points2& x_b, const Eigen::Vector3d& epipole,
+                                                const Mask& candidates,
+                                                const MotionVectorOptions& options, double sigma_px,
+                                                const std::vector<double>& noise_scales) {
+  return run_test(compensated, x_b, epipole, candidates, options, sigma_px, noise_scales, false);
+}
+
+Mask internal::motion_vector_survivors(const CompensationResult& compensated, const Points2& x_b,
+                                       const Eigen::Vector3d& epipole, const Mask& candidates,
+                                       const MotionVectorOptions& options, double sigma_px,
+                                       const std::vector<double>& noise_scales) {
+  return run_test(compensated, x_b, epipole, candidates, options, sigma_px, noise_scales, true)
+      .keep;
 }
 
 }  // namespace mvfilter

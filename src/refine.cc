@@ -12,7 +12,7 @@
 #include "internal/geometry.h"
 #include "internal/sampson_fit.h"
 #include "internal/stages.h"
-#include "mvfilter/sampson.h"
+#include "internal/sampson.h"
 
 namespace mvfilter {
 namespace {

@@ -8,8 +8,8 @@
 namespace mvfilter {
 namespace {
 
-// The per-point body, with internal linkage so that the loop below inlines it (a call to the
-// public function is not inlined: about 30 instructions per point, 1.5 % of a select()).
+// x_a' = H x_a for one point (Eq. 2 with H = K R K^-1); false when the rotated ray leaves the
+// front half-space (w <= 0).
 bool rotate_point(const Eigen::Matrix3d& H, const Point2& x_a, Point2* x_a_rotated) {
   const Eigen::Vector3d p = H * x_a.homogeneous();
   // w <= 0: the rotated ray points away from image B's front half-space.
@@ -19,10 +19,6 @@ bool rotate_point(const Eigen::Matrix3d& H, const Point2& x_a, Point2* x_a_rotat
 }
 
 }  // namespace
-
-bool compensate_rotation(const Eigen::Matrix3d& H, const Point2& x_a, Point2* x_a_rotated) {
-  return rotate_point(H, x_a, x_a_rotated);
-}
 
 CompensationResult compensate_rotation(const Points2& x_a, const Eigen::Matrix3d& K,
                                        const Eigen::Matrix3d& R) {

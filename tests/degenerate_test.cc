@@ -144,7 +144,7 @@ TEST(Degenerate, HugeInputsRansacOnASubsample) {
   o.noise_px = 0.5;
   o.outlier_ratio = 0.3;
   const Scene scene = make_scene(o);
-  const EpipolarResult e = estimate_fundamental(scene.x_a, scene.x_b, scene.K);
+  const EpipolarResult e = estimate_epipolar(scene.x_a, scene.x_b, scene.K);
   ASSERT_EQ(e.status, Status::kOk);
   EXPECT_EQ(e.ransac_points, EpipolarOptions{}.max_ransac_points);
   EXPECT_EQ(e.inlier_mask.size(), scene.x_a.size());

@@ -4,7 +4,8 @@
 
 #include <Eigen/Dense>
 
-#include "mvfilter/fundamental.h"
+#include "mvfilter/epipolar.h"
+#include "mvfilter/solvers.h"
 #include "synthetic.h"
 
 namespace mvfilter {

@@ -1,4 +1,5 @@
-#include "mvfilter/five_point.h"
+#include "internal/estimators.h"
+#include "mvfilter/solvers.h"
 
 #include <gtest/gtest.h>
 
@@ -8,12 +9,14 @@
 #include <random>
 
 #include "mvfilter/essential.h"
-#include "mvfilter/fundamental.h"
-#include "mvfilter/ransac.h"
+#include "mvfilter/epipolar.h"
+#include "internal/ransac_impl.h"
 #include "synthetic.h"
 
 namespace mvfilter {
 namespace {
+
+using namespace internal;  // the RANSAC loop, estimators and kernels under test
 
 using synthetic::make_scene;
 using synthetic::SceneOptions;
@@ -113,31 +116,6 @@ TEST(FivePoint, FindsTheTrueSolutionOnRandomProblems) {
   EXPECT_GE(loose, kShareLoose * kProblems);
 }
 
-// five_point_pair interleaves the eigenvalue iterations of two problems; each problem's solutions
-// must be exactly five_point()'s (same count, same order, same bits), also when one of the two
-// is degenerate (no solution) and the other is not.
-TEST(FivePoint, PairGivesExactlyTheSingleSolutions) {
-  RandomProblems problems(11);
-  int compared = 0;
-  for (int it = 0; it < 2000; ++it) {
-    Eigen::Vector3d a_1[5], b_1[5], a_2[5], b_2[5];
-    problems.next(it, 5, a_1, b_1);
-    problems.next(it + 1, 5, a_2, b_2);
-    if (it % 100 == 0)  // a degenerate second problem: all five rays the same
-      for (int k = 1; k < 5; ++k) a_2[k] = a_2[0], b_2[k] = b_2[0];
-    std::vector<Eigen::Matrix3d> single_1, single_2, pair_1, pair_2;
-    five_point(a_1, b_1, &single_1);
-    five_point(a_2, b_2, &single_2);
-    five_point_pair(a_1, b_1, a_2, b_2, &pair_1, &pair_2);
-    ASSERT_EQ(pair_1.size(), single_1.size());
-    ASSERT_EQ(pair_2.size(), single_2.size());
-    for (std::size_t k = 0; k < pair_1.size(); ++k) EXPECT_EQ(pair_1[k], single_1[k]);
-    for (std::size_t k = 0; k < pair_2.size(); ++k) EXPECT_EQ(pair_2[k], single_2[k]);
-    compared += static_cast<int>(pair_1.size() + pair_2.size());
-  }
-  EXPECT_GT(compared, 2000);  // solutions were compared, not just empty lists
-}
-
 // Seven-point: over the same four kinds of random noise-free problems, the true E (a valid F
 // of the seven) must be among the one to three solutions, each of which has det F = 0 and fits
 // the seven correspondences. Measured: 100 % within 1e-6 on 100000 problems.
@@ -191,65 +169,6 @@ void expect_ransac_separates_outliers_and_recovers_the_pose() {
     ASSERT_EQ(pose.status, Status::kOk);
     EXPECT_LT(synthetic::rotation_error_deg(pose.b_from_a.R, scene.b_from_a.R), kFivePointRotDeg)
         << "seed " << seed;
-  }
-}
-
-// EssentialEstimator without solve_minimal_pair, so that RANSAC solves one sample at a time.
-class OneSampleAtATime {
- public:
-  using Model = EssentialEstimator::Model;
-  static constexpr int kSampleSize = EssentialEstimator::kSampleSize;
-  static constexpr int kMaxModels = EssentialEstimator::kMaxModels;
-  static constexpr double kSolveCost = EssentialEstimator::kSolveCost;
-  explicit OneSampleAtATime(const EssentialEstimator& est) : est_(est) {}
-  int num_data() const { return est_.num_data(); }
-  void solve_minimal(const int* sample, std::vector<Model>* models) const {
-    est_.solve_minimal(sample, models);
-  }
-  double squared_error(const Model& F, int i) const { return est_.squared_error(F, i); }
-  void squared_errors(const Model& F, int i, int j, double* r2) const {
-    est_.squared_errors(F, i, j, r2);
-  }
-  bool refit(const std::vector<int>& inliers, Model* F) const { return est_.refit(inliers, F); }
-  bool plausible(const int* sample, const Model& F) const { return est_.plausible(sample, F); }
-
- private:
-  const EssentialEstimator& est_;
-};
-static_assert(internal::HasPairSolve<EssentialEstimator>::value, "pairs are used");
-static_assert(!internal::HasPairSolve<OneSampleAtATime>::value, "the reference solves singly");
-
-// With solve_minimal_pair RANSAC draws and solves the next sample together with the current one;
-// the outcome must be exactly that of one sample at a time (the same samples from the same RNG,
-// a pair left unused at the end changing nothing): model, iterations, counts and mask, with
-// uniform and PROSAC sampling, SPRT on and off.
-TEST(EssentialEstimator, RansacWithPairsEqualsOneSampleAtATime) {
-  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
-    SceneOptions o;
-    o.num_points = 300;
-    o.noise_px = 0.5;
-    o.outlier_ratio = 0.2 + 0.05 * static_cast<double>(seed);
-    o.seed = seed;
-    const auto scene = make_scene(o);
-    const EssentialEstimator est(scene.x_a, scene.x_b, scene.K);
-    std::vector<int> ranking(scene.x_a.size());
-    for (std::size_t i = 0; i < ranking.size(); ++i)
-      ranking[i] = static_cast<int>((i * 7) % ranking.size());
-    RansacOptions ro;
-    ro.seed = seed;
-    ro.sprt = seed % 2 == 1;
-    const std::vector<int> order = seed > 4 ? ranking : std::vector<int>{};
-    Eigen::Matrix3d F_pairs, F_single;
-    Mask mask_pairs, mask_single;
-    const RansacStats pairs = ransac(est, 1.5, ro, &F_pairs, &mask_pairs, order);
-    const RansacStats single =
-        ransac(OneSampleAtATime(est), 1.5, ro, &F_single, &mask_single, order);
-    ASSERT_TRUE(single.success) << "seed " << seed;
-    EXPECT_EQ(pairs.iterations, single.iterations) << "seed " << seed;
-    EXPECT_EQ(pairs.num_inliers, single.num_inliers) << "seed " << seed;
-    EXPECT_EQ(pairs.score, single.score) << "seed " << seed;
-    EXPECT_EQ(F_pairs, F_single) << "seed " << seed;
-    EXPECT_EQ(mask_pairs, mask_single) << "seed " << seed;
   }
 }
 

@@ -1,4 +1,6 @@
-#include "mvfilter/fundamental.h"
+#include "internal/estimators.h"
+#include "mvfilter/epipolar.h"
+#include "mvfilter/solvers.h"
 
 #include <gtest/gtest.h>
 
@@ -9,6 +11,8 @@
 
 namespace mvfilter {
 namespace {
+
+using namespace internal;  // the RANSAC loop, estimators and kernels under test
 
 using synthetic::make_scene;
 using synthetic::SceneOptions;
@@ -97,7 +101,7 @@ TEST(EstimateFundamental, SeparatesInliersFromOutliers) {
     const auto scene = make_scene(o);
     EpipolarOptions eo;
     eo.ransac.seed = seed;
-    const EpipolarResult r = estimate_fundamental(scene.x_a, scene.x_b, eo);
+    const EpipolarResult r = estimate_epipolar(scene.x_a, scene.x_b, eo);
     ASSERT_EQ(r.status, Status::kOk);
     int flagged_outliers = 0, kept_inliers = 0, inliers = 0;
     for (std::size_t i = 0; i < scene.x_a.size(); ++i) {
@@ -118,13 +122,13 @@ TEST(EstimateFundamental, SeparatesInliersFromOutliers) {
 
 TEST(EstimateFundamental, StatusesAndContract) {
   const Points2 five(5, Point2(1, 2));
-  EXPECT_EQ(estimate_fundamental(five, five).status, Status::kTooFewMatches);
+  EXPECT_EQ(estimate_epipolar(five, five).status, Status::kTooFewMatches);
   const Points2 same(50, Point2(3, 4));
-  EXPECT_EQ(estimate_fundamental(same, same).status, Status::kDegenerate);
-  EXPECT_THROW(estimate_fundamental(Points2(9), Points2(10)), InvalidInput);
+  EXPECT_EQ(estimate_epipolar(same, same).status, Status::kDegenerate);
+  EXPECT_THROW(estimate_epipolar(Points2(9), Points2(10)), InvalidInput);
   EpipolarOptions bad;
   bad.epsilon_px = -1;
-  EXPECT_THROW(estimate_fundamental(five, five, bad), InvalidInput);
+  EXPECT_THROW(estimate_epipolar(five, five, bad), InvalidInput);
 }
 
 }  // namespace

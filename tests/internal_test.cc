@@ -14,15 +14,18 @@
 #include "internal/stages.h"
 #include "internal/statistics.h"
 #include "mvfilter/essential.h"
-#include "mvfilter/five_point.h"
-#include "mvfilter/fundamental.h"
-#include "mvfilter/ransac.h"
+#include "internal/estimators.h"
+#include "mvfilter/solvers.h"
+#include "mvfilter/epipolar.h"
+#include "internal/ransac_impl.h"
 #include "mvfilter/rotation_compensation.h"
-#include "mvfilter/sampson.h"
+#include "internal/sampson.h"
 #include "synthetic.h"
 
 namespace mvfilter {
 namespace {
+
+using namespace internal;  // the RANSAC loop, estimators and kernels under test
 
 // Eigen's EigenSolver calls an eigenvalue real below this relative imaginary part.
 constexpr double kRealTolerance = 1e-8;
@@ -57,26 +60,6 @@ TEST(RealEigenvalues, AgreeWithEigenOnRandomMatrices) {
     }
   }
   EXPECT_GT(compared, 2000);  // random 10x10s have several real eigenvalues each
-}
-
-// Two Hessenberg matrices iterated in step must give each exactly its one-matrix eigenvalues.
-TEST(RealEigenvalues, PairGivesExactlyTheSingleResults) {
-  std::mt19937 rng(13);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  for (int trial = 0; trial < 500; ++trial) {
-    Eigen::Matrix<double, 10, 10> A, B;
-    for (int i = 0; i < 100; ++i) A.data()[i] = u(rng) * (trial % 3 == 0 ? 1e3 : 1.0);
-    for (int i = 0; i < 100; ++i) B.data()[i] = u(rng);
-    double single_a[10], single_b[10], pair_a[10], pair_b[10];
-    const int na = internal::real_eigenvalues(A, single_a);
-    const int nb = internal::real_eigenvalues(B, single_b);
-    int pa = -2, pb = -2;
-    internal::real_eigenvalues_pair(A, pair_a, B, pair_b, &pa, &pb);
-    ASSERT_EQ(pa, na);
-    ASSERT_EQ(pb, nb);
-    for (int k = 0; k < na; ++k) EXPECT_EQ(pair_a[k], single_a[k]);
-    for (int k = 0; k < nb; ++k) EXPECT_EQ(pair_b[k], single_b[k]);
-  }
 }
 
 TEST(RealEigenvalues, HessenbergFormIsSimilar) {
@@ -289,10 +272,10 @@ TEST(OrientedEpipolar, AcceptsTheTrueGeometryAndRejectsAPointBehindACamera) {
   }
 }
 
-// The verdicts-only motion-vector core (select()'s first pass) gives the full core's verdicts,
-// survivors and counts, on a scene with mismatches, non-rigid matches and noise under the true
-// pose; it leaves the per-match angles and bounds out. Other policies ignore the flag.
-TEST(MotionVectorCore, VerdictsOnlyAgreesWithTheFullTest) {
+// The survivors alone (select()'s first pass) are the full test's keep mask, on a scene with
+// mismatches, non-rigid matches and noise under the true pose, for the calibrated policy (which
+// skips the angles) and for one that needs them.
+TEST(MotionVectorCore, SurvivorsAreTheFullTestsKeepMask) {
   synthetic::SceneOptions so;
   so.num_points = 800;
   so.noise_px = 0.5;
@@ -308,24 +291,12 @@ TEST(MotionVectorCore, VerdictsOnlyAgreesWithTheFullTest) {
     MotionVectorOptions o;
     o.lambda_policy = policy;
     const MotionVectorResult full =
-        internal::motion_vector_core(compensated, scene.x_b, e, candidates, o, 0.5, {}, false);
-    const MotionVectorResult lean =
-        internal::motion_vector_core(compensated, scene.x_b, e, candidates, o, 0.5, {}, true);
-    EXPECT_EQ(lean.verdicts, full.verdicts);
-    EXPECT_EQ(lean.keep, full.keep);
-    EXPECT_EQ(lean.num_kept, full.num_kept);
-    EXPECT_EQ(lean.num_rejected, full.num_rejected);
-    EXPECT_EQ(lean.num_undetermined, full.num_undetermined);
-    EXPECT_EQ(lean.num_backward, full.num_backward);
+        internal::motion_vector_core(compensated, scene.x_b, e, candidates, o, 0.5, {});
+    const Mask survivors =
+        internal::motion_vector_survivors(compensated, scene.x_b, e, candidates, o, 0.5, {});
+    EXPECT_EQ(survivors, full.keep);
     EXPECT_GT(full.num_rejected, 100);  // the outliers are there to be found
-    if (policy == LambdaPolicy::kNoiseCalibrated) {
-      EXPECT_TRUE(lean.abs_cos_alpha.empty());
-      EXPECT_TRUE(lean.lambda_i.empty());
-      EXPECT_EQ(full.abs_cos_alpha.size(), scene.x_a.size());
-    } else {
-      EXPECT_EQ(lean.abs_cos_alpha.size(), scene.x_a.size());
-      EXPECT_EQ(lean.lambda, full.lambda);
-    }
+    EXPECT_GT(full.num_kept, 300);      // and so are the rigid matches
   }
 }
 
@@ -346,7 +317,31 @@ bool add_matches(const Pose& pose, const Eigen::Matrix3d& K, int count, double z
   return count == 0;
 }
 
-TEST(RecoverPoseCore, WinnerOnlyAgreesWithTheFullVote) {
+// The cheirality vote counted independently: every inlier triangulated under each of the four
+// candidates, in front of both cameras within max_depth.
+std::array<int, 4> full_vote(const Eigen::Matrix3d& E, const Eigen::Matrix3d& K, const Points2& x_a,
+                             const Points2& x_b, const Mask& inliers, double max_depth) {
+  const std::array<Pose, 4> candidates = decompose_essential(E);
+  std::array<int, 4> votes{{0, 0, 0, 0}};
+  for (std::size_t i = 0; i < x_a.size(); ++i) {
+    if (!inliers[i]) continue;
+    const Eigen::Vector3d n_a = K.inverse() * x_a[i].homogeneous();
+    const Eigen::Vector3d n_b = K.inverse() * x_b[i].homogeneous();
+    for (int c = 0; c < 4; ++c) {
+      Eigen::Vector3d X;
+      double za, zb;
+      if (triangulate_midpoint(candidates[c], n_a, n_b, &X, &za, &zb) &&
+          X.squaredNorm() < max_depth * max_depth && za > 0.0 && zb > 0.0)
+        ++votes[c];
+    }
+  }
+  return votes;
+}
+
+// The vote decided early (the leading rotation counted alone once the other cannot catch up)
+// picks the winner of the full vote with its full count, on a clean scene and on one whose
+// first inliers favour the twisted pair (so that both rotations must be counted in full).
+TEST(RecoverPoseCore, EarlyDecisionAgreesWithTheFullVote) {
   Eigen::Matrix3d K;
   K << 500, 0, 320, 0, 500, 240, 0, 0, 1;
   const Pose truth{Eigen::AngleAxisd(0.1, Eigen::Vector3d(0.2, 1.0, 0.1).normalized()).matrix(),
@@ -355,9 +350,6 @@ TEST(RecoverPoseCore, WinnerOnlyAgreesWithTheFullVote) {
   const Pose twisted{Eigen::AngleAxisd(M_PI, truth.t).matrix() * truth.R, truth.t};
   const Eigen::Matrix3d F = fundamental_from_essential(essential_from_pose(truth), K);
   std::mt19937_64 rng(5);
-  // Clean: the truth leads from the start and the losing rotation is never counted past the
-  // first internal::kWinnerDecidePoints inliers. Mixed: the first inliers favour the twisted pair,
-  // so the other rotation could still catch up and both are counted in full.
   for (const int twisted_first : {0, 200}) {
     Points2 x_a, x_b;
     // The twisted pair's points lie close to camera A (it turns camera B around).
@@ -365,34 +357,26 @@ TEST(RecoverPoseCore, WinnerOnlyAgreesWithTheFullVote) {
     ASSERT_TRUE(add_matches(truth, K, 800, 4.0, 8.0, &rng, &x_a, &x_b));
     Mask inliers(x_a.size(), 1);
     for (std::size_t i = 3; i < inliers.size(); i += 11) inliers[i] = 0;
-    const EssentialResult full =
-        internal::recover_pose_core(F, K, x_a, x_b, inliers, EssentialOptions{}, false);
-    const EssentialResult lean =
-        internal::recover_pose_core(F, K, x_a, x_b, inliers, EssentialOptions{}, true);
-    ASSERT_EQ(full.status, Status::kOk);
-    ASSERT_EQ(lean.status, Status::kOk);
-    EXPECT_LT((full.b_from_a.R - truth.R).norm(), 1e-9);
-    EXPECT_EQ(lean.b_from_a.R, full.b_from_a.R);
-    EXPECT_EQ(lean.b_from_a.t, full.b_from_a.t);
-    EXPECT_EQ(lean.num_in_front, full.num_in_front);
-    EXPECT_EQ(lean.in_front, full.in_front);
-    const std::array<Pose, 4> candidates = decompose_essential(full.E);
-    const int losing =
-        candidates[0].R == full.b_from_a.R ? 1 : 0;  // candidates 2 losing, 2 losing + 1
-    int lost_full = 0, lost_lean = 0;
-    for (int c = 0; c < 4; ++c) {
-      if (c / 2 == losing) continue;
-      EXPECT_EQ(lean.votes[c], full.votes[c]);  // the winner's rotation: counted on all
-    }
-    for (int c = 2 * losing; c < 2 * losing + 2; ++c) {
-      lost_full += full.votes[c];
-      lost_lean += lean.votes[c];
-    }
+    const EssentialOptions options;
+    const EssentialResult r = internal::recover_pose_core(F, K, x_a, x_b, inliers, options);
+    ASSERT_EQ(r.status, Status::kOk);
+    EXPECT_LT((r.b_from_a.R - truth.R).norm(), 1e-9);
+    const std::array<int, 4> votes = full_vote(r.E, K, x_a, x_b, inliers, options.max_depth);
+    const int best = static_cast<int>(std::max_element(votes.begin(), votes.end()) - votes.begin());
+    const std::array<Pose, 4> candidates = decompose_essential(r.E);
+    EXPECT_EQ(r.b_from_a.R, candidates[best].R);
+    EXPECT_EQ(r.b_from_a.t, candidates[best].t);
+    EXPECT_EQ(r.num_in_front, votes[best]);
+    int in_front = 0;
+    for (std::uint8_t f : r.in_front) in_front += f;
+    EXPECT_EQ(in_front, votes[best]);
+    const int losing = best / 2 == 0 ? 1 : 0;  // the other rotation's two candidates
+    const int lost = std::max(votes[2 * losing], votes[2 * losing + 1]);
     if (twisted_first == 0) {
-      EXPECT_EQ(lost_full, 0);  // no point of the scene is in front of the twisted pair
+      EXPECT_EQ(lost, 0);  // no point of the scene is in front of the twisted pair
     } else {
-      EXPECT_EQ(lost_lean, lost_full);  // fell back to the full count
-      EXPECT_GE(lost_full, 150);        // the twisted matches vote for it
+      EXPECT_GE(lost, 150);  // the twisted matches vote for it: counted in full
+      EXPECT_EQ(std::max(r.votes[2 * losing], r.votes[2 * losing + 1]), lost);
     }
   }
 }

@@ -1,6 +1,6 @@
 // The RANSAC template on a toy estimator (a 2D line), which also shows that the loop is generic
 // over the minimal solver.
-#include "mvfilter/ransac.h"
+#include "internal/ransac_impl.h"
 
 #include <gtest/gtest.h>
 
@@ -11,6 +11,8 @@
 
 namespace mvfilter {
 namespace {
+
+using namespace internal;  // the RANSAC loop, estimators and kernels under test
 
 // Line a x + b y + c = 0 with a^2 + b^2 = 1, from two points.
 struct LineEstimator {

@@ -1,11 +1,14 @@
 #include "mvfilter/select.h"
 
+#include "mvfilter/matching.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <limits>
 #include <random>
 
+#include "mvfilter/matching.h"  // select() on OpenCV types
 #include "synthetic.h"
 
 namespace mvfilter {
@@ -117,7 +120,7 @@ TEST(Select, OutputsAreConsistent) {
   EXPECT_LT((s.epipole - scene.K * s.t).norm(), 1e-12);
   EXPECT_GT(s.lambda, 0.0);
   EXPECT_GT(s.counts.epipolar_inliers, 0);
-  EXPECT_GE(s.times.total_ms, s.times.epipolar_ms);
+  EXPECT_GT(s.time_ms, 0.0);
   EXPECT_TRUE(s.refine.success);
 }
 
@@ -171,11 +174,11 @@ TEST(Select, ContractViolationsThrowWithAMessage) {
   nan_pts[3].y() = std::numeric_limits<double>::quiet_NaN();
   expect_message([&] { select(nan_pts, scene.x_b, scene.K); }, "match 3");
   std::vector<double> distances(scene.x_a.size() - 1, 10.0);
-  expect_message([&] { select(scene.x_a, scene.x_b, scene.K, Options{}, distances); },
+  expect_message([&] { select(scene.x_a, scene.x_b, scene.K, Options{}, MatchPriors{distances, {}}); },
                  "distances for");
   distances.assign(scene.x_a.size(), 10.0);
   distances[7] = std::numeric_limits<double>::quiet_NaN();
-  expect_message([&] { select(scene.x_a, scene.x_b, scene.K, Options{}, distances); },
+  expect_message([&] { select(scene.x_a, scene.x_b, scene.K, Options{}, MatchPriors{distances, {}}); },
                  "distance 7 is not finite");
   MatchPriors priors;
   priors.noise_scales.assign(scene.x_a.size() - 2, 1.0);

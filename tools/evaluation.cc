@@ -8,7 +8,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
 
-#include "mvfilter/fundamental.h"
+#include "mvfilter/epipolar.h"
 
 namespace mvfilter {
 namespace tools {
@@ -87,7 +87,7 @@ MethodRun run_epipolar_stage(const AnnotatedPair& pair, const Options& options) 
   run.method = "mvfilter epipolar stage";
   const Clock::time_point start = Clock::now();
   const EpipolarResult r =
-      estimate_fundamental(pair.x_a, pair.x_b, pair.K, options.epipolar, pair.distance);
+      estimate_epipolar(pair.x_a, pair.x_b, pair.K, options.epipolar, pair.distance);
   run.ms = ms_since(start);
   run.status = to_string(r.status);
   run.flagged.assign(pair.x_a.size(), 1);

@@ -108,7 +108,7 @@ int run(int argc, char** argv) {
       "motion vector %d, undetermined %d; lambda %.4f; %.1f ms\n",
       args.get("--mode", "default").c_str(), m.num_keypoints_a, m.num_keypoints_b, m.x_a.size(),
       to_string(s.status), s.counts.kept, s.counts.rejected_epipolar,
-      s.counts.rejected_motion_vector, s.counts.undetermined, s.lambda, s.times.total_ms);
+      s.counts.rejected_motion_vector, s.counts.undetermined, s.lambda, s.time_ms);
 
   if (args.has("--out")) {
     AnnotatedPair out;

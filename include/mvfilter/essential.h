@@ -17,12 +17,6 @@
 
 namespace mvfilter {
 
-// Relative pose b_from_a: X_b = R X_a + t, |t| = 1.
-struct Pose {
-  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
-  Eigen::Vector3d t = Eigen::Vector3d::Zero();
-};
-
 // E = [t]x R.
 Eigen::Matrix3d essential_from_pose(const Pose& b_from_a);
 
@@ -57,7 +51,9 @@ struct EssentialResult {
   Status status = Status::kEstimationFailed;
   Eigen::Matrix3d E = Eigen::Matrix3d::Zero();  // projected, singular values (1, 1, 0)
   Pose b_from_a;                                // the candidate that won the cheirality vote
-  std::array<int, 4> votes{{0, 0, 0, 0}};       // points in front of both cameras per candidate
+  // Points in front of both cameras per candidate. The losing rotation's two candidates are
+  // counted on the first 256 inliers only, once they cannot catch up with the leader.
+  std::array<int, 4> votes{{0, 0, 0, 0}};
   int num_in_front = 0;                         // votes of the winner
   Mask in_front;                                // per match: inlier and in front under the winner
 };

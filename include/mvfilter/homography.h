@@ -8,51 +8,12 @@
 #define MVFILTER_HOMOGRAPHY_H_
 
 #include <Eigen/Core>
-#include <Eigen/Geometry>
-#include <cmath>
-#include <limits>
-#include <string>
 #include <vector>
 
-#include "mvfilter/essential.h"
 #include "mvfilter/ransac.h"
 #include "mvfilter/types.h"
 
 namespace mvfilter {
-
-// The RANSAC adapter for the four-point homography (see ransac.h).
-// Squared transfer error |x_b - H x_a|^2, pixels^2; +inf when H sends x_a to infinity.
-inline double transfer_error_squared(const Eigen::Matrix3d& H, const Point2& x_a,
-                                     const Point2& x_b) {
-  const Eigen::Vector3d p = H * x_a.homogeneous();
-  if (!(std::abs(p.z()) > 0.0)) return std::numeric_limits<double>::infinity();
-  return (x_b - p.head<2>() / p.z()).squaredNorm();
-}
-
-class HomographyEstimator {
- public:
-  using Model = Eigen::Matrix3d;
-  static constexpr int kSampleSize = 4;
-  static constexpr int kMaxModels = 1;
-  static constexpr double kSolveCost =
-      100.0;  // SPRT: about 1 us against about 10 ns per transfer error
-
-  HomographyEstimator(const Points2& x_a, const Points2& x_b);  // lists must outlive it
-  bool valid() const { return valid_; }
-  int num_data() const { return static_cast<int>(x_a_.size()); }
-  void solve_minimal(const int* sample, std::vector<Model>* models) const;
-  double squared_error(const Model& H, int i) const {  // |x_b - H x_a|^2, pixels^2
-    return transfer_error_squared(H, x_a_[i], x_b_[i]);
-  }
-  bool refit(const std::vector<int>& inliers, Model* H) const;
-
- private:
-  const Points2& x_a_;
-  const Points2& x_b_;
-  Points2 n_a_, n_b_;
-  Eigen::Matrix3d T_a_, T_b_;
-  bool valid_ = false;
-};
 
 struct HomographyResult {
   Status status = Status::kEstimationFailed;

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "mvfilter/select.h"
 #include "mvfilter/types.h"
 
 namespace mvfilter {
@@ -71,6 +72,10 @@ std::vector<double> orb_noise_scales(const MatchResult& matches, double scale_fa
 MatchResult match_orb(const cv::Mat& image_a, const cv::Mat& image_b,
                       const MatchingOptions& options = {}, const cv::Mat& mask_a = cv::Mat(),
                       const cv::Mat& mask_b = cv::Mat());
+
+// select() (select.h) on OpenCV points and intrinsics.
+Selection select(const std::vector<cv::Point2f>& x_a, const std::vector<cv::Point2f>& x_b,
+                 const cv::Matx33d& K, const Options& options = {});
 
 }  // namespace mvfilter
 

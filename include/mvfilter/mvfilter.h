@@ -4,9 +4,8 @@
 #ifndef MVFILTER_MVFILTER_H_
 #define MVFILTER_MVFILTER_H_
 
+#include "mvfilter/epipolar.h"
 #include "mvfilter/essential.h"
-#include "mvfilter/five_point.h"
-#include "mvfilter/fundamental.h"
 #include "mvfilter/homography.h"
 #include "mvfilter/matching.h"
 #include "mvfilter/motion_vector.h"
@@ -14,6 +13,7 @@
 #include "mvfilter/refine.h"
 #include "mvfilter/rotation_compensation.h"
 #include "mvfilter/select.h"
+#include "mvfilter/solvers.h"
 #include "mvfilter/types.h"
 
 #endif  // MVFILTER_MVFILTER_H_

@@ -17,9 +17,6 @@ struct CompensationResult {
   Mask valid;           // 0 where K R K^-1 x_a maps to infinity or behind the camera (w <= 0)
 };
 
-// x_a' for one point; returns false when the rotated ray leaves the front half-space (w <= 0).
-bool compensate_rotation(const Eigen::Matrix3d& H, const Point2& x_a, Point2* x_a_rotated);
-
 // Stage 4 on its own: x_a' = K R K^-1 x_a for every point. Throws InvalidInput on a non-finite
 // point, an invalid K, or an R that is not a rotation.
 CompensationResult compensate_rotation(const Points2& x_a, const Eigen::Matrix3d& K,

@@ -8,18 +8,16 @@
 //   final      = the epipolar and motion-vector tests again, with F(R*, t*)    (Eq. 4)
 //                (default mode: repeated with an updated noise sigma until the verdicts settle)
 //
-// Stage 1 (ORB matching) is in matching.h; select() takes the matched points.
+// Stage 1 (ORB matching) is in matching.h; select() takes the matched points, from any matcher.
 #ifndef MVFILTER_SELECT_H_
 #define MVFILTER_SELECT_H_
 
 #include <Eigen/Core>
-#include <opencv2/core/matx.hpp>
-#include <opencv2/core/types.hpp>
 #include <string>
 #include <vector>
 
 #include "mvfilter/essential.h"
-#include "mvfilter/fundamental.h"
+#include "mvfilter/epipolar.h"
 #include "mvfilter/motion_vector.h"
 #include "mvfilter/ransac.h"
 #include "mvfilter/refine.h"
@@ -94,15 +92,6 @@ struct StageCounts {
   int rejected_backward = 0;  // of rejected_motion_vector: motion vector pointing backwards
 };
 
-struct StageTimes {  // wall time, milliseconds
-  double epipolar_ms = 0;
-  double essential_ms = 0;
-  double compensation_ms = 0;   // stage 4, both passes
-  double motion_vector_ms = 0;  // stage 5, both passes
-  double refine_ms = 0;
-  double total_ms = 0;
-};
-
 struct Selection {
   Status status = Status::kEstimationFailed;
   Mask inlier_mask;                   // size N, 1 = keep
@@ -125,7 +114,7 @@ struct Selection {
   RansacStats ransac;
   RefineResult refine;
   StageCounts counts;
-  StageTimes times;
+  double time_ms = 0;  // wall time of the call
 };
 
 // The full pipeline on matched pixel coordinates. Throws InvalidInput when the lists differ in
@@ -133,13 +122,6 @@ struct Selection {
 // Too few matches, degenerate points and no motion are returned as a status.
 Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
                  const Options& options = {});
-
-// The same with a quality per match, e.g. MatchResult::distances (smaller = more reliable): RANSAC
-// samples the best-ranked matches first (PROSAC), which finds a good sample in fewer iterations
-// when the ranking is informative. Also throws when the distances are not one finite value per
-// match.
-Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
-                 const Options& options, const std::vector<double>& distances);
 
 // Optional side information per match; each vector is empty or holds one value per match.
 struct MatchPriors {
@@ -157,9 +139,7 @@ struct MatchPriors {
 Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
                  const Options& options, const MatchPriors& priors);
 
-// The same with OpenCV types.
-Selection select(const std::vector<cv::Point2f>& x_a, const std::vector<cv::Point2f>& x_b,
-                 const cv::Matx33d& K, const Options& options = {});
+// (An overload for OpenCV point types is in matching.h.)
 
 // Matches of one pair known to be rigid, for calibrate_lambda().
 struct RigidPair {

@@ -49,6 +49,12 @@ const char* to_string(Verdict verdict);
 
 // Thrown at the public boundary when a caller breaks a contract (sizes differ, a coordinate is not
 // finite, K is not an intrinsic matrix, options are invalid). The message names the problem.
+// Relative pose b_from_a: X_b = R X_a + t, |t| = 1.
+struct Pose {
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d t = Eigen::Vector3d::Zero();
+};
+
 class InvalidInput : public std::invalid_argument {
  public:
   using std::invalid_argument::invalid_argument;

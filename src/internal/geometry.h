@@ -6,7 +6,7 @@
 #include <Eigen/Geometry>  // cross
 #include <cmath>
 
-#include "mvfilter/essential.h"  // Pose
+#include "mvfilter/essential.h"
 #include "mvfilter/types.h"
 
 namespace mvfilter {

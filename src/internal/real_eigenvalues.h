@@ -18,14 +18,6 @@ int hessenberg_real_eigenvalues(Eigen::Matrix<double, 10, 10>& H, double* roots)
 // The real eigenvalues of M (complex pairs skipped), at most 10 into roots; returns how many.
 int real_eigenvalues(const Eigen::Matrix<double, 10, 10>& M, double* roots);
 
-// real_eigenvalues on two matrices at once, their QR iterations interleaved reflector by
-// reflector (each one's values exactly what real_eigenvalues gives): the QR is bound by the
-// latency of each reflector's square root and division, which the other matrix's reflector
-// hides. *num_1, *num_2: how many were written (0 when an iteration did not converge).
-void real_eigenvalues_pair(const Eigen::Matrix<double, 10, 10>& M_1, double* roots_1,
-                           const Eigen::Matrix<double, 10, 10>& M_2, double* roots_2, int* num_1,
-                           int* num_2);
-
 }  // namespace internal
 }  // namespace mvfilter
 

@@ -5,7 +5,7 @@
 #include <cmath>
 
 #include "internal/geometry.h"
-#include "mvfilter/sampson.h"
+#include "internal/sampson.h"
 
 namespace mvfilter {
 namespace internal {

@@ -1,4 +1,4 @@
-#include "mvfilter/five_point.h"
+#include "mvfilter/solvers.h"
 
 #include <Eigen/Dense>
 #include <Eigen/Eigenvalues>
@@ -7,12 +7,7 @@
 #include <array>
 #include <cmath>
 
-#include "internal/geometry.h"
 #include "internal/real_eigenvalues.h"
-#include "internal/sampson_fit.h"
-#include "mvfilter/essential.h"
-#include "mvfilter/fundamental.h"
-#include "mvfilter/sampson.h"
 
 namespace mvfilter {
 namespace {
@@ -292,124 +287,6 @@ void five_point(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5],
   double roots[10];
   const int num_real = internal::real_eigenvalues(p.M, roots);
   solutions_from_roots(p, roots, num_real, solutions);
-}
-
-void five_point_pair(const Eigen::Vector3d n_a_1[5], const Eigen::Vector3d n_b_1[5],
-                     const Eigen::Vector3d n_a_2[5], const Eigen::Vector3d n_b_2[5],
-                     std::vector<Eigen::Matrix3d>* solutions_1,
-                     std::vector<Eigen::Matrix3d>* solutions_2) {
-  ActionMatrix p_1, p_2;
-  const bool ok_1 = action_matrix(n_a_1, n_b_1, &p_1), ok_2 = action_matrix(n_a_2, n_b_2, &p_2);
-  double roots_1[10], roots_2[10];
-  int num_1 = 0, num_2 = 0;
-  if (ok_1 && ok_2)
-    internal::real_eigenvalues_pair(p_1.M, roots_1, p_2.M, roots_2, &num_1, &num_2);
-  else if (ok_1)
-    num_1 = internal::real_eigenvalues(p_1.M, roots_1);
-  else if (ok_2)
-    num_2 = internal::real_eigenvalues(p_2.M, roots_2);
-  if (ok_1) solutions_from_roots(p_1, roots_1, num_1, solutions_1);
-  if (ok_2) solutions_from_roots(p_2, roots_2, num_2, solutions_2);
-}
-
-CalibratedEstimatorBase::CalibratedEstimatorBase(const Points2& x_a, const Points2& x_b,
-                                                 const Eigen::Matrix3d& K)
-    : x_a_(x_a), x_b_(x_b), K_(K), K_inv_(K.inverse()) {}
-
-void CalibratedEstimatorBase::rays(const int* sample, int count, Eigen::Vector3d* a,
-                                   Eigen::Vector3d* b) const {
-  // The rays of the sampled matches only: a sample is a handful of points, so there is nothing to
-  // gain from holding the rays of all the data.
-  for (int k = 0; k < count; ++k) {
-    a[k] = K_inv_ * x_a_[sample[k]].homogeneous();
-    b[k] = K_inv_ * x_b_[sample[k]].homogeneous();
-  }
-}
-
-void CalibratedEstimatorBase::solve_on_rays(const int* sample, int count, RaySolver solver,
-                                            std::vector<Model>* models) const {
-  Eigen::Vector3d a[7], b[7];
-  rays(sample, count, a, b);
-  scratch_.clear();
-  solver(a, b, &scratch_);
-  for (const Eigen::Matrix3d& E : scratch_) models->push_back(to_pixels(E));
-}
-
-void CalibratedEstimatorBase::solve_pair_on_rays(const int* sample_1, const int* sample_2,
-                                                 int count, PairRaySolver solver,
-                                                 std::vector<Model>* models_1,
-                                                 std::vector<Model>* models_2) const {
-  Eigen::Vector3d a_1[7], b_1[7], a_2[7], b_2[7];
-  rays(sample_1, count, a_1, b_1);
-  rays(sample_2, count, a_2, b_2);
-  scratch_.clear();
-  scratch_2_.clear();
-  solver(a_1, b_1, a_2, b_2, &scratch_, &scratch_2_);
-  for (const Eigen::Matrix3d& E : scratch_) models_1->push_back(to_pixels(E));
-  for (const Eigen::Matrix3d& E : scratch_2_) models_2->push_back(to_pixels(E));
-}
-
-bool CalibratedEstimatorBase::oriented(const int* sample, int count, const Model& F) const {
-  // In pixels: for F = K^-T E K^-1 the products (e x x_b) . (F x_a) of an exact fit have the signs
-  // of the ray products, K having a positive determinant.
-  Eigen::Vector3d a[7], b[7];
-  for (int k = 0; k < count; ++k) {
-    a[k] = x_a_[sample[k]].homogeneous();
-    b[k] = x_b_[sample[k]].homogeneous();
-  }
-  return internal::oriented_epipolar_consistent(F, a, b, count);
-}
-
-Eigen::Matrix3d CalibratedEstimatorBase::to_pixels(const Eigen::Matrix3d& E) const {
-  Eigen::Matrix3d F = K_inv_.transpose() * E * K_inv_;
-  return F / F.norm();
-}
-
-bool CalibratedEstimatorBase::refit(const std::vector<int>& inliers, Model* F) const {
-  if (inliers.size() < 6) return false;
-  // Levenberg-Marquardt on the essential manifold (internal/sampson_fit.h), minimising the sum of
-  // squared Sampson distances in pixels of the inliers, from *F.
-  Eigen::Matrix3d E0 = K_.transpose() * *F * K_;
-  if (!E0.allFinite() || E0.norm() == 0.0) return false;
-  const std::array<Pose, 4> candidates = decompose_essential(project_to_essential(E0));
-  internal::SampsonFitOptions fit;
-  fit.max_iterations = 5;
-  // RANSAC refits alternate with re-selecting the inliers, so a cost settled to 1e-4 is enough;
-  // the refinement stage polishes the final pose.
-  fit.function_tolerance = 1e-4;
-  const internal::SampsonFitResult r = internal::fit_sampson(
-      x_a_, x_b_, inliers.data(), static_cast<int>(inliers.size()), K_inv_, candidates[0], fit);
-  const Pose& pose = r.pose;
-  *F = to_pixels(essential_from_pose(pose));
-  return F->allFinite();
-}
-
-EssentialEstimator::EssentialEstimator(const Points2& x_a, const Points2& x_b,
-                                       const Eigen::Matrix3d& K)
-    : CalibratedEstimatorBase(x_a, x_b, K) {
-  scratch_.reserve(kMaxModels);
-  scratch_2_.reserve(kMaxModels);
-}
-
-void EssentialEstimator::solve_minimal(const int* sample, std::vector<Model>* models) const {
-  solve_on_rays(sample, kSampleSize, five_point, models);
-}
-
-void EssentialEstimator::solve_minimal_pair(const int* sample_1, const int* sample_2,
-                                            std::vector<Model>* models_1,
-                                            std::vector<Model>* models_2) const {
-  solve_pair_on_rays(sample_1, sample_2, kSampleSize, five_point_pair, models_1, models_2);
-}
-
-SevenPointEssentialEstimator::SevenPointEssentialEstimator(const Points2& x_a, const Points2& x_b,
-                                                           const Eigen::Matrix3d& K)
-    : CalibratedEstimatorBase(x_a, x_b, K) {
-  scratch_.reserve(kMaxModels);
-}
-
-void SevenPointEssentialEstimator::solve_minimal(const int* sample,
-                                                 std::vector<Model>* models) const {
-  solve_on_rays(sample, kSampleSize, seven_point, models);
 }
 
 }  // namespace mvfilter

@@ -6,7 +6,7 @@
 #include <cmath>
 #include <random>
 
-#include "mvfilter/fundamental.h"
+#include "mvfilter/epipolar.h"
 
 namespace mvfilter {
 namespace synthetic {

@@ -1,7 +1,7 @@
-// The Sampson distance (HZ Eq. 11.9), written out inline for the RANSAC scoring loops (the
-// estimators in fundamental.h and five_point.h score with it).
-#ifndef MVFILTER_SAMPSON_H_
-#define MVFILTER_SAMPSON_H_
+// The Sampson distance (HZ Eq. 11.9), written out inline for the per-match loops (RANSAC
+// scoring, the Sampson fit, the final pass).
+#ifndef MVFILTER_INTERNAL_SAMPSON_H_
+#define MVFILTER_INTERNAL_SAMPSON_H_
 
 #include <Eigen/Core>
 #include <algorithm>
@@ -94,4 +94,4 @@ inline void sampson_distances(const Eigen::Matrix3d& F, const std::vector<Eigen:
 }  // namespace internal
 }  // namespace mvfilter
 
-#endif  // MVFILTER_SAMPSON_H_
+#endif  // MVFILTER_INTERNAL_SAMPSON_H_

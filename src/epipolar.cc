@@ -1,0 +1,174 @@
+#include "mvfilter/epipolar.h"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <random>
+#include <string>
+
+#include "internal/checks.h"
+#include "internal/estimators.h"
+#include "internal/geometry.h"
+#include "internal/ransac_impl.h"
+#include "internal/sampson.h"
+#include "internal/stages.h"
+
+namespace mvfilter {
+
+double sampson_distance(const Eigen::Matrix3d& F, const Point2& x_a, const Point2& x_b) {
+  return std::sqrt(internal::sampson_squared(F, x_a, x_b));
+}
+
+bool EpipolarOptions::validate(std::string* why) const {
+  if (!(epsilon_px > 0.0) || !std::isfinite(epsilon_px)) {
+    if (why) *why = "epipolar.epsilon_px must be a finite number > 0";
+    return false;
+  }
+  if (max_ransac_points != 0 && max_ransac_points < internal::FundamentalEstimator::kSampleSize) {
+    if (why) *why = "epipolar.max_ransac_points must be 0 (all) or >= 8";
+    return false;
+  }
+  return ransac.validate(why);
+}
+
+namespace {
+
+// Whether the points spread by more than 1e-9 of their magnitude (root mean square distance from
+// the centroid; no square root per point).
+bool has_spread(const Points2& points) {
+  if (points.empty()) return false;
+  const Eigen::Vector2d centroid = internal::centroid(points);
+  double sum_sq = 0.0;
+  for (const Point2& p : points) sum_sq += (p - centroid).squaredNorm();
+  const double floor = 1e-9 * (1.0 + centroid.norm());
+  return sum_sq / static_cast<double>(points.size()) > floor * floor;
+}
+
+template <typename Estimator>
+void run_ransac(const Estimator& est, const Points2& x_a, const Points2& x_b,
+                const EpipolarOptions& options, const std::vector<int>& order,
+                EpipolarResult* result) {
+  Eigen::Matrix3d F = Eigen::Matrix3d::Zero();
+  // No inlier mask from RANSAC: the model is scored on every match below.
+  result->ransac = internal::ransac(est, options.epsilon_px, options.ransac, &F, nullptr, order);
+  if (!result->ransac.success) {
+    result->status = Status::kEstimationFailed;
+    return;
+  }
+  // The model is scored on every match, whether RANSAC saw all of them or a subsample.
+  result->F = F;
+  const double eps = options.epsilon_px;
+  result->num_inliers = 0;
+  internal::sampson_distances(F, x_a, x_b, result->sampson_px.data());
+  for (std::size_t i = 0; i < x_a.size(); ++i) {
+    result->inlier_mask[i] = result->sampson_px[i] < eps ? 1 : 0;
+    result->num_inliers += result->inlier_mask[i];
+  }
+  result->status = Status::kOk;
+}
+
+// A uniform random subsample of max_points of the matches (seeded), for RANSAC on huge inputs.
+std::vector<int> subsample(const Points2& x_a, const Points2& x_b, int max_points,
+                           std::uint64_t seed, Points2* sub_a, Points2* sub_b) {
+  std::vector<int> index(x_a.size());
+  for (std::size_t i = 0; i < index.size(); ++i) index[i] = static_cast<int>(i);
+  std::mt19937_64 rng(seed ^ 0x9e3779b97f4a7c15ULL);
+  for (int k = 0; k < max_points; ++k) {  // partial Fisher-Yates
+    std::uniform_int_distribution<std::size_t> pick(static_cast<std::size_t>(k), index.size() - 1);
+    std::swap(index[static_cast<std::size_t>(k)], index[pick(rng)]);
+  }
+  std::sort(index.begin(), index.begin() + max_points);  // keep the input order
+  sub_a->resize(static_cast<std::size_t>(max_points));
+  sub_b->resize(static_cast<std::size_t>(max_points));
+  for (int k = 0; k < max_points; ++k) {
+    (*sub_a)[static_cast<std::size_t>(k)] = x_a[static_cast<std::size_t>(index[k])];
+    (*sub_b)[static_cast<std::size_t>(k)] = x_b[static_cast<std::size_t>(index[k])];
+  }
+  index.resize(static_cast<std::size_t>(max_points));
+  return index;
+}
+
+// Indices 0 .. n - 1 of the matches `chosen` (all when empty), best (smallest distance) first.
+std::vector<int> rank_by_distance(const std::vector<double>& distances,
+                                  const std::vector<int>& chosen, std::size_t n) {
+  std::vector<int> order(n);
+  for (std::size_t k = 0; k < n; ++k) order[k] = static_cast<int>(k);
+  auto d = [&](int k) {
+    return distances[chosen.empty()
+                         ? static_cast<std::size_t>(k)
+                         : static_cast<std::size_t>(chosen[static_cast<std::size_t>(k)])];
+  };
+  std::stable_sort(order.begin(), order.end(), [&](int i, int j) { return d(i) < d(j); });
+  return order;
+}
+
+EpipolarResult estimate(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d* K,
+                        const EpipolarOptions& options, const std::vector<double>& distances) {
+  internal::check_matches(x_a, x_b);
+  internal::check_distances(distances, x_a.size(), "estimate_epipolar");
+  if (K) internal::check_intrinsics(*K);
+  std::string why;
+  internal::check_options(options.validate(&why), why);
+  return internal::estimate_epipolar_core(x_a, x_b, K, options, distances);
+}
+
+}  // namespace
+
+EpipolarResult internal::estimate_epipolar_core(const Points2& x_a, const Points2& x_b,
+                                                   const Eigen::Matrix3d* K,
+                                                   const EpipolarOptions& options,
+                                                   const std::vector<double>& distances) {
+  EpipolarResult result;
+  result.inlier_mask.assign(x_a.size(), 0);
+  result.sampson_px.assign(x_a.size(), std::numeric_limits<double>::infinity());
+  if (x_a.size() < static_cast<std::size_t>(internal::FundamentalEstimator::kSampleSize)) {
+    result.status = Status::kTooFewMatches;
+    return result;
+  }
+  // RANSAC draws and scores on at most max_ransac_points matches, so its time does not grow
+  // with N; the winner is then scored on all of them.
+  Points2 sub_a, sub_b;
+  const bool sampled = options.max_ransac_points > 0 &&
+                       x_a.size() > static_cast<std::size_t>(options.max_ransac_points);
+  std::vector<int> chosen;
+  if (sampled)
+    chosen = subsample(x_a, x_b, options.max_ransac_points, options.ransac.seed, &sub_a, &sub_b);
+  const Points2& r_a = sampled ? sub_a : x_a;
+  const Points2& r_b = sampled ? sub_b : x_b;
+  result.ransac_points = static_cast<int>(r_a.size());
+  // PROSAC when distances rank the matches.
+  const std::vector<int> order = distances.empty() || !options.prosac
+                                     ? std::vector<int>()
+                                     : rank_by_distance(distances, chosen, r_a.size());
+  if (!has_spread(r_a) || !has_spread(r_b)) {
+    result.status = Status::kDegenerate;  // no spread in one of the images
+    return result;
+  }
+  if (K && options.solver == MinimalSolver::kFivePoint)
+    run_ransac(internal::EssentialEstimator(r_a, r_b, *K), x_a, x_b, options, order, &result);
+  else if (K && options.solver == MinimalSolver::kSevenPoint)
+    run_ransac(internal::SevenPointEssentialEstimator(r_a, r_b, *K), x_a, x_b, options, order, &result);
+  else
+    run_ransac(internal::FundamentalEstimator(r_a, r_b), x_a, x_b, options, order, &result);
+  return result;
+}
+
+EpipolarResult estimate_epipolar(const Points2& x_a, const Points2& x_b,
+                                    const Eigen::Matrix3d& K, const EpipolarOptions& options) {
+  return estimate(x_a, x_b, &K, options, {});
+}
+
+EpipolarResult estimate_epipolar(const Points2& x_a, const Points2& x_b,
+                                    const Eigen::Matrix3d& K, const EpipolarOptions& options,
+                                    const std::vector<double>& distances) {
+  return estimate(x_a, x_b, &K, options, distances);
+}
+
+EpipolarResult estimate_epipolar(const Points2& x_a, const Points2& x_b,
+                                    const EpipolarOptions& options) {
+  return estimate(x_a, x_b, nullptr, options, {});
+}
+
+}  // namespace mvfilter
