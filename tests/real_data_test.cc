@@ -6,8 +6,8 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
-#include <regex>
 #include <sstream>
 #include <string>
 
@@ -52,15 +52,11 @@ Outcome match(const fs::path& a, const fs::path& b, const std::string& K_text,
     std::ifstream csv(dir / "m.csv");
     parse_matches_csv(csv, "m.csv", &pair);
     o.matches = pair.x_a.size();
-    std::ifstream j(dir / "m.json");
-    const std::string text((std::istreambuf_iterator<char>(j)), std::istreambuf_iterator<char>());
-    std::smatch m;
-    if (std::regex_search(text, m, std::regex("\"status\":\"([a-z_]+)\""))) o.status = m[1];
-    if (std::regex_search(text, m, std::regex("\"kept\":([0-9]+)"))) o.kept = std::stoi(m[1]);
-    if (std::regex_search(text, m, std::regex("\"outlier\":\\[([01,]*)\\]"))) {
-      const std::string body = m[1];
-      o.verdicts = body.empty() ? 0 : std::count(body.begin(), body.end(), ',') + 1;
-    }
+    std::ifstream in(dir / "m.json");
+    const nlohmann::json j = nlohmann::json::parse(in);
+    o.status = j.at("status").get<std::string>();
+    o.kept = j.at("kept").get<int>();
+    o.verdicts = j.at("outlier").size();
   }
   fs::remove_all(dir);
   return o;

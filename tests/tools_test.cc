@@ -5,9 +5,9 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <regex>
 #include <sstream>
 #include <string>
 
@@ -172,18 +172,16 @@ TEST_F(ToolsTest, EvaluateWritesOneVerdictPerRowAndTheTable) {
   EXPECT_NE(r.output.find("OpenCV USAC_MAGSAC"), std::string::npos);
   EXPECT_NE(r.output.find("mismatch recall"), std::string::npos);
   std::ifstream in(json);
-  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  const std::regex outlier_list("\"outlier\":\\[([01,]*)\\]");
-  int lists = 0;
-  for (auto it = std::sregex_iterator(text.begin(), text.end(), outlier_list);
-       it != std::sregex_iterator(); ++it, ++lists) {
-    const std::string body = (*it)[1];
-    EXPECT_EQ(std::count(body.begin(), body.end(), ',') + 1, 62);  // one per row of matches.csv
+  const nlohmann::json j = nlohmann::json::parse(in);
+  ASSERT_EQ(j.at("pairs").size(), 2u);
+  for (const nlohmann::json& pair : j.at("pairs")) {
+    const std::vector<int> outlier = pair.at("outlier").get<std::vector<int>>();
+    ASSERT_EQ(outlier.size(), 62u);  // one per row of matches.csv
     // The two mismatches (last rows) are far off the epipolar lines: both flagged.
-    EXPECT_EQ(body.substr(body.size() - 3), "1,1");
+    EXPECT_EQ(outlier[60], 1);
+    EXPECT_EQ(outlier[61], 1);
   }
-  EXPECT_EQ(lists, 2);
-  EXPECT_NE(text.find("\"summary\""), std::string::npos);
+  EXPECT_FALSE(j.at("summary").at("methods").empty());
 }
 
 TEST_F(ToolsTest, EvaluateBadInputExitsTwoAndLeavesNoOutput) {
@@ -259,13 +257,11 @@ TEST_F(ToolsTest, MatchWritesAnnotatedMatchesJsonAndDrawings) {
   EXPECT_GT(p.x_a.size(), 100u);
   EXPECT_EQ(p.distance.size(), p.x_a.size());
   EXPECT_EQ(p.noise_scale.size(), p.x_a.size());
-  std::ifstream j(json);
-  const std::string text((std::istreambuf_iterator<char>(j)), std::istreambuf_iterator<char>());
-  std::smatch m;
-  ASSERT_TRUE(std::regex_search(text, m, std::regex("\"outlier\":\\[([01,]*)\\]")));
-  const std::string body = m[1];
-  EXPECT_EQ(static_cast<std::size_t>(std::count(body.begin(), body.end(), ',') + 1), p.x_a.size());
-  EXPECT_NE(text.find("\"R\":["), std::string::npos);
+  std::ifstream json_in(json);
+  const nlohmann::json j = nlohmann::json::parse(json_in);
+  EXPECT_EQ(j.at("outlier").size(), p.x_a.size());
+  EXPECT_EQ(j.at("R").size(), 9u);  // row-major
+  EXPECT_EQ(j.at("status"), "ok");
   EXPECT_FALSE(cv::imread(png.string()).empty());
   EXPECT_FALSE(cv::imread((dir_ / "m_cos_hist.png").string()).empty());
 }

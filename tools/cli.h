@@ -1,12 +1,13 @@
-// Command-line plumbing shared by the tools: flags, mode selection, exit codes.
+// Command-line plumbing shared by the tools (CLI11): the flags of select()'s options, parsing,
+// and exit codes.
 #ifndef MVFILTER_TOOLS_CLI_H_
 #define MVFILTER_TOOLS_CLI_H_
 
-#include <cstdlib>
-#include <map>
+#include <CLI/CLI.hpp>
+#include <cstdint>
+#include <limits>
 #include <stdexcept>
 #include <string>
-#include <vector>
 
 #include "mvfilter/select.h"
 
@@ -17,33 +18,36 @@ constexpr int kExitOk = 0;
 constexpr int kExitFailure = 1;   // an unexpected internal error
 constexpr int kExitBadInput = 2;  // a bad file or argument; the message names it
 
-// A usage error: exit 2 with the message and the usage text.
+// A usage error: exit 2 with the message and a pointer to --help.
 class UsageError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
 
-// Splits argv into positional arguments and --flag [value] pairs. Flags listed in `switches`
-// take no value.
-struct Args {
-  std::vector<std::string> positional;
-  std::map<std::string, std::string> flags;
-
-  Args(int argc, char** argv, const std::vector<std::string>& with_value,
-       const std::vector<std::string>& switches);
-  bool has(const std::string& flag) const { return flags.count(flag) > 0; }
-  std::string get(const std::string& flag, const std::string& fallback = "") const;
-  double number(const std::string& flag, double fallback) const;
+// The flags that set select()'s options: --mode, --epsilon, --lambda, --seed, --no-refine.
+struct SelectFlags {
+  std::string mode = "default";
+  double epsilon_px = std::numeric_limits<double>::quiet_NaN();  // NaN: the mode's
+  double lambda = std::numeric_limits<double>::quiet_NaN();      // NaN: the mode's policy
+  std::uint64_t seed = 0;
+  bool no_refine = false;
 };
+void add_select_flags(CLI::App* app, SelectFlags* flags);
+
+// The options of `mode` ("default" or "paper") with the other flags applied. Throws UsageError
+// when they are invalid.
+Options options_from_flags(const SelectFlags& flags, const std::string& mode);
+inline Options options_from_flags(const SelectFlags& flags) {
+  return options_from_flags(flags, flags.mode);
+}
+
+// Parses argv into `app`. --help prints the help and ends the tool with exit 0; a parse error
+// throws UsageError.
+void parse(CLI::App& app, int argc, char** argv);
 
 // The main() of every tool: runs `run`, and maps exceptions to exit codes with one line on
-// stderr ("NAME: message"): UsageError (and the usage text), FormatError and InvalidInput give 2,
-// anything else 1.
-int run_tool(const char* name, const char* usage, int (*run)(int, char**), int argc, char** argv);
-
-// Options for --mode default|paper and the common stage flags: --epsilon PX, --lambda X,
-// --seed N, --no-refine.
-Options options_from_args(const Args& args);
+// stderr ("NAME: message"): UsageError, FormatError and InvalidInput give 2, anything else 1.
+int run_tool(const char* name, int (*run)(int, char**), int argc, char** argv);
 
 }  // namespace tools
 }  // namespace mvfilter

@@ -1,10 +1,12 @@
-// mvfilter_evaluate DATASET [--mode default|paper] [--json FILE] [--draw DIR] [options]
+// mvfilter_evaluate DATASET [--mode default|paper] [--json FILE] [--draw DIR] [options]; --help
 //
 // Runs select() on each annotated pair and prints the paper's Table 1 per pair and the mean,
 // then every method on the same matches and threshold. Positive = outlier.
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <limits>
+#include <nlohmann/json.hpp>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <set>
@@ -14,24 +16,10 @@
 #include "cli.h"
 #include "drawing.h"
 #include "evaluation.h"
-#include "json.h"
 
 namespace mvfilter {
 namespace tools {
 namespace {
-
-const char* kUsage =
-    "usage: mvfilter_evaluate DATASET [--mode default|paper] [--json FILE] [--draw DIR]\n"
-    "                         [--epsilon PX] [--lambda X] [--seed N] [--no-refine] [--quiet]\n"
-    "                         [--targets]\n"
-    "  DATASET  a folder of pair folders, or one pair folder (K.txt, matches.csv, a.*, b.*)\n"
-    "  --mode   the mvfilter mode of the per-pair table (default: default)\n"
-    "  --json   write per-pair verdicts and the summary as JSON\n"
-    "  --draw   write <pair>_matches.png and <pair>_cos_hist.png per pair into DIR\n"
-    "  --epsilon  Sampson threshold in pixels for every method (default: the mode's)\n"
-    "  --lambda   fixed motion-vector threshold on |cos alpha| (default: the mode's policy)\n"
-    "  --targets  also print the default mode's accuracy targets (issue 4) with PASS or FAIL,\n"
-    "             and beside them the two-view limit at a 1 % FP rate (needs epi_offset)\n";
 
 std::string pct(double v) {
   char buf[16];
@@ -58,73 +46,84 @@ void print_table1_row(const std::string& name, const std::string& status, std::s
 void write_json(const std::string& path, const std::string& mode, const Options& options,
                 const std::vector<AnnotatedPair>& pairs, const std::vector<MethodRun>& runs,
                 const std::vector<MethodSummary>& summaries) {
-  Json j;
-  j.begin_object();
-  j.key("mode").value(mode);
-  j.key("epsilon_px").value(options.epipolar.epsilon_px);
-  j.key("pairs").begin_array();
+  nlohmann::ordered_json j;  // NaN and inf are written as null
+  j["mode"] = mode;
+  j["epsilon_px"] = options.epipolar.epsilon_px;
+  j["pairs"] = nlohmann::ordered_json::array();
   for (std::size_t p = 0; p < pairs.size(); ++p) {
     const Confusion c = confusion(pairs[p].outlier, runs[p].flagged);
-    j.begin_object();
-    j.key("name").value(pairs[p].name);
-    j.key("status").value(runs[p].status);
-    j.key("matches").value(static_cast<long>(pairs[p].x_a.size()));
-    std::vector<int> flagged(runs[p].flagged.begin(), runs[p].flagged.end());
-    j.key("outlier").array(flagged);
-    j.key("tp").value(c.tp).key("fp").value(c.fp).key("tn").value(c.tn).key("fn").value(c.fn);
-    j.key("fp_rate").value(c.fp_rate()).key("precision").value(c.precision());
-    j.key("recall").value(c.recall()).key("miss_rate").value(c.miss_rate());
+    nlohmann::ordered_json e;
+    e["name"] = pairs[p].name;
+    e["status"] = runs[p].status;
+    e["matches"] = pairs[p].x_a.size();
+    e["outlier"] = std::vector<int>(runs[p].flagged.begin(), runs[p].flagged.end());
+    e["tp"] = c.tp;
+    e["fp"] = c.fp;
+    e["tn"] = c.tn;
+    e["fn"] = c.fn;
+    e["fp_rate"] = c.fp_rate();
+    e["precision"] = c.precision();
+    e["recall"] = c.recall();
+    e["miss_rate"] = c.miss_rate();
     if (pairs[p].has_pose)
-      j.key("rotation_error_deg")
-          .value(runs[p].has_pose ? rotation_error_deg(runs[p].R, pairs[p].b_from_a.R)
-                                  : std::numeric_limits<double>::infinity());
-    j.key("time_ms").value(runs[p].ms);
-    j.end_object();
+      e["rotation_error_deg"] = runs[p].has_pose
+                                    ? rotation_error_deg(runs[p].R, pairs[p].b_from_a.R)
+                                    : std::numeric_limits<double>::infinity();
+    e["time_ms"] = runs[p].ms;
+    j["pairs"].push_back(e);
   }
-  j.end_array();
-  j.key("summary").begin_object();
-  j.key("methods").begin_array();
+  nlohmann::ordered_json methods = nlohmann::ordered_json::array();
   for (const MethodSummary& s : summaries) {
-    j.begin_object();
-    j.key("method").value(s.method);
-    j.key("tp").value(s.total.tp).key("fp").value(s.total.fp);
-    j.key("tn").value(s.total.tn).key("fn").value(s.total.fn);
-    j.key("fp_rate").value(s.total.fp_rate()).key("precision").value(s.total.precision());
-    j.key("recall").value(s.total.recall()).key("miss_rate").value(s.total.miss_rate());
-    j.key("recall_detectable").value(s.detectable.recall());
-    j.key("recall_per_kind").begin_object();
-    for (const auto& kv : s.per_kind) j.key(kv.first).value(kv.second.recall());
-    j.end_object();
-    j.key("median_rotation_error_deg").value(median(s.rotation_errors_deg));
-    j.key("failures").value(s.failures);
-    j.key("time_ms_per_pair").value(s.total_ms / std::max<std::size_t>(1, pairs.size()));
-    j.end_object();
+    nlohmann::ordered_json m;
+    m["method"] = s.method;
+    m["tp"] = s.total.tp;
+    m["fp"] = s.total.fp;
+    m["tn"] = s.total.tn;
+    m["fn"] = s.total.fn;
+    m["fp_rate"] = s.total.fp_rate();
+    m["precision"] = s.total.precision();
+    m["recall"] = s.total.recall();
+    m["miss_rate"] = s.total.miss_rate();
+    m["recall_detectable"] = s.detectable.recall();
+    m["recall_per_kind"] = nlohmann::ordered_json::object();
+    for (const auto& kv : s.per_kind) m["recall_per_kind"][kv.first] = kv.second.recall();
+    m["median_rotation_error_deg"] = median(s.rotation_errors_deg);
+    m["failures"] = s.failures;
+    m["time_ms_per_pair"] = s.total_ms / std::max<std::size_t>(1, pairs.size());
+    methods.push_back(m);
   }
-  j.end_array();
-  j.end_object();
-  j.end_object();
-  write_file_atomic(path, j.str() + "\n");
+  j["summary"]["methods"] = methods;
+  write_file_atomic(path, j.dump(2) + "\n");
 }
 
 int run(int argc, char** argv) {
-  const Args args(argc, argv, {"--mode", "--json", "--draw", "--epsilon", "--lambda", "--seed"},
-                  {"--no-refine", "--quiet", "--help", "--targets"});
-  if (args.has("--help")) {
-    std::fputs(kUsage, stdout);
-    return kExitOk;
-  }
-  if (args.positional.size() != 1) throw UsageError("expected exactly one DATASET");
-  const std::string mode = args.get("--mode", "default");
-  const Options options = options_from_args(args);
+  CLI::App app(
+      "Runs select() on each annotated pair and prints the paper's Table 1 per pair, then every\n"
+      "method on the same matches and threshold (positive = outlier).",
+      "mvfilter_evaluate");
+  std::string dataset, json_path, draw_dir;
+  SelectFlags flags;
+  bool quiet = false, targets = false;
+  app.add_option("DATASET", dataset,
+                 "a folder of pair folders, or one pair folder (K.txt, matches.csv, a.*, b.*)")
+      ->required();
+  add_select_flags(&app, &flags);
+  app.add_option("--json", json_path, "write per-pair verdicts and the summary as JSON");
+  app.add_option("--draw", draw_dir,
+                 "write <pair>_matches.png and <pair>_cos_hist.png per pair into this folder");
+  app.add_flag("--quiet", quiet, "no progress lines on stderr");
+  app.add_flag("--targets", targets,
+               "also print the default mode's accuracy targets with PASS or FAIL, beside the "
+               "two-view limit at a 1 % FP rate (needs epi_offset)");
+  parse(app, argc, argv);
+  const std::string mode = flags.mode;
+  const Options options = options_from_flags(flags);
   // The other mode, with the same threshold and seed, for the comparison rows.
-  Args other_args = args;
-  other_args.flags["--mode"] = mode == "paper" ? "default" : "paper";
-  const Options other = options_from_args(other_args);
-  const std::string draw_dir = args.get("--draw");
+  const Options other = options_from_flags(flags, mode == "paper" ? "default" : "paper");
   if (!draw_dir.empty() && !std::filesystem::is_directory(draw_dir))
     throw FormatError(draw_dir, 0, "--draw folder does not exist");
 
-  const std::vector<std::string> dirs = list_pairs(args.positional[0]);
+  const std::vector<std::string> dirs = list_pairs(dataset);
   std::vector<AnnotatedPair> pairs;
   for (const std::string& d : dirs) pairs.push_back(read_pair(d));  // all input checked first
 
@@ -140,7 +139,7 @@ int run(int argc, char** argv) {
   summaries[4].method = "OpenCV USAC_MAGSAC";
   summaries[5].method = "mvfilter default 1 sigma";
   std::vector<MethodRun> main_runs;
-  const bool progress = pairs.size() > 5 && !args.has("--quiet");
+  const bool progress = pairs.size() > 5 && !quiet;
 
   std::printf("Per pair, mvfilter %s mode, epsilon %.2f px. Positive = outlier.\n\n", mode.c_str(),
               options.epipolar.epsilon_px);
@@ -255,7 +254,7 @@ int run(int argc, char** argv) {
         "along the epipolar line.\n",
         limit_c, 100 * kTargetFpRate);
 
-  if (args.has("--targets")) {
+  if (targets) {
     // summaries[0] is the --mode method; summaries[4] is OpenCV USAC_MAGSAC.
     const MethodSummary& m = summaries[0];
     const double magsac_rot = median(summaries[4].rotation_errors_deg);
@@ -280,8 +279,8 @@ int run(int argc, char** argv) {
         {"non-rigid recall", nonrigid_recall(m), 0.45, true, lim ? nonrigid_recall(*lim) : nan},
         {"median rotation error, deg", median(m.rotation_errors_deg), 0.5 * magsac_rot, false, nan},
     };
-    std::printf("\nTargets for %s (issue 4), micro-averaged over %zu pairs:\n\n", m.method.c_str(),
-                pairs.size());
+    std::printf("\nAccuracy targets for %s, micro-averaged over %zu pairs:\n\n",
+                m.method.c_str(), pairs.size());
     std::printf(
         "| figure | measured | target | | two-view limit at FP %.0f %% |\n"
         "|---|---|---|---|---|\n",
@@ -298,8 +297,7 @@ int run(int argc, char** argv) {
     std::printf("\n(median rotation error target: half of OpenCV USAC_MAGSAC's %.3f deg)\n",
                 magsac_rot);
   }
-  if (args.has("--json"))
-    write_json(args.get("--json"), mode, options, pairs, main_runs, summaries);
+  if (!json_path.empty()) write_json(json_path, mode, options, pairs, main_runs, summaries);
   return kExitOk;
 }
 
@@ -308,6 +306,5 @@ int run(int argc, char** argv) {
 }  // namespace mvfilter
 
 int main(int argc, char** argv) {
-  return mvfilter::tools::run_tool("mvfilter_evaluate", mvfilter::tools::kUsage,
-                                   mvfilter::tools::run, argc, argv);
+  return mvfilter::tools::run_tool("mvfilter_evaluate", mvfilter::tools::run, argc, argv);
 }

@@ -1,4 +1,4 @@
-// mvfilter_match A B --K K.txt [--out matches.csv] [--json FILE] [--draw out.png] [--mode ...]
+// mvfilter_match A B --K K.txt [--out matches.csv] [--json FILE] [--draw out.png] [...]; --help
 //
 // ORB matching and select() on two images. --out writes the matches in the annotated-pair format
 // with the library's verdict in the outlier column, ready to be corrected by hand.
@@ -6,35 +6,19 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "annotated_pair.h"
 #include "cli.h"
 #include "drawing.h"
-#include "json.h"
 #include "mvfilter/matching.h"
 #include "mvfilter/select.h"
 
 namespace mvfilter {
 namespace tools {
 namespace {
-
-const char* kUsage =
-    "usage: mvfilter_match A B --K K.txt [--out matches.csv] [--json FILE] [--draw out.png]\n"
-    "                      [--mode default|paper] [--features N] [--ratio R] [--fast T]\n"
-    "                      [--mask MASK.png] [--scale S] [--radius PX]\n"
-    "                      [--epsilon PX] [--lambda X] [--seed N] [--no-refine]\n"
-    "  --out   matches.csv in the annotated-pair format, outlier = the library's verdict\n"
-    "  --json  status, R, t, F, counts and the per-match outlier list\n"
-    "  --draw  the matches coloured by verdict; the |cos alpha| histogram goes next to it as\n"
-    "          <name>_cos_hist.png\n"
-    "  --mask  detect features only where MASK (grey, same size) is > 127, eroded by 15 px so\n"
-    "          that the rim of an endoscope's field of view gives no corners\n"
-    "  --scale detect and match on the images resized by S in (0, 1] (for HD video); the\n"
-    "          matches are reported, and select() runs, in the original pixels\n"
-    "  --radius match only within PX pixels of each feature's position in A (consecutive video\n"
-    "          frames; in the pixels features are detected in); default: all of B\n";
 
 cv::Mat read_image(const std::string& path) {
   if (!std::filesystem::exists(path)) throw FormatError(path, 0, "no such file");
@@ -50,39 +34,58 @@ std::string histogram_path(const std::string& draw) {
 }
 
 int run(int argc, char** argv) {
-  const Args args(argc, argv,
-                  {"--K", "--out", "--json", "--draw", "--mode", "--features", "--ratio", "--fast",
-                   "--mask", "--scale", "--radius", "--epsilon", "--lambda", "--seed"},
-                  {"--no-refine", "--help"});
-  if (args.has("--help")) {
-    std::fputs(kUsage, stdout);
-    return kExitOk;
-  }
-  if (args.positional.size() != 2) throw UsageError("expected two images A and B");
-  if (!args.has("--K")) throw UsageError("--K K.txt is required");
-  const Options options = options_from_args(args);
+  CLI::App app(
+      "ORB matching and select() on two images. --out writes the matches in the annotated-pair\n"
+      "format with the library's verdict in the outlier column, ready to be corrected by hand.",
+      "mvfilter_match");
+  std::string path_a, path_b, k_path, out_path, json_path, draw_path, mask_path;
+  SelectFlags flags;
   MatchingOptions matching;
-  matching.num_features = static_cast<int>(args.number("--features", matching.num_features));
-  matching.ratio = args.number("--ratio", matching.ratio);
-  matching.fast_threshold = static_cast<int>(args.number("--fast", matching.fast_threshold));
-  matching.search_radius_px = args.number("--radius", matching.search_radius_px);
+  double scale = 1.0;
+  app.add_option("A", path_a, "image A")->required();
+  app.add_option("B", path_b, "image B")->required();
+  app.add_option("--K", k_path, "the intrinsics, 3 rows of 3 numbers")->required();
+  app.add_option("--out", out_path,
+                 "matches.csv in the annotated-pair format, outlier = the library's verdict");
+  app.add_option("--json", json_path, "status, R, t, F, counts and the per-match outlier list");
+  app.add_option("--draw", draw_path,
+                 "the matches coloured by verdict (PNG); the |cos alpha| histogram goes next to "
+                 "it as <name>_cos_hist.png");
+  add_select_flags(&app, &flags);
+  app.add_option("--features", matching.num_features, "ORB features per image")
+      ->capture_default_str();
+  app.add_option("--ratio", matching.ratio, "Lowe's ratio test")->capture_default_str();
+  app.add_option("--fast", matching.fast_threshold, "FAST corner threshold, grey levels")
+      ->capture_default_str();
+  app.add_option("--mask", mask_path,
+                 "detect features only where MASK (grey, same size) is > 127, eroded by 15 px so "
+                 "that the rim of an endoscope's field of view gives no corners");
+  app.add_option("--scale", scale,
+                 "detect and match on the images resized by S in (0, 1] (for HD video); the "
+                 "matches are reported, and select() runs, in the original pixels")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  app.add_option("--radius", matching.search_radius_px,
+                 "match only within PX pixels of each feature's position in A (consecutive video "
+                 "frames; in the pixels features are detected in); default: all of B");
+  parse(app, argc, argv);
+  const Options options = options_from_flags(flags);
   std::string why;
   if (!matching.validate(&why)) throw UsageError(why);
+  if (!(scale > 0.0)) throw UsageError("--scale must be in (0, 1]");
 
-  const Eigen::Matrix3d K = read_intrinsics(args.get("--K"));
-  const cv::Mat a = read_image(args.positional[0]);
-  const cv::Mat b = read_image(args.positional[1]);
+  const Eigen::Matrix3d K = read_intrinsics(k_path);
+  const cv::Mat a = read_image(path_a);
+  const cv::Mat b = read_image(path_b);
 
   cv::Mat mask;
-  if (args.has("--mask")) {
-    mask = read_image(args.get("--mask"));
+  if (!mask_path.empty()) {
+    mask = read_image(mask_path);
     if (mask.size() != a.size() || mask.size() != b.size())
-      throw FormatError(args.get("--mask"), 0, "mask size differs from the images");
+      throw FormatError(mask_path, 0, "mask size differs from the images");
     cv::threshold(mask, mask, 127, 255, cv::THRESH_BINARY);
     cv::erode(mask, mask, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(31, 31)));
   }
-  const double scale = args.number("--scale", 1.0);
-  if (!(scale > 0.0 && scale <= 1.0)) throw UsageError("--scale must be in (0, 1]");
   MatchResult m;
   // An image that the scale would shrink below one pixel is matched as it is (it is tiny
   // anyway, and gives a status).
@@ -106,11 +109,11 @@ int run(int argc, char** argv) {
   std::printf(
       "%s: %d keypoints in A, %d in B, %zu matches; status %s; kept %d, epipolar %d, "
       "motion vector %d, undetermined %d; lambda %.4f; %.1f ms\n",
-      args.get("--mode", "default").c_str(), m.num_keypoints_a, m.num_keypoints_b, m.x_a.size(),
+      flags.mode.c_str(), m.num_keypoints_a, m.num_keypoints_b, m.x_a.size(),
       to_string(s.status), s.counts.kept, s.counts.rejected_epipolar,
       s.counts.rejected_motion_vector, s.counts.undetermined, s.lambda, s.time_ms);
 
-  if (args.has("--out")) {
+  if (!out_path.empty()) {
     AnnotatedPair out;
     out.x_a = m.x_a;
     out.x_b = m.x_b;
@@ -122,38 +125,36 @@ int run(int argc, char** argv) {
     }
     out.distance = priors.distances;
     out.noise_scale = priors.noise_scales;
-    write_file_atomic(args.get("--out"), format_matches_csv(out));
+    write_file_atomic(out_path, format_matches_csv(out));
   }
-  if (args.has("--json")) {
-    Json j;
-    j.begin_object();
-    j.key("status").value(to_string(s.status));
-    j.key("matches").value(static_cast<long>(m.x_a.size()));
-    j.key("keypoints_a").value(m.num_keypoints_a).key("keypoints_b").value(m.num_keypoints_b);
-    std::vector<double> R_rows, F_rows;
+  if (!json_path.empty()) {
+    nlohmann::ordered_json j;  // NaN and inf are written as null
+    j["status"] = to_string(s.status);
+    j["matches"] = m.x_a.size();
+    j["keypoints_a"] = m.num_keypoints_a;
+    j["keypoints_b"] = m.num_keypoints_b;
+    std::vector<double> R_rows, F_rows;  // row-major
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 3; ++c) R_rows.push_back(s.R(r, c)), F_rows.push_back(s.F(r, c));
-    j.key("R").array(R_rows);  // row-major
-    j.key("t").array(std::vector<double>{s.t.x(), s.t.y(), s.t.z()});
-    j.key("F").array(F_rows);  // row-major
-    j.key("lambda").value(s.lambda);
-    j.key("kept").value(s.counts.kept);
-    j.key("rejected_epipolar").value(s.counts.rejected_epipolar);
-    j.key("rejected_motion_vector").value(s.counts.rejected_motion_vector);
-    j.key("undetermined").value(s.counts.undetermined);
+    j["R"] = R_rows;
+    j["t"] = {s.t.x(), s.t.y(), s.t.z()};
+    j["F"] = F_rows;
+    j["lambda"] = s.lambda;
+    j["kept"] = s.counts.kept;
+    j["rejected_epipolar"] = s.counts.rejected_epipolar;
+    j["rejected_motion_vector"] = s.counts.rejected_motion_vector;
+    j["undetermined"] = s.counts.undetermined;
     std::vector<int> outlier;
     for (std::uint8_t k : s.inlier_mask) outlier.push_back(k ? 0 : 1);
-    j.key("outlier").array(outlier);
-    j.end_object();
-    write_file_atomic(args.get("--json"), j.str() + "\n");
+    j["outlier"] = outlier;
+    write_file_atomic(json_path, j.dump(2) + "\n");
   }
-  if (args.has("--draw")) {
-    const cv::Mat colour_a = cv::imread(args.positional[0]),
-                  colour_b = cv::imread(args.positional[1]);
-    write_png_atomic(args.get("--draw"),
+  if (!draw_path.empty()) {
+    const cv::Mat colour_a = cv::imread(path_a), colour_b = cv::imread(path_b);
+    write_png_atomic(draw_path,
                      draw_matches(colour_a, colour_b, m.x_a, m.x_b, s.verdicts, s.inlier_mask,
-                                  std::string("mvfilter ") + args.get("--mode", "default")));
-    write_png_atomic(histogram_path(args.get("--draw")),
+                                  "mvfilter " + flags.mode));
+    write_png_atomic(histogram_path(draw_path),
                      draw_cos_histogram(s.abs_cos_alpha, {}, s.lambda, "pair"));
   }
   return kExitOk;
@@ -164,6 +165,5 @@ int run(int argc, char** argv) {
 }  // namespace mvfilter
 
 int main(int argc, char** argv) {
-  return mvfilter::tools::run_tool("mvfilter_match", mvfilter::tools::kUsage, mvfilter::tools::run,
-                                   argc, argv);
+  return mvfilter::tools::run_tool("mvfilter_match", mvfilter::tools::run, argc, argv);
 }

@@ -9,9 +9,10 @@
 // match's true epipolar offset. Output: one pair folder per pair in the annotated-pair format,
 // plus pose.txt (the true b_from_a).
 //
-// Textures: "procedural" draws tissue-like texture from the seed. "auto" (the default) reads a
-// real surgical frame from $MVFILTER_DATA (default ../shared/data) at run time and falls back to
-// procedural when none is there. Never commit pairs made from third-party frames.
+// Textures: "procedural" (the default) draws tissue-like texture from the seed, so a seed gives
+// the same pairs wherever it runs. "auto" reads a real surgical frame from $MVFILTER_DATA
+// (default ../shared/data) at run time and falls back to procedural when none is there. Never
+// commit pairs made from third-party frames.
 #include <Eigen/Dense>
 #include <Eigen/Geometry>
 #include <cmath>
@@ -34,15 +35,6 @@ namespace mvfilter {
 namespace tools {
 namespace {
 namespace fs = std::filesystem;
-
-const char* kUsage =
-    "usage: mvfilter_render OUT_DIR [--pairs N] [--seed S] [--texture auto|procedural|IMAGE]\n"
-    "                       [--images-for K] [--jpeg]\n"
-    "  --pairs       number of pairs (default 8)\n"
-    "  --seed        scene seed (default 1)\n"
-    "  --texture     auto: a real frame from $MVFILTER_DATA or ../shared/data, else procedural\n"
-    "  --images-for  write a.png/b.png for the first K pairs only (default: all)\n"
-    "  --jpeg        write the images as JPEG (quality 90) instead of PNG\n";
 
 constexpr int kWidth = 640, kHeight = 480;
 // A match whose B point is farther than this from where its A point truly went is a mismatch.
@@ -330,19 +322,29 @@ std::string label(const Scene& s, const Eigen::Matrix3d& F, const Point2& xa, co
 }
 
 int run(int argc, char** argv) {
-  const Args args(argc, argv, {"--pairs", "--seed", "--texture", "--images-for"},
-                  {"--jpeg", "--help"});
-  if (args.has("--help")) {
-    std::fputs(kUsage, stdout);
-    return kExitOk;
-  }
-  if (args.positional.size() != 1) throw UsageError("expected exactly one OUT_DIR");
-  const int pairs = static_cast<int>(args.number("--pairs", 8));
-  const int images_for = static_cast<int>(args.number("--images-for", pairs));
-  const double seed = args.number("--seed", 1);
-  const std::string texture_mode = args.get("--texture", "auto");
+  CLI::App app(
+      "Renders annotated pairs with known truth (organ-like surface, deformation, an instrument,\n"
+      "highlights), matches them with ORB and labels every match from the truth.",
+      "mvfilter_render");
+  std::string out_dir, texture_mode = "procedural";
+  int pairs = 8, images_for = -1;
+  std::uint64_t seed = 1;
+  bool jpeg = false;
+  app.add_option("OUT_DIR", out_dir, "the folder to write the pair folders into")->required();
+  app.add_option("--pairs", pairs, "number of pairs")->capture_default_str();
+  app.add_option("--seed", seed, "scene seed: the same seed gives the same pairs")
+      ->capture_default_str();
+  app.add_option("--texture", texture_mode,
+                 "procedural (drawn from the seed), auto (a real frame from $MVFILTER_DATA or "
+                 "../shared/data, else procedural), or an image file")
+      ->capture_default_str();
+  app.add_option("--images-for", images_for, "write a.png/b.png for the first K pairs only")
+      ->default_str("all");
+  app.add_flag("--jpeg", jpeg, "write the images as JPEG (quality 90) instead of PNG");
+  parse(app, argc, argv);
+  if (images_for < 0) images_for = pairs;
   if (pairs < 1 || pairs > 10000) throw UsageError("--pairs must be in [1, 10000]");
-  const fs::path out(args.positional[0]);
+  const fs::path out(out_dir);
   fs::create_directories(out);
   for (int i = 0; i < pairs; ++i) {
     std::mt19937_64 rng(static_cast<std::uint64_t>(seed) * 1000003ull +
@@ -400,7 +402,7 @@ int run(int argc, char** argv) {
         texture_name.c_str());
     write_file_atomic((dir / "scene.txt").string(), info);
     if (i < images_for) {
-      const std::string ext = args.has("--jpeg") ? ".jpg" : ".png";
+      const std::string ext = jpeg ? ".jpg" : ".png";
       write_image_atomic((dir / ("a" + ext)).string(), ext, a);
       write_image_atomic((dir / ("b" + ext)).string(), ext, b);
     }
@@ -417,6 +419,6 @@ int run(int argc, char** argv) {
 }  // namespace mvfilter
 
 int main(int argc, char** argv) {
-  return mvfilter::tools::run_tool("mvfilter_render", mvfilter::tools::kUsage, mvfilter::tools::run,
+  return mvfilter::tools::run_tool("mvfilter_render", mvfilter::tools::run,
                                    argc, argv);
 }

@@ -43,8 +43,7 @@ double min_spread(const Points2& x, std::size_t stride) {
 // second moments.)
 double min_ray_spread(const Points2& x, const Eigen::Matrix3d& K, std::size_t stride) {
   const Eigen::Matrix3d K_inv = K.inverse();
-  // Plain scalars in the loop: Eigen's 3-vector temporaries went through the stack here, two
-  // 8-byte stores read back as one 16-byte load, which stalls store forwarding on every point.
+  // Plain scalars: the loop runs on every gate point, and 3-vector temporaries go through memory.
   double sum[3] = {0.0, 0.0, 0.0}, second[3][3] = {};
   std::size_t count = 0;
   for (std::size_t i = 0; i < x.size(); i += stride, ++count) {

@@ -193,9 +193,8 @@ struct ActionMatrix {
 // The null-space basis and the action matrix of one five-point problem; false when the sample
 // admits no solution (a singular elimination).
 bool action_matrix(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5], ActionMatrix* p) {
-  // Null space of the 5x9 design matrix: the last four columns of Q in A^T = QR. (Measured
-  // against a Gauss-Jordan null space, with or without Gram-Schmidt: faster, but the rotation
-  // errors on the JHU endoscopy pairs were higher over eight RANSAC seeds.)
+  // Null space of the 5x9 design matrix: the last four columns of Q in A^T = QR, orthonormal,
+  // which keeps the action matrix well conditioned on noisy samples.
   double(&Q)[4][9] = p->Q;
   null_space_5x9(n_a, n_b, Q);
   // E(r, c) as a polynomial x E1 + y E2 + z E3 + E4.
