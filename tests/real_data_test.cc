@@ -2,16 +2,24 @@
 // never committed). Each test skips when its data is absent.
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <limits>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "annotated_pair.h"
+#include "mvfilter/matching.h"
+#include "mvfilter/select.h"
 
 namespace mvfilter {
 namespace tools {
@@ -28,6 +36,7 @@ struct Outcome {
   std::string output, status;
   std::size_t matches = 0, verdicts = 0;
   int kept = 0;
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();  // b_from_a
 };
 
 // Runs mvfilter_match on two images with K and reads back what it wrote.
@@ -57,6 +66,9 @@ Outcome match(const fs::path& a, const fs::path& b, const std::string& K_text,
     o.status = j.at("status").get<std::string>();
     o.kept = j.at("kept").get<int>();
     o.verdicts = j.at("outlier").size();
+    const std::vector<double> R = j.at("R").get<std::vector<double>>();  // row-major
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) o.R(r, c) = R[static_cast<std::size_t>(3 * r + c)];
   }
   fs::remove_all(dir);
   return o;
@@ -111,7 +123,91 @@ TEST(RealData, RvimConsecutiveLaparoscopyFrames) {
   }
 }
 
-TEST(RealData, JhuSinusFramesWithTheirK) {
+// The camera-to-world rotation of one frame in DERIVED_poses_T_world_from_cam.txt (index, fx,
+// fy, cx, cy, then the 3x4 [R | t] row by row); false when the frame is not listed.
+bool sfm_rotation(const fs::path& poses, int frame, Eigen::Matrix3d* R_wc) {
+  std::ifstream in(poses);
+  std::string line;
+  while (std::getline(in, line)) {
+    std::istringstream ss(line);
+    int index;
+    double intrinsics[4], v[12];
+    if (!(ss >> index >> intrinsics[0] >> intrinsics[1] >> intrinsics[2] >> intrinsics[3]) ||
+        index != frame)
+      continue;
+    for (double& x : v) ss >> x;
+    *R_wc << v[0], v[1], v[2], v[4], v[5], v[6], v[8], v[9], v[10];
+    return static_cast<bool>(ss);
+  }
+  return false;
+}
+
+double rotation_angle_deg(const Eigen::Matrix3d& R) {
+  return Eigen::AngleAxisd(R).angle() * 180.0 / M_PI;
+}
+
+// Rotation errors against the SfM reconstruction over sinus frame pairs eight frames apart
+// (about 1.5 deg of rotation each, 27 pairs), with ORB at half resolution inside the field-of-view mask and
+// select() in those pixels, as a user of the library runs it. The SfM poses are a reference, not
+// ground truth, and blurred mucosa gives a few dozen good matches per pair, so the bound is on
+// the median: clearly closer to the SfM rotation than no rotation at all (whose error is the SfM
+// rotation itself).
+constexpr double kMaxJhuMedianErrorShare = 0.75;
+constexpr int kJhuGap = 8;
+constexpr double kJhuScale = 0.5;
+
+TEST(RealData, JhuSinusRotationsAgreeWithTheSfmPoses) {
+  const fs::path d = data_root() / "endo_sinus_jhu_seq1";
+  if (!fs::exists(d / "frames" / "00004584.jpg")) GTEST_SKIP() << "no " << d;
+  std::ifstream in(d / "camera_intrinsics_per_view");
+  double fx, fy, cx, cy;
+  ASSERT_TRUE(in >> fx >> fy >> cx >> cy);
+  Eigen::Matrix3d K;
+  K << fx * kJhuScale, 0, cx * kJhuScale, 0, fy * kJhuScale, cy * kJhuScale, 0, 0, 1;
+  cv::Mat mask = cv::imread((d / "undistorted_mask.png").string(), cv::IMREAD_GRAYSCALE);
+  ASSERT_FALSE(mask.empty());
+  cv::resize(mask, mask, cv::Size(), kJhuScale, kJhuScale, cv::INTER_AREA);
+  cv::threshold(mask, mask, 127, 255, cv::THRESH_BINARY);
+  cv::erode(mask, mask, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(31, 31)));
+  const auto read = [&](const fs::path& path) {
+    cv::Mat image = cv::imread(path.string(), cv::IMREAD_GRAYSCALE), half;
+    cv::resize(image, half, cv::Size(), kJhuScale, kJhuScale, cv::INTER_AREA);
+    return half;
+  };
+  const fs::path poses = d / "DERIVED_poses_T_world_from_cam.txt";
+  std::vector<double> errors, sfm;
+  for (int a = 4584; a < 5584; ++a) {  // every frame pair of the sequence with SfM poses
+    const int b = a + kJhuGap;
+    const fs::path image_a = d / "frames" / cv::format("%08d.jpg", a);
+    const fs::path image_b = d / "frames" / cv::format("%08d.jpg", b);
+    Eigen::Matrix3d R_a, R_b;
+    if (!fs::exists(image_a) || !fs::exists(image_b) || !sfm_rotation(poses, a, &R_a) ||
+        !sfm_rotation(poses, b, &R_b))
+      continue;
+    const MatchResult m = match_orb(read(image_a), read(image_b), {}, mask, mask);
+    MatchPriors priors;
+    priors.distances.assign(m.distances.begin(), m.distances.end());
+    priors.noise_scales = orb_noise_scales(m, MatchingOptions{}.scale_factor);
+    const Selection s = select(m.x_a, m.x_b, K, Options{}, priors);
+    const Eigen::Matrix3d R_sfm = R_b.transpose() * R_a;  // b_from_a
+    sfm.push_back(rotation_angle_deg(R_sfm));
+    // A pure rotation comes with its rotation; any other status has none.
+    errors.push_back(s.status == Status::kOk || s.status == Status::kPureRotation
+                         ? rotation_angle_deg(s.R.transpose() * R_sfm)
+                         : std::numeric_limits<double>::infinity());
+  }
+  ASSERT_GE(errors.size(), 8u) << "too few frame pairs with SfM poses";
+  const auto median = [](std::vector<double> v) {
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
+  EXPECT_LT(median(errors), kMaxJhuMedianErrorShare * median(sfm))
+      << "median SfM rotation " << median(sfm) << " deg over " << errors.size() << " pairs";
+}
+
+// mvfilter_match on one sinus pair at half resolution with the field-of-view mask: a geometry
+// and a verdict per match.
+TEST(RealData, JhuSinusFramesThroughTheMatchTool) {
   const fs::path d = data_root() / "endo_sinus_jhu_seq1";
   if (!fs::exists(d / "frames" / "00004584.jpg")) GTEST_SKIP() << "no " << d;
   std::ifstream in(d / "camera_intrinsics_per_view");

@@ -74,15 +74,28 @@ TEST(Refine, HuberLimitsTheInfluenceOfGrossOutliers) {
   EXPECT_LT(rotation_error_deg(r.b_from_a.R, scene.b_from_a.R), 2 * kRefinedRotDeg);
 }
 
+// A refinement on an even subsample of 100 of 500 matches still brings the perturbed start to
+// the truth: 100 points at 0.5 px pin the pose well within twice the 300-point bounds.
 TEST(Refine, SubsamplesToMaxPoints) {
-  SceneOptions o;
-  o.num_points = 500;
-  const auto scene = make_scene(o);
-  RefineOptions ro;
-  ro.max_points = 100;
-  const RefineResult r =
-      refine_pose(scene.x_a, scene.x_b, Mask(500, 1), scene.K, scene.b_from_a, ro);
-  EXPECT_EQ(r.num_points, 100);
+  for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+    SceneOptions o;
+    o.num_points = 500;
+    o.noise_px = 0.5;
+    o.seed = seed;
+    const auto scene = make_scene(o);
+    RefineOptions ro;
+    ro.max_points = 100;
+    ro.max_iterations = 30;
+    const RefineResult r = refine_pose(scene.x_a, scene.x_b, Mask(500, 1), scene.K,
+                                       perturbed(scene.b_from_a), ro);
+    ASSERT_TRUE(r.success) << "seed " << seed;
+    EXPECT_EQ(r.num_points + r.num_rejected, 100) << "seed " << seed;
+    EXPECT_LT(r.final_cost, r.initial_cost) << "seed " << seed;
+    EXPECT_LT(rotation_error_deg(r.b_from_a.R, scene.b_from_a.R), 2 * kRefinedRotDeg)
+        << "seed " << seed;
+    EXPECT_LT(direction_error_deg(r.b_from_a.t, scene.b_from_a.t), 2 * kRefinedDirDeg)
+        << "seed " << seed;
+  }
 }
 
 TEST(Refine, TooFewPointsLeavesThePose) {

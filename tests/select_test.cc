@@ -22,12 +22,37 @@ using synthetic::SceneOptions;
 // Outliers are >= 5 px from their true epipolar line and epsilon is 1.5-2 px; the estimated F is
 // off by a pixel or so far from the data, so up to 2 % of them may survive.
 constexpr double kMinOutlierRecall = 0.98;
-// At 60 % outliers, 2 % of the outliers is 3 % of a kept set that is half the inliers.
-constexpr double kMinKeptPrecision = 0.96;
-// The motion-vector test with lambda = the pair's mean |cos alpha| rejects the rigid matches
-// below the mean (the paper's FP rates reach 47 %); at least this fraction of inliers survives.
-constexpr double kMinInlierKeptFraction = 0.3;
-constexpr double kMaxRotErrDeg = 0.3;  // 0.5 px noise, 600 points, eight-point F then refinement
+constexpr double kMaxRotErrDeg = 0.3;  // 0.5 px noise, 600 points, then the refinement
+
+// What each mode must reach on the scenes below (600 matches, 0.5 px noise, 10-60 % outliers),
+// per scene and seed.
+struct ModeBounds {
+  const char* name;
+  Options options;
+  double min_outlier_recall;
+  double min_kept_precision;  // at 60 % outliers, 2 % of them is 3 % of a half-inlier kept set
+  double min_inlier_kept;     // the share of the inliers kept
+  double max_rot_err_deg;
+};
+
+std::vector<ModeBounds> mode_bounds() {
+  Options seven;
+  seven.epipolar.solver = MinimalSolver::kSevenPoint;
+  // The default mode's noise-calibrated bound (3 sigma) rejects about 0.3 % of the rigid matches
+  // and RANSAC with LO and the refinement leave the pose within 0.1 deg (measured: outlier recall
+  // >= 0.997, precision >= 0.995, inliers kept >= 0.995, rotation error <= 0.10 deg).
+  constexpr double kDefaultMinPrecision = 0.99, kDefaultMinKept = 0.98, kDefaultMaxRotDeg = 0.15;
+  // The paper's lambda = the pair's mean |cos alpha| rejects the rigid matches below the mean (its
+  // FP rates reach 47 %); measured: inliers kept >= 0.32, precision >= 0.97, rotation error
+  // <= 0.28 deg.
+  constexpr double kPaperMinPrecision = 0.96, kPaperMinKept = 0.3;
+  return {{"default", Options{}, kMinOutlierRecall, kDefaultMinPrecision, kDefaultMinKept,
+           kDefaultMaxRotDeg},
+          {"paper", Options::paper(), kMinOutlierRecall, kPaperMinPrecision, kPaperMinKept,
+           kMaxRotErrDeg},
+          {"default, seven-point", seven, kMinOutlierRecall, kDefaultMinPrecision, kDefaultMinKept,
+           kDefaultMaxRotDeg}};
+}
 
 struct Scores {
   double outlier_recall, kept_precision, inlier_kept;
@@ -51,8 +76,7 @@ Scores score(const Scene& scene, const Selection& s) {
 class SelectAtOutlierRatio : public ::testing::TestWithParam<double> {};
 
 TEST_P(SelectAtOutlierRatio, RemovesTheOutliersAndRecoversThePose) {
-  // The default mode, paper mode, and the default mode with the seven-point solver.
-  for (const int mode : {0, 1, 2}) {
+  for (const ModeBounds& mode : mode_bounds()) {
     for (std::uint64_t seed = 1; seed <= 3; ++seed) {
       SceneOptions o;
       o.num_points = 600;
@@ -60,17 +84,16 @@ TEST_P(SelectAtOutlierRatio, RemovesTheOutliersAndRecoversThePose) {
       o.outlier_ratio = GetParam();
       o.seed = seed;
       const Scene scene = make_scene(o);
-      Options opt = mode == 1 ? Options::paper() : Options{};
-      if (mode == 2) opt.epipolar.solver = MinimalSolver::kSevenPoint;
+      Options opt = mode.options;
       opt.epipolar.ransac.seed = seed;
       const Selection s = select(scene.x_a, scene.x_b, scene.K, opt);
-      ASSERT_EQ(s.status, Status::kOk) << "seed " << seed << " mode " << mode;
+      const std::string where = std::string(mode.name) + ", seed " + std::to_string(seed);
+      ASSERT_EQ(s.status, Status::kOk) << where;
       const Scores sc = score(scene, s);
-      EXPECT_GE(sc.outlier_recall, kMinOutlierRecall) << "seed " << seed << " mode " << mode;
-      EXPECT_GE(sc.kept_precision, kMinKeptPrecision) << "seed " << seed << " mode " << mode;
-      EXPECT_GE(sc.inlier_kept, kMinInlierKeptFraction) << "seed " << seed << " mode " << mode;
-      EXPECT_LT(rotation_error_deg(s.R, scene.b_from_a.R), kMaxRotErrDeg)
-          << "seed " << seed << " mode " << mode;
+      EXPECT_GE(sc.outlier_recall, mode.min_outlier_recall) << where;
+      EXPECT_GE(sc.kept_precision, mode.min_kept_precision) << where;
+      EXPECT_GE(sc.inlier_kept, mode.min_inlier_kept) << where;
+      EXPECT_LT(rotation_error_deg(s.R, scene.b_from_a.R), mode.max_rot_err_deg) << where;
       EXPECT_NEAR(s.t.norm(), 1.0, 1e-12);
       EXPECT_EQ(s.inlier_mask.size(), scene.x_a.size());
       EXPECT_EQ(s.counts.kept + s.counts.rejected_epipolar + s.counts.rejected_motion_vector +
