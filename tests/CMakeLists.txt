@@ -3,9 +3,11 @@ include(GoogleTest)
 
 add_executable(mvfilter_tests
   ransac_test.cc
-  fundamental_test.cc
+  sprt_test.cc
+  samplers_test.cc
+  solvers_test.cc
+  epipolar_test.cc
   essential_test.cc
-  five_point_test.cc
   rotation_compensation_test.cc
   motion_vector_test.cc
   refine_test.cc
@@ -18,7 +20,7 @@ add_executable(mvfilter_tests
 target_link_libraries(mvfilter_tests PRIVATE mvfilter::mvfilter mvfilter_synthetic GTest::gtest GTest::gtest_main
                                              opencv_imgproc)
 target_compile_options(mvfilter_tests PRIVATE -Wall -Wextra)
-# internal_test.cc checks the library's private numerical kernels.
+# Tests of the internal machinery (RANSAC, SPRT, samplers, estimators, kernels) include src/.
 target_include_directories(mvfilter_tests PRIVATE ${PROJECT_SOURCE_DIR}/src)
 gtest_discover_tests(mvfilter_tests DISCOVERY_TIMEOUT 60)
 

@@ -269,22 +269,6 @@ TEST(Ransac, SprtKeepsALowInlierStructure) {
   }
 }
 
-TEST(Ransac, ProsacSamplesAreDistinctAndFromTheRanking) {
-  std::vector<int> order(50);
-  for (int i = 0; i < 50; ++i) order[i] = 49 - i;  // reversed ranking
-  internal::ProsacSampler sampler(order, 5, 1000);
-  std::mt19937_64 rng(1);
-  int sample[5];
-  for (int t = 0; t < 1000; ++t) {
-    sampler.draw(rng, sample);
-    for (int k = 0; k < 5; ++k) {
-      EXPECT_GE(sample[k], 50 - sampler.subset_size());  // within the top of the ranking
-      for (int j = 0; j < k; ++j) EXPECT_NE(sample[j], sample[k]);
-    }
-  }
-  EXPECT_EQ(sampler.subset_size(), 50);  // grown to all data
-}
-
 // Without an inlier mask (the caller scores the model itself) RANSAC returns the same model.
 TEST(Ransac, ANullInlierMaskGivesTheSameModel) {
   std::vector<int> truth;

@@ -1,16 +1,19 @@
-#include "internal/estimators.h"
+// The minimal solvers (solvers.h) on problems with known truth, and their RANSAC adapters
+// (internal/estimators.h) on synthetic scenes.
 #include "mvfilter/solvers.h"
 
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <random>
 
-#include "mvfilter/essential.h"
-#include "mvfilter/epipolar.h"
+#include "internal/estimators.h"
 #include "internal/ransac_impl.h"
+#include "mvfilter/epipolar.h"
+#include "mvfilter/essential.h"
 #include "synthetic.h"
 
 namespace mvfilter {
@@ -20,6 +23,69 @@ using namespace internal;  // the RANSAC loop, estimators and kernels under test
 
 using synthetic::make_scene;
 using synthetic::SceneOptions;
+
+// Noise-free data in double precision: epipolar residuals at round-off level.
+constexpr double kExactSampsonPx = 1e-7;
+// |F - F_true| after sign alignment, both unit norm, noise-free.
+constexpr double kExactMatrixTol = 1e-6;
+// With 0.5 px noise the inliers' Sampson distances are chi(2) * 0.5 px/sqrt(2)-ish: a mean well
+// under the noise level.
+constexpr double kNoisyMeanSampsonPx = 0.6;
+
+double aligned_difference(const Eigen::Matrix3d& A, const Eigen::Matrix3d& B) {
+  return std::min((A - B).norm(), (A + B).norm());
+}
+
+TEST(EightPoint, NoiseFreeIsExact) {
+  for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+    SceneOptions o;
+    o.num_points = 50;
+    o.seed = seed;
+    const auto scene = make_scene(o);
+    Eigen::Matrix3d F;
+    ASSERT_TRUE(eight_point(scene.x_a, scene.x_b, &F)) << "seed " << seed;
+    EXPECT_LT(aligned_difference(F, scene.F), kExactMatrixTol) << "seed " << seed;
+    for (std::size_t i = 0; i < scene.x_a.size(); ++i)
+      EXPECT_LT(sampson_distance(F, scene.x_a[i], scene.x_b[i]), kExactSampsonPx);
+    EXPECT_NEAR(F.determinant(), 0.0, 1e-12);
+  }
+}
+
+TEST(EightPoint, MinimalSampleIsExact) {
+  SceneOptions o;
+  o.num_points = 8;
+  const auto scene = make_scene(o);
+  FundamentalEstimator est(scene.x_a, scene.x_b);
+  ASSERT_TRUE(est.valid());
+  std::vector<Eigen::Matrix3d> models;
+  const int sample[8] = {0, 1, 2, 3, 4, 5, 6, 7};
+  est.solve_minimal(sample, &models);
+  ASSERT_EQ(models.size(), 1u);
+  for (int i = 0; i < 8; ++i) EXPECT_LT(std::sqrt(est.squared_error(models[0], i)), 1e-6);
+}
+
+TEST(EightPoint, NoisyNominal) {
+  for (std::uint64_t seed = 1; seed <= 10; ++seed) {
+    SceneOptions o;
+    o.noise_px = 0.5;
+    o.seed = seed;
+    const auto scene = make_scene(o);
+    Eigen::Matrix3d F;
+    ASSERT_TRUE(eight_point(scene.x_a, scene.x_b, &F));
+    double sum = 0;
+    for (std::size_t i = 0; i < scene.x_a.size(); ++i)
+      sum += sampson_distance(F, scene.x_a[i], scene.x_b[i]);
+    EXPECT_LT(sum / scene.x_a.size(), kNoisyMeanSampsonPx) << "seed " << seed;
+  }
+}
+
+TEST(EightPoint, DegenerateInputIsRefused) {
+  const Points2 same(20, Point2(10, 10));
+  Eigen::Matrix3d F;
+  EXPECT_FALSE(eight_point(same, same, &F));
+  const Points2 seven(7, Point2(1, 2));
+  EXPECT_FALSE(eight_point(seven, seven, &F));
+}
 
 // Noise-free: one of the solutions is the true E to round-off; every solution satisfies the
 // five epipolar constraints and the essential-matrix constraints.
