@@ -1,5 +1,5 @@
 // Degenerate and hostile data for select(): each is a data outcome with a status and a mask of
-// the input's size, never an exception or a crash (reliability issue).
+// the input's size, never an exception or a crash.
 #include <gtest/gtest.h>
 
 #include <cmath>

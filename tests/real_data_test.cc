@@ -142,6 +142,15 @@ bool sfm_rotation(const fs::path& poses, int frame, Eigen::Matrix3d* R_wc) {
   return false;
 }
 
+// The sequence's K (camera_intrinsics_per_view: fx fy cx cy) for images resized by `scale`.
+bool jhu_intrinsics(const fs::path& sequence, double scale, Eigen::Matrix3d* K) {
+  std::ifstream in(sequence / "camera_intrinsics_per_view");
+  double fx, fy, cx, cy;
+  if (!(in >> fx >> fy >> cx >> cy)) return false;
+  *K << fx * scale, 0, cx * scale, 0, fy * scale, cy * scale, 0, 0, 1;
+  return true;
+}
+
 double rotation_angle_deg(const Eigen::Matrix3d& R) {
   return Eigen::AngleAxisd(R).angle() * 180.0 / M_PI;
 }
@@ -159,11 +168,8 @@ constexpr double kJhuScale = 0.5;
 TEST(RealData, JhuSinusRotationsAgreeWithTheSfmPoses) {
   const fs::path d = data_root() / "endo_sinus_jhu_seq1";
   if (!fs::exists(d / "frames" / "00004584.jpg")) GTEST_SKIP() << "no " << d;
-  std::ifstream in(d / "camera_intrinsics_per_view");
-  double fx, fy, cx, cy;
-  ASSERT_TRUE(in >> fx >> fy >> cx >> cy);
   Eigen::Matrix3d K;
-  K << fx * kJhuScale, 0, cx * kJhuScale, 0, fy * kJhuScale, cy * kJhuScale, 0, 0, 1;
+  ASSERT_TRUE(jhu_intrinsics(d, kJhuScale, &K));
   cv::Mat mask = cv::imread((d / "undistorted_mask.png").string(), cv::IMREAD_GRAYSCALE);
   ASSERT_FALSE(mask.empty());
   cv::resize(mask, mask, cv::Size(), kJhuScale, kJhuScale, cv::INTER_AREA);
@@ -210,11 +216,10 @@ TEST(RealData, JhuSinusRotationsAgreeWithTheSfmPoses) {
 TEST(RealData, JhuSinusFramesThroughTheMatchTool) {
   const fs::path d = data_root() / "endo_sinus_jhu_seq1";
   if (!fs::exists(d / "frames" / "00004584.jpg")) GTEST_SKIP() << "no " << d;
-  std::ifstream in(d / "camera_intrinsics_per_view");
-  double fx, fy, cx, cy;
-  ASSERT_TRUE(in >> fx >> fy >> cx >> cy);
+  Eigen::Matrix3d K_full;
+  ASSERT_TRUE(jhu_intrinsics(d, 1.0, &K_full));
   std::ostringstream K;
-  K << fx << " 0 " << cx << " 0 " << fy << " " << cy << " 0 0 1";
+  K << K_full.format(Eigen::IOFormat(Eigen::FullPrecision, Eigen::DontAlignCols, " ", " "));
   expect_sane(match(d / "frames" / "00004584.jpg", d / "frames" / "00004588.jpg", K.str(),
                     "--scale 0.5 --mask '" + (d / "undistorted_mask.png").string() + "'"),
               kMinKeptJhu);
