@@ -84,10 +84,7 @@ void BM_Select(benchmark::State& state) { run_select(state, mvfilter::Options{})
 // The reliability bound: one million matches (30 % outliers) in one call. RANSAC sees a 20000
 // subsample; every other stage is linear in N.
 void BM_SelectMillion(benchmark::State& state) { run_select(state, mvfilter::Options{}); }
-BENCHMARK(BM_SelectMillion)
-    ->Args({1000000, 30})
-    ->Iterations(3)
-    ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SelectMillion)->Args({1000000, 30})->Iterations(3)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Select)->Apply(Sizes);
 
 void BM_SelectPaper(benchmark::State& state) { run_select(state, mvfilter::Options::paper()); }

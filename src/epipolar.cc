@@ -117,9 +117,9 @@ EpipolarResult estimate(const Points2& x_a, const Points2& x_b, const Eigen::Mat
 }  // namespace
 
 EpipolarResult internal::estimate_epipolar_core(const Points2& x_a, const Points2& x_b,
-                                                   const Eigen::Matrix3d* K,
-                                                   const EpipolarOptions& options,
-                                                   const std::vector<double>& distances) {
+                                                const Eigen::Matrix3d* K,
+                                                const EpipolarOptions& options,
+                                                const std::vector<double>& distances) {
   EpipolarResult result;
   result.inlier_mask.assign(x_a.size(), 0);
   result.sampson_px.assign(x_a.size(), std::numeric_limits<double>::infinity());
@@ -149,25 +149,26 @@ EpipolarResult internal::estimate_epipolar_core(const Points2& x_a, const Points
   if (K && options.solver == MinimalSolver::kFivePoint)
     run_ransac(internal::EssentialEstimator(r_a, r_b, *K), x_a, x_b, options, order, &result);
   else if (K && options.solver == MinimalSolver::kSevenPoint)
-    run_ransac(internal::SevenPointEssentialEstimator(r_a, r_b, *K), x_a, x_b, options, order, &result);
+    run_ransac(internal::SevenPointEssentialEstimator(r_a, r_b, *K), x_a, x_b, options, order,
+               &result);
   else
     run_ransac(internal::FundamentalEstimator(r_a, r_b), x_a, x_b, options, order, &result);
   return result;
 }
 
-EpipolarResult estimate_epipolar(const Points2& x_a, const Points2& x_b,
-                                    const Eigen::Matrix3d& K, const EpipolarOptions& options) {
+EpipolarResult estimate_epipolar(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
+                                 const EpipolarOptions& options) {
   return estimate(x_a, x_b, &K, options, {});
 }
 
-EpipolarResult estimate_epipolar(const Points2& x_a, const Points2& x_b,
-                                    const Eigen::Matrix3d& K, const EpipolarOptions& options,
-                                    const std::vector<double>& distances) {
+EpipolarResult estimate_epipolar(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
+                                 const EpipolarOptions& options,
+                                 const std::vector<double>& distances) {
   return estimate(x_a, x_b, &K, options, distances);
 }
 
 EpipolarResult estimate_epipolar(const Points2& x_a, const Points2& x_b,
-                                    const EpipolarOptions& options) {
+                                 const EpipolarOptions& options) {
   return estimate(x_a, x_b, nullptr, options, {});
 }
 

@@ -6,9 +6,9 @@
 #include <opencv2/core/eigen.hpp>
 
 #include "internal/checks.h"
-#include "internal/stages.h"
 #include "internal/estimators.h"
 #include "internal/ransac_impl.h"
+#include "internal/stages.h"
 
 namespace mvfilter {
 namespace {
@@ -32,7 +32,8 @@ internal::HomographyEstimator::HomographyEstimator(const Points2& x_a, const Poi
   valid_ = normalize_pairs(x_a, x_b, &T_a_, &T_b_, &n_a_, &n_b_);
 }
 
-void internal::HomographyEstimator::solve_minimal(const int* sample, std::vector<Model>* models) const {
+void internal::HomographyEstimator::solve_minimal(const int* sample,
+                                                  std::vector<Model>* models) const {
   // The 8x9 system with h_9 = 1: an 8x8 solve. In normalised coordinates h_9 = 0 would put the
   // image of A's centroid at infinity, which a homography between two views of a scene does not.
   Eigen::Matrix<double, 8, 8> A;

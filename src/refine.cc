@@ -10,9 +10,9 @@
 
 #include "internal/checks.h"
 #include "internal/geometry.h"
+#include "internal/sampson.h"
 #include "internal/sampson_fit.h"
 #include "internal/stages.h"
-#include "internal/sampson.h"
 
 namespace mvfilter {
 namespace {

@@ -154,8 +154,8 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
   s.sampson_px.assign(n, std::numeric_limits<double>::quiet_NaN());
   s.abs_cos_alpha.assign(n, std::numeric_limits<double>::quiet_NaN());
   const auto finish = [&s, start] {
-    s.time_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-                    .count();
+    s.time_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     return s;
   };
 
@@ -165,28 +165,29 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
   s.ransac = pass.epipolar.ransac;
   s.counts.epipolar_inliers = pass.epipolar.num_inliers;
   s.counts.in_front = pass.essential.num_in_front;
-  if (s.status == Status::kPureRotation) judge_pure_rotation(x_a, x_b, K, pass.rotation, options, &s);
+  if (s.status == Status::kPureRotation)
+    judge_pure_rotation(x_a, x_b, K, pass.rotation, options, &s);
   if (s.status != Status::kOk) return finish();
 
   // Stages 4 and 5 under the RANSAC pose (Eqs. 2 and 3).
   Pose pose = pass.essential.b_from_a;
-  s.sigma_px = estimate_noise_sigma(pass.epipolar.sampson_px,
-                                    kNoiseWindow * options.epipolar.epsilon_px,
-                                    options.motion_vector.noise_floor_px, scales);
+  s.sigma_px =
+      estimate_noise_sigma(pass.epipolar.sampson_px, kNoiseWindow * options.epipolar.epsilon_px,
+                           options.motion_vector.noise_floor_px, scales);
   const CompensationResult compensated = internal::compensate_rotation_core(x_a, K, pose.R);
   if (!options.refine.enabled) {
-    const MotionVectorResult mv = internal::motion_vector_core(
-        compensated, x_b, K * pose.t, pass.epipolar.inlier_mask, options.motion_vector,
-        s.sigma_px, scales);
+    const MotionVectorResult mv =
+        internal::motion_vector_core(compensated, x_b, K * pose.t, pass.epipolar.inlier_mask,
+                                     options.motion_vector, s.sigma_px, scales);
     s.counts.motion_vector_kept = mv.num_kept;
     s.F = pass.epipolar.F;
     s.E = pass.essential.E;
     s.sampson_px = pass.epipolar.sampson_px;
     take_verdicts(mv, &s);
   } else {
-    Mask keep = internal::motion_vector_survivors(compensated, x_b, K * pose.t,
-                                                  pass.epipolar.inlier_mask,
-                                                  options.motion_vector, s.sigma_px, scales);
+    Mask keep =
+        internal::motion_vector_survivors(compensated, x_b, K * pose.t, pass.epipolar.inlier_mask,
+                                          options.motion_vector, s.sigma_px, scales);
     for (std::uint8_t k : keep) s.counts.motion_vector_kept += k;
     pass = FirstPass();  // the rounds below replace every per-match result of the first pass
 
@@ -230,9 +231,9 @@ double calibrate_lambda(const std::vector<RigidPair>& rigid_pairs, const Options
     internal::check_intrinsics(pair.K);
     const FirstPass pass = first_pass(pair.x_a, pair.x_b, pair.K, options, {});
     if (pass.status != Status::kOk) continue;
-    const double sigma_px = estimate_noise_sigma(
-        pass.epipolar.sampson_px, kNoiseWindow * options.epipolar.epsilon_px,
-        options.motion_vector.noise_floor_px, {});
+    const double sigma_px =
+        estimate_noise_sigma(pass.epipolar.sampson_px, kNoiseWindow * options.epipolar.epsilon_px,
+                             options.motion_vector.noise_floor_px, {});
     const MotionVectorResult mv =
         test_motion_vectors(pair.x_a, pair.x_b, pair.K, pass.essential.b_from_a,
                             pass.epipolar.inlier_mask, sigma_px, options, {});

@@ -8,18 +8,18 @@
 #include <random>
 #include <vector>
 
+#include "internal/estimators.h"
 #include "internal/geometry.h"
+#include "internal/ransac_impl.h"
 #include "internal/real_eigenvalues.h"
+#include "internal/sampson.h"
 #include "internal/sampson_fit.h"
 #include "internal/stages.h"
 #include "internal/statistics.h"
-#include "mvfilter/essential.h"
-#include "internal/estimators.h"
-#include "mvfilter/solvers.h"
 #include "mvfilter/epipolar.h"
-#include "internal/ransac_impl.h"
+#include "mvfilter/essential.h"
 #include "mvfilter/rotation_compensation.h"
-#include "internal/sampson.h"
+#include "mvfilter/solvers.h"
 #include "synthetic.h"
 
 namespace mvfilter {

@@ -1,13 +1,13 @@
 // The RANSAC template on a toy estimator (a 2D line), which also shows that the loop is generic
 // over the minimal solver.
-#include "internal/ransac_impl.h"
-
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
 #include <random>
+
+#include "internal/ransac_impl.h"
 
 namespace mvfilter {
 namespace {

@@ -9,8 +9,8 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <nlohmann/json.hpp>
 #include <limits>
+#include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
@@ -156,11 +156,11 @@ double rotation_angle_deg(const Eigen::Matrix3d& R) {
 }
 
 // Rotation errors against the SfM reconstruction over sinus frame pairs eight frames apart
-// (about 1.5 deg of rotation each, 27 pairs), with ORB at half resolution inside the field-of-view mask and
-// select() in those pixels, as a user of the library runs it. The SfM poses are a reference, not
-// ground truth, and blurred mucosa gives a few dozen good matches per pair, so the bound is on
-// the median: clearly closer to the SfM rotation than no rotation at all (whose error is the SfM
-// rotation itself).
+// (about 1.5 deg of rotation each, 27 pairs), with ORB at half resolution inside the field-of-view
+// mask and select() in those pixels, as a user of the library runs it. The SfM poses are a
+// reference, not ground truth, and blurred mucosa gives a few dozen good matches per pair, so the
+// bound is on the median: clearly closer to the SfM rotation than no rotation at all (whose error
+// is the SfM rotation itself).
 constexpr double kMaxJhuMedianErrorShare = 0.75;
 constexpr int kJhuGap = 8;
 constexpr double kJhuScale = 0.5;

@@ -86,8 +86,8 @@ TEST(Refine, SubsamplesToMaxPoints) {
     RefineOptions ro;
     ro.max_points = 100;
     ro.max_iterations = 30;
-    const RefineResult r = refine_pose(scene.x_a, scene.x_b, Mask(500, 1), scene.K,
-                                       perturbed(scene.b_from_a), ro);
+    const RefineResult r =
+        refine_pose(scene.x_a, scene.x_b, Mask(500, 1), scene.K, perturbed(scene.b_from_a), ro);
     ASSERT_TRUE(r.success) << "seed " << seed;
     EXPECT_EQ(r.num_points + r.num_rejected, 100) << "seed " << seed;
     EXPECT_LT(r.final_cost, r.initial_cost) << "seed " << seed;

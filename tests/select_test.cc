@@ -1,13 +1,12 @@
 #include "mvfilter/select.h"
 
-#include "mvfilter/matching.h"
-
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <limits>
 #include <random>
 
+#include "mvfilter/matching.h"
 #include "mvfilter/matching.h"  // select() on OpenCV types
 #include "synthetic.h"
 
@@ -197,12 +196,18 @@ TEST(Select, ContractViolationsThrowWithAMessage) {
   nan_pts[3].y() = std::numeric_limits<double>::quiet_NaN();
   expect_message([&] { select(nan_pts, scene.x_b, scene.K); }, "match 3");
   std::vector<double> distances(scene.x_a.size() - 1, 10.0);
-  expect_message([&] { select(scene.x_a, scene.x_b, scene.K, Options{}, MatchPriors{distances, {}}); },
-                 "distances for");
+  expect_message(
+      [&] {
+        select(scene.x_a, scene.x_b, scene.K, Options{}, MatchPriors{distances, {}});
+      },
+      "distances for");
   distances.assign(scene.x_a.size(), 10.0);
   distances[7] = std::numeric_limits<double>::quiet_NaN();
-  expect_message([&] { select(scene.x_a, scene.x_b, scene.K, Options{}, MatchPriors{distances, {}}); },
-                 "distance 7 is not finite");
+  expect_message(
+      [&] {
+        select(scene.x_a, scene.x_b, scene.K, Options{}, MatchPriors{distances, {}});
+      },
+      "distance 7 is not finite");
   MatchPriors priors;
   priors.noise_scales.assign(scene.x_a.size() - 2, 1.0);
   expect_message([&] { select(scene.x_a, scene.x_b, scene.K, Options{}, priors); },

@@ -25,7 +25,7 @@ TEST(Sprt, ActsOnlyOnceEpsilonClearlyExceedsDelta) {
   EXPECT_TRUE(sprt.active());
   EXPECT_LT(sprt.inlier_step(), 0.0);   // an inlier speaks for a good model
   EXPECT_GT(sprt.outlier_step(), 0.0);  // an outlier against it
-  sprt.set_epsilon(1.0);  // every datum an inlier: nothing to test
+  sprt.set_epsilon(1.0);                // every datum an inlier: nothing to test
   EXPECT_FALSE(sprt.active());
 }
 
@@ -36,8 +36,8 @@ TEST(Sprt, ThresholdIsTheFixedPointOfTheCostModel) {
   Sprt sprt(solve_cost);
   sprt.set_epsilon(epsilon);
   ASSERT_TRUE(sprt.active());
-  const double c = (1 - delta) * std::log((1 - delta) / (1 - epsilon)) +
-                   delta * std::log(delta / epsilon);
+  const double c =
+      (1 - delta) * std::log((1 - delta) / (1 - epsilon)) + delta * std::log(delta / epsilon);
   const double a = std::exp(sprt.log_a());
   EXPECT_NEAR(a, solve_cost * c + 1.0 + std::log(a), kFixedPointTol * a);
   EXPECT_NEAR(sprt.pass_probability(), 1.0 - 1.0 / a, 1e-12);

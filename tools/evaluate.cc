@@ -279,8 +279,8 @@ int run(int argc, char** argv) {
         {"non-rigid recall", nonrigid_recall(m), 0.45, true, lim ? nonrigid_recall(*lim) : nan},
         {"median rotation error, deg", median(m.rotation_errors_deg), 0.5 * magsac_rot, false, nan},
     };
-    std::printf("\nAccuracy targets for %s, micro-averaged over %zu pairs:\n\n",
-                m.method.c_str(), pairs.size());
+    std::printf("\nAccuracy targets for %s, micro-averaged over %zu pairs:\n\n", m.method.c_str(),
+                pairs.size());
     std::printf(
         "| figure | measured | target | | two-view limit at FP %.0f %% |\n"
         "|---|---|---|---|---|\n",

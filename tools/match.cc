@@ -109,9 +109,9 @@ int run(int argc, char** argv) {
   std::printf(
       "%s: %d keypoints in A, %d in B, %zu matches; status %s; kept %d, epipolar %d, "
       "motion vector %d, undetermined %d; lambda %.4f; %.1f ms\n",
-      flags.mode.c_str(), m.num_keypoints_a, m.num_keypoints_b, m.x_a.size(),
-      to_string(s.status), s.counts.kept, s.counts.rejected_epipolar,
-      s.counts.rejected_motion_vector, s.counts.undetermined, s.lambda, s.time_ms);
+      flags.mode.c_str(), m.num_keypoints_a, m.num_keypoints_b, m.x_a.size(), to_string(s.status),
+      s.counts.kept, s.counts.rejected_epipolar, s.counts.rejected_motion_vector,
+      s.counts.undetermined, s.lambda, s.time_ms);
 
   if (!out_path.empty()) {
     AnnotatedPair out;
@@ -151,9 +151,8 @@ int run(int argc, char** argv) {
   }
   if (!draw_path.empty()) {
     const cv::Mat colour_a = cv::imread(path_a), colour_b = cv::imread(path_b);
-    write_png_atomic(draw_path,
-                     draw_matches(colour_a, colour_b, m.x_a, m.x_b, s.verdicts, s.inlier_mask,
-                                  "mvfilter " + flags.mode));
+    write_png_atomic(draw_path, draw_matches(colour_a, colour_b, m.x_a, m.x_b, s.verdicts,
+                                             s.inlier_mask, "mvfilter " + flags.mode));
     write_png_atomic(histogram_path(draw_path),
                      draw_cos_histogram(s.abs_cos_alpha, {}, s.lambda, "pair"));
   }

@@ -419,6 +419,5 @@ int run(int argc, char** argv) {
 }  // namespace mvfilter
 
 int main(int argc, char** argv) {
-  return mvfilter::tools::run_tool("mvfilter_render", mvfilter::tools::run,
-                                   argc, argv);
+  return mvfilter::tools::run_tool("mvfilter_render", mvfilter::tools::run, argc, argv);
 }

@@ -54,8 +54,8 @@ struct EssentialResult {
   // Points in front of both cameras per candidate. The losing rotation's two candidates are
   // counted on the first 256 inliers only, once they cannot catch up with the leader.
   std::array<int, 4> votes{{0, 0, 0, 0}};
-  int num_in_front = 0;                         // votes of the winner
-  Mask in_front;                                // per match: inlier and in front under the winner
+  int num_in_front = 0;  // votes of the winner
+  Mask in_front;         // per match: inlier and in front under the winner
 };
 
 // Stage 3 on its own: E from F and K, decomposition, cheirality over the matches in `inliers`

@@ -16,8 +16,8 @@
 #include <string>
 #include <vector>
 
-#include "mvfilter/essential.h"
 #include "mvfilter/epipolar.h"
+#include "mvfilter/essential.h"
 #include "mvfilter/motion_vector.h"
 #include "mvfilter/ransac.h"
 #include "mvfilter/refine.h"

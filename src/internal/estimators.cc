@@ -53,8 +53,8 @@ bool CalibratedData::refit(const std::vector<int>& inliers, Eigen::Matrix3d* F) 
   // RANSAC refits alternate with re-selecting the inliers, so a cost settled to 1e-4 is enough;
   // the refinement stage polishes the final pose.
   fit.function_tolerance = 1e-4;
-  const SampsonFitResult r = fit_sampson(x_a_, x_b_, inliers.data(),
-                                         static_cast<int>(inliers.size()), K_inv_, candidates[0], fit);
+  const SampsonFitResult r = fit_sampson(
+      x_a_, x_b_, inliers.data(), static_cast<int>(inliers.size()), K_inv_, candidates[0], fit);
   const Eigen::Matrix3d E = essential_from_pose(r.pose);
   const Eigen::Matrix3d F_px = K_inv_.transpose() * E * K_inv_;
   *F = F_px / F_px.norm();

@@ -40,9 +40,7 @@ class FundamentalEstimator {
   bool valid() const { return valid_; }  // false when either image's points have no spread
   int num_data() const { return static_cast<int>(x_a_.size()); }
   void solve_minimal(const int* sample, std::vector<Model>* models) const;
-  double squared_error(const Model& F, int i) const {
-    return sampson_squared(F, x_a_[i], x_b_[i]);
-  }
+  double squared_error(const Model& F, int i) const { return sampson_squared(F, x_a_[i], x_b_[i]); }
   EIGEN_ALWAYS_INLINE void squared_errors(const Model& F, int i, int j, double* r2) const {
     sampson_squared(F, MatchLanes(x_a_[i], x_b_[i], x_a_[j], x_b_[j]), r2);
   }

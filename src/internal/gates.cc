@@ -116,6 +116,5 @@ bool significant_support(const Points2& x_b, int support, const Options& options
   return support - s > bound;
 }
 
-
 }  // namespace internal
 }  // namespace mvfilter

@@ -361,8 +361,7 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
       const double cost =
           sprt.active()  // only ever with options.sprt: set_epsilon is called then alone
               ? score_model_sprt(est, m, tau_sq, options.scoring, best_cost,
-                                           static_cast<double>(best_inliers) / n, order, &sprt,
-                                           &inliers)
+                                 static_cast<double>(best_inliers) / n, order, &sprt, &inliers)
               : score_model(est, m, tau_sq, options.scoring, best_cost, &inliers);
       if (cost < best_cost) {
         best_cost = cost;
@@ -377,8 +376,8 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
         if (options.local_optimization && inliers >= kSample && inliers > 2.0 * sprt.delta() * n &&
             inliers > polished_inliers + polished_inliers / 10) {
           local_optimize(est, tau_sq, options, options.local_optimization_rounds,
-                                   options.local_optimization_points, &best, &best_cost,
-                                   &best_inliers, lo_inliers, lo_next, lo_subset, working);
+                         options.local_optimization_points, &best, &best_cost, &best_inliers,
+                         lo_inliers, lo_next, lo_subset, working);
           polished_inliers = best_inliers;
         }
         inliers = best_inliers;
@@ -397,7 +396,7 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
   if (options.final_refit &&
       best_inliers >= options.final_refit_min_inlier_ratio * static_cast<double>(n) &&
       local_optimize(est, tau_sq, options, options.refit_rounds, 0, &best, &best_cost,
-                               &best_inliers, lo_inliers, lo_next, lo_subset))
+                     &best_inliers, lo_inliers, lo_next, lo_subset))
     stats.refit_accepted = true;
 
   if (inlier_mask)

@@ -81,7 +81,7 @@ bool internal::hartley_normalization(const Points2& points, Eigen::Matrix3d* T) 
 }
 
 bool internal::normalize_pairs(const Points2& x_a, const Points2& x_b, Eigen::Matrix3d* T_a,
-                     Eigen::Matrix3d* T_b, Points2* n_a, Points2* n_b) {
+                               Eigen::Matrix3d* T_b, Points2* n_a, Points2* n_b) {
   if (!hartley_normalization(x_a, T_a) || !hartley_normalization(x_b, T_b)) return false;
   n_a->resize(x_a.size());
   n_b->resize(x_b.size());
@@ -109,7 +109,8 @@ internal::FundamentalEstimator::FundamentalEstimator(const Points2& x_a, const P
   weights_.reserve(x_a.size());
 }
 
-void internal::FundamentalEstimator::solve_minimal(const int* sample, std::vector<Model>* models) const {
+void internal::FundamentalEstimator::solve_minimal(const int* sample,
+                                                   std::vector<Model>* models) const {
   // Null vector of the 8x9 design matrix: the last column of Q in A^T = QR.
   Eigen::Matrix<double, 9, 8> At;
   for (int k = 0; k < kSampleSize; ++k)
@@ -151,6 +152,5 @@ bool internal::FundamentalEstimator::refit(const std::vector<int>& inliers, Mode
   *F = current;
   return true;
 }
-
 
 }  // namespace mvfilter

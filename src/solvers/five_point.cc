@@ -1,5 +1,3 @@
-#include "mvfilter/solvers.h"
-
 #include <Eigen/Dense>
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
@@ -8,6 +6,7 @@
 #include <cmath>
 
 #include "internal/real_eigenvalues.h"
+#include "mvfilter/solvers.h"
 
 namespace mvfilter {
 namespace {
