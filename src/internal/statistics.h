@@ -25,8 +25,8 @@ std::size_t partition_branch_free(double* a, std::size_t lo, std::size_t hi, Bef
 
 // The k-th smallest of a[0 .. n) (a reordered), k < n: the value std::nth_element would put at
 // a + k. Quickselect with branch-free partitions, so that the hot loop has no data-dependent
-// branch (std::nth_element mispredicts about every other comparison on residuals, about 1500
-// times on a 1400-value median, which was a third of the motion-vector stage's time).
+// branch: std::nth_element mispredicts about every other comparison on residuals, and the
+// medians of the noise estimate run on every pass over the matches.
 inline double kth_smallest(double* a, std::size_t n, std::size_t k) {
   std::size_t lo = 0, hi = n;  // k in [lo, hi)
   while (hi - lo > 32) {
