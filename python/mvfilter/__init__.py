@@ -1,0 +1,74 @@
+"""mvfilter: which feature matches between two camera images can be trusted for rigid two-view
+geometry (the motion-vector method for surgical video).
+
+    import mvfilter
+    s = mvfilter.select(x_a, x_b, K)            # (N, 2) pixel arrays and a 3x3 K
+    keep = s.inlier_mask                        # bool (N,)
+    paper = mvfilter.select(x_a, x_b, K, mvfilter.Options.paper())
+
+Contract violations raise mvfilter.InvalidInput (a ValueError); unlucky data gives a Status.
+"""
+
+from ._core import (  # noqa: F401
+    DegeneracyOptions,
+    EpipolarOptions,
+    EssentialOptions,
+    InvalidInput,
+    LambdaPolicy,
+    MatchingOptions,
+    MatchResult,
+    MinimalSolver,
+    MotionVectorOptions,
+    Options,
+    RansacOptions,
+    RansacScoring,
+    RefineMethod,
+    RefineOptions,
+    Selection,
+    StageCounts,
+    Status,
+    Verdict,
+    match_orb,
+    orb_noise_scales,
+    select,
+)
+
+__all__ = [
+    "DegeneracyOptions", "EpipolarOptions", "EssentialOptions", "InvalidInput", "LambdaPolicy",
+    "MatchingOptions", "MatchResult", "MinimalSolver", "MotionVectorOptions", "Options",
+    "RansacOptions", "RansacScoring", "RefineMethod", "RefineOptions", "Selection",
+    "StageCounts", "Status", "Verdict", "match_orb", "orb_noise_scales", "select",
+]
+
+
+def _fields(obj):
+    """The data fields of a bound struct, in definition order."""
+    return [name for name, value in type(obj).__dict__.items()
+            if isinstance(value, property) and not name.startswith("_")]
+
+
+def _repr(obj):
+    """ClassName(field=value, ...), nested structs included."""
+    inner = ", ".join(f"{name}={getattr(obj, name)!r}" for name in _fields(obj))
+    return f"{type(obj).__name__}({inner})"
+
+
+def _enum_repr(value):
+    return f"{type(value).__name__}.{value.name}"
+
+
+for _cls in (Options, DegeneracyOptions, EpipolarOptions, RansacOptions, EssentialOptions,
+             MotionVectorOptions, RefineOptions, MatchingOptions, StageCounts):
+    _cls.__repr__ = _repr
+for _cls in (Status, Verdict, MinimalSolver, RansacScoring, LambdaPolicy, RefineMethod):
+    _cls.__repr__ = _enum_repr
+    _cls.__str__ = lambda value: value.name  # the C++ name: str(Status.ok) == "ok"
+
+
+def _selection_repr(s):
+    return (f"Selection(status={s.status}, matches={s.counts.matches}, kept={s.counts.kept}, "
+            f"sigma_px={s.sigma_px:.3f}, time_ms={s.time_ms:.2f})")
+
+
+Selection.__repr__ = _selection_repr
+del _cls

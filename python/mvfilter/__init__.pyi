@@ -1,0 +1,184 @@
+# Type stub of the mvfilter module (the compiled _core and its Python wrapper).
+from typing import Optional, Sequence, Union
+
+import numpy as np
+import numpy.typing as npt
+
+ArrayLike = Union[npt.ArrayLike, Sequence[Sequence[float]]]
+
+class InvalidInput(ValueError): ...
+
+class Status:
+    ok: Status
+    too_few_matches: Status
+    degenerate: Status
+    no_motion: Status
+    estimation_failed: Status
+    pure_rotation: Status
+    name: str
+    value: int
+
+class Verdict:
+    kept: Verdict
+    epipolar_outlier: Verdict
+    motion_vector_outlier: Verdict
+    undetermined: Verdict
+    name: str
+    value: int
+
+class MinimalSolver:
+    eight_point: MinimalSolver
+    five_point: MinimalSolver
+    seven_point: MinimalSolver
+
+class RansacScoring:
+    msac: RansacScoring
+    count: RansacScoring
+
+class LambdaPolicy:
+    fixed: LambdaPolicy
+    pair_mean: LambdaPolicy
+    calibrated: LambdaPolicy
+    noise_calibrated: LambdaPolicy
+
+class RefineMethod:
+    sampson: RefineMethod
+    two_view_bundle: RefineMethod
+    pose_only: RefineMethod
+
+class RansacOptions:
+    confidence: float
+    min_iterations: int
+    max_iterations: int
+    seed: int
+    scoring: RansacScoring
+    final_refit: bool
+    final_refit_min_inlier_ratio: float
+    refit_rounds: int
+    local_optimization: bool
+    local_optimization_points: int
+    local_optimization_rounds: int
+    sprt: bool
+    def __init__(self) -> None: ...
+    def validate(self) -> None: ...
+
+class EpipolarOptions:
+    epsilon_px: float
+    solver: MinimalSolver
+    ransac: RansacOptions
+    max_ransac_points: int
+    prosac: bool
+    def __init__(self) -> None: ...
+    def validate(self) -> None: ...
+
+class DegeneracyOptions:
+    no_motion_px: float
+    min_spread_px: float
+    model_selection: bool
+    pure_rotation_share: float
+    planar_share: float
+    significance_sigmas: float
+    def __init__(self) -> None: ...
+    def validate(self) -> None: ...
+
+class EssentialOptions:
+    max_depth: float
+    def __init__(self) -> None: ...
+    def validate(self) -> None: ...
+
+class MotionVectorOptions:
+    lambda_policy: LambdaPolicy
+    lambda_: float
+    calibrated_lambda: float
+    min_motion_px: float
+    min_epipole_distance_px: float
+    keep_undetermined: bool
+    noise_k: float
+    noise_floor_px: float
+    signed_direction: bool
+    def __init__(self) -> None: ...
+    def validate(self) -> None: ...
+
+class RefineOptions:
+    enabled: bool
+    method: RefineMethod
+    huber_delta_px: float
+    max_iterations: int
+    function_tolerance: float
+    max_points: int
+    rejection_px: float
+    def __init__(self) -> None: ...
+    def validate(self) -> None: ...
+
+class Options:
+    degeneracy: DegeneracyOptions
+    epipolar: EpipolarOptions
+    essential: EssentialOptions
+    motion_vector: MotionVectorOptions
+    refine: RefineOptions
+    refine_rounds: int
+    use_noise_scales: bool
+    def __init__(self) -> None: ...
+    @staticmethod
+    def paper() -> Options: ...
+    def validate(self) -> None: ...
+
+class MatchingOptions:
+    num_features: int
+    scale_factor: float
+    num_levels: int
+    fast_threshold: int
+    ratio: float
+    cross_check: bool
+    search_radius_px: float
+    def __init__(self) -> None: ...
+    def validate(self) -> None: ...
+
+class StageCounts:
+    matches: int
+    epipolar_inliers: int
+    in_front: int
+    motion_vector_kept: int
+    refined_points: int
+    final_epipolar: int
+    kept: int
+    rejected_epipolar: int
+    rejected_motion_vector: int
+    undetermined: int
+    rejected_backward: int
+
+class Selection:
+    status: Status
+    inlier_mask: npt.NDArray[np.bool_]
+    verdicts: npt.NDArray[np.str_]
+    sampson_px: npt.NDArray[np.float64]
+    abs_cos_alpha: npt.NDArray[np.float64]
+    lambda_i: npt.NDArray[np.float64]
+    F: npt.NDArray[np.float64]
+    E: npt.NDArray[np.float64]
+    R: npt.NDArray[np.float64]
+    t: npt.NDArray[np.float64]
+    epipole: npt.NDArray[np.float64]
+    lambda_: float
+    sigma_px: float
+    refine_rounds: int
+    counts: StageCounts
+    time_ms: float
+
+class MatchResult:
+    x_a: npt.NDArray[np.float64]
+    x_b: npt.NDArray[np.float64]
+    distances: npt.NDArray[np.float32]
+    octave_a: npt.NDArray[np.int32]
+    octave_b: npt.NDArray[np.int32]
+    num_keypoints_a: int
+    num_keypoints_b: int
+
+def select(x_a: ArrayLike, x_b: ArrayLike, K: ArrayLike, options: Optional[Options] = None, *,
+           distances: Optional[npt.ArrayLike] = None,
+           noise_scales: Optional[npt.ArrayLike] = None) -> Selection: ...
+def match_orb(image_a: npt.NDArray[np.uint8], image_b: npt.NDArray[np.uint8],
+              options: Optional[MatchingOptions] = None,
+              mask_a: Optional[npt.NDArray[np.uint8]] = None,
+              mask_b: Optional[npt.NDArray[np.uint8]] = None) -> MatchResult: ...
+def orb_noise_scales(matches: MatchResult, scale_factor: float = 1.2) -> npt.NDArray[np.float64]: ...

@@ -1,0 +1,356 @@
+// The Python binding of mvfilter (pybind11): NumPy in and out, the C++ names kept, errors as
+// mvfilter.InvalidInput (a ValueError), the GIL released around the work.
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "mvfilter/matching.h"
+#include "mvfilter/select.h"
+
+namespace py = pybind11;
+
+namespace mvfilter {
+namespace python {
+namespace {
+
+using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
+
+// Points from an (N, 2) array-like of any real dtype, or a list of pairs. The copy into
+// Eigen's point list is the only one.
+Points2 to_points(const py::handle& obj, const char* name) {
+  const Array a = Array::ensure(obj);
+  if (!a) throw InvalidInput(std::string(name) + " must be an (N, 2) array of numbers");
+  if (a.ndim() != 2 || a.shape(1) != 2)
+    throw InvalidInput(std::string(name) + " must have shape (N, 2), got " +
+                       std::string(py::str(py::tuple(py::cast(std::vector<py::ssize_t>(
+                           a.shape(), a.shape() + a.ndim()))))));
+  Points2 points(static_cast<std::size_t>(a.shape(0)));
+  const double* data = a.data();
+  for (std::size_t i = 0; i < points.size(); ++i) points[i] = Point2(data[2 * i], data[2 * i + 1]);
+  return points;
+}
+
+Eigen::Matrix3d to_intrinsics(const py::handle& obj) {
+  const Array a = Array::ensure(obj);
+  if (!a || a.ndim() != 2 || a.shape(0) != 3 || a.shape(1) != 3)
+    throw InvalidInput("K must be a 3x3 array of numbers");
+  Eigen::Matrix3d K;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) K(r, c) = a.at(r, c);
+  return K;
+}
+
+std::vector<double> to_vector(const py::handle& obj, const char* name) {
+  if (obj.is_none()) return {};
+  const Array a = Array::ensure(obj);
+  if (!a || a.ndim() != 1) throw InvalidInput(std::string(name) + " must be a 1-D array");
+  return std::vector<double>(a.data(), a.data() + a.shape(0));
+}
+
+py::array_t<double> points_array(const Points2& p) {
+  py::array_t<double> a({static_cast<py::ssize_t>(p.size()), py::ssize_t{2}});
+  double* out = a.mutable_data();
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    out[2 * i] = p[i].x();
+    out[2 * i + 1] = p[i].y();
+  }
+  return a;
+}
+
+template <typename T>
+py::array_t<T> array_of(const std::vector<T>& v) {
+  return py::array_t<T>(static_cast<py::ssize_t>(v.size()), v.data());
+}
+
+template <int R, int C>
+py::array_t<double> matrix_array(const Eigen::Matrix<double, R, C>& m) {
+  py::array_t<double> a(C == 1 ? std::vector<py::ssize_t>{R} : std::vector<py::ssize_t>{R, C});
+  double* out = a.mutable_data();
+  for (int r = 0; r < R; ++r)
+    for (int c = 0; c < C; ++c) out[r * C + c] = m(r, c);
+  return a;
+}
+
+// An 8-bit image from a NumPy array as cv2.imread returns it: (H, W) grey or (H, W, 3) BGR.
+cv::Mat to_image(const py::handle& obj, const char* name) {
+  if (obj.is_none()) return cv::Mat();
+  const auto a = py::array_t<std::uint8_t, py::array::c_style>::ensure(obj);
+  if (!a || !(a.ndim() == 2 || (a.ndim() == 3 && (a.shape(2) == 3 || a.shape(2) == 1))))
+    throw InvalidInput(std::string(name) +
+                       " must be a uint8 array of shape (H, W) or (H, W, 3), as cv2.imread gives");
+  const int type = a.ndim() == 2 || a.shape(2) == 1 ? CV_8UC1 : CV_8UC3;
+  // A copy: the array may be released once the GIL is.
+  return cv::Mat(static_cast<int>(a.shape(0)), static_cast<int>(a.shape(1)), type,
+                 const_cast<std::uint8_t*>(a.data()))
+      .clone();
+}
+
+Selection run_select(const py::handle& x_a, const py::handle& x_b, const py::handle& K,
+                     const py::object& options, const py::object& distances,
+                     const py::object& noise_scales) {
+  const Points2 a = to_points(x_a, "x_a"), b = to_points(x_b, "x_b");
+  const Eigen::Matrix3d K_e = to_intrinsics(K);
+  const Options o = options.is_none() ? Options() : options.cast<Options>();
+  MatchPriors priors;
+  priors.distances = to_vector(distances, "distances");
+  priors.noise_scales = to_vector(noise_scales, "noise_scales");
+  py::gil_scoped_release release;
+  return select(a, b, K_e, o, priors);
+}
+
+MatchResult run_match_orb(const py::handle& image_a, const py::handle& image_b,
+                          const py::object& options, const py::object& mask_a,
+                          const py::object& mask_b) {
+  const cv::Mat a = to_image(image_a, "image_a"), b = to_image(image_b, "image_b");
+  const cv::Mat ma = to_image(mask_a, "mask_a"), mb = to_image(mask_b, "mask_b");
+  if (a.empty() || b.empty()) throw InvalidInput("match_orb: the images must not be empty");
+  const MatchingOptions o = options.is_none() ? MatchingOptions() : options.cast<MatchingOptions>();
+  py::gil_scoped_release release;
+  return match_orb(a, b, o, ma, mb);
+}
+
+// Every option struct is validated by its own validate(); Python reads the reason.
+template <typename T>
+void add_validate(py::class_<T>& c) {
+  c.def(
+      "validate",
+      [](const T& self) {
+        std::string why;
+        if (!self.validate(&why)) throw InvalidInput("invalid options: " + why);
+      },
+      "Raises InvalidInput naming the first field out of range.");
+}
+
+}  // namespace
+}  // namespace python
+}  // namespace mvfilter
+
+PYBIND11_MODULE(_core, m) {
+  using namespace mvfilter;          // NOLINT: the binding names every type of the library
+  using namespace mvfilter::python;  // NOLINT
+  m.doc() = "mvfilter: which feature matches between two images can be trusted for rigid "
+            "two-view geometry.";
+  py::register_exception<InvalidInput>(m, "InvalidInput", PyExc_ValueError);
+
+  py::enum_<Status>(m, "Status", "The outcome of select(): a data outcome, never an exception.")
+      .value("ok", Status::kOk)
+      .value("too_few_matches", Status::kTooFewMatches)
+      .value("degenerate", Status::kDegenerate)
+      .value("no_motion", Status::kNoMotion)
+      .value("estimation_failed", Status::kEstimationFailed)
+      .value("pure_rotation", Status::kPureRotation);
+  py::enum_<Verdict>(m, "Verdict", "Why a match was kept or dropped.")
+      .value("kept", Verdict::kKept)
+      .value("epipolar_outlier", Verdict::kEpipolarOutlier)
+      .value("motion_vector_outlier", Verdict::kMotionVectorOutlier)
+      .value("undetermined", Verdict::kUndetermined);
+  py::enum_<MinimalSolver>(m, "MinimalSolver", "The minimal solver inside RANSAC.")
+      .value("eight_point", MinimalSolver::kEightPoint)
+      .value("five_point", MinimalSolver::kFivePoint)
+      .value("seven_point", MinimalSolver::kSevenPoint);
+  py::enum_<RansacScoring>(m, "RansacScoring", "MSAC cost or inlier count.")
+      .value("msac", RansacScoring::kMsac)
+      .value("count", RansacScoring::kCount);
+  py::enum_<LambdaPolicy>(m, "LambdaPolicy", "How the motion-vector threshold is set.")
+      .value("fixed", LambdaPolicy::kFixed)
+      .value("pair_mean", LambdaPolicy::kPairMean)
+      .value("calibrated", LambdaPolicy::kCalibrated)
+      .value("noise_calibrated", LambdaPolicy::kNoiseCalibrated);
+  py::enum_<RefineMethod>(m, "RefineMethod", "The refinement's cost and what moves.")
+      .value("sampson", RefineMethod::kSampson)
+      .value("two_view_bundle", RefineMethod::kTwoViewBundle)
+      .value("pose_only", RefineMethod::kPoseOnly);
+
+  py::class_<RansacOptions> ransac(m, "RansacOptions", "RANSAC's iteration control and seed.");
+  ransac.def(py::init<>())
+      .def_readwrite("confidence", &RansacOptions::confidence)
+      .def_readwrite("min_iterations", &RansacOptions::min_iterations)
+      .def_readwrite("max_iterations", &RansacOptions::max_iterations)
+      .def_readwrite("seed", &RansacOptions::seed)
+      .def_readwrite("scoring", &RansacOptions::scoring)
+      .def_readwrite("final_refit", &RansacOptions::final_refit)
+      .def_readwrite("final_refit_min_inlier_ratio", &RansacOptions::final_refit_min_inlier_ratio)
+      .def_readwrite("refit_rounds", &RansacOptions::refit_rounds)
+      .def_readwrite("local_optimization", &RansacOptions::local_optimization)
+      .def_readwrite("local_optimization_points", &RansacOptions::local_optimization_points)
+      .def_readwrite("local_optimization_rounds", &RansacOptions::local_optimization_rounds)
+      .def_readwrite("sprt", &RansacOptions::sprt);
+  add_validate(ransac);
+
+  py::class_<EpipolarOptions> epipolar(m, "EpipolarOptions", "Stage 2: RANSAC F and epsilon.");
+  epipolar.def(py::init<>())
+      .def_readwrite("epsilon_px", &EpipolarOptions::epsilon_px)
+      .def_readwrite("solver", &EpipolarOptions::solver)
+      .def_readwrite("ransac", &EpipolarOptions::ransac)
+      .def_readwrite("max_ransac_points", &EpipolarOptions::max_ransac_points)
+      .def_readwrite("prosac", &EpipolarOptions::prosac);
+  add_validate(epipolar);
+
+  py::class_<DegeneracyOptions> degeneracy(m, "DegeneracyOptions",
+                                           "Checks before estimation and model selection.");
+  degeneracy.def(py::init<>())
+      .def_readwrite("no_motion_px", &DegeneracyOptions::no_motion_px)
+      .def_readwrite("min_spread_px", &DegeneracyOptions::min_spread_px)
+      .def_readwrite("model_selection", &DegeneracyOptions::model_selection)
+      .def_readwrite("pure_rotation_share", &DegeneracyOptions::pure_rotation_share)
+      .def_readwrite("planar_share", &DegeneracyOptions::planar_share)
+      .def_readwrite("significance_sigmas", &DegeneracyOptions::significance_sigmas);
+  add_validate(degeneracy);
+
+  py::class_<EssentialOptions> essential(m, "EssentialOptions", "Stage 3: cheirality.");
+  essential.def(py::init<>()).def_readwrite("max_depth", &EssentialOptions::max_depth);
+  add_validate(essential);
+
+  py::class_<MotionVectorOptions> mv(m, "MotionVectorOptions", "Stage 5: the motion-vector test.");
+  mv.def(py::init<>())
+      .def_readwrite("lambda_policy", &MotionVectorOptions::lambda_policy)
+      .def_readwrite("lambda_", &MotionVectorOptions::lambda)
+      .def_readwrite("calibrated_lambda", &MotionVectorOptions::calibrated_lambda)
+      .def_readwrite("min_motion_px", &MotionVectorOptions::min_motion_px)
+      .def_readwrite("min_epipole_distance_px", &MotionVectorOptions::min_epipole_distance_px)
+      .def_readwrite("keep_undetermined", &MotionVectorOptions::keep_undetermined)
+      .def_readwrite("noise_k", &MotionVectorOptions::noise_k)
+      .def_readwrite("noise_floor_px", &MotionVectorOptions::noise_floor_px)
+      .def_readwrite("signed_direction", &MotionVectorOptions::signed_direction);
+  add_validate(mv);
+
+  py::class_<RefineOptions> refine(m, "RefineOptions", "Stage 6: the refinement.");
+  refine.def(py::init<>())
+      .def_readwrite("enabled", &RefineOptions::enabled)
+      .def_readwrite("method", &RefineOptions::method)
+      .def_readwrite("huber_delta_px", &RefineOptions::huber_delta_px)
+      .def_readwrite("max_iterations", &RefineOptions::max_iterations)
+      .def_readwrite("function_tolerance", &RefineOptions::function_tolerance)
+      .def_readwrite("max_points", &RefineOptions::max_points)
+      .def_readwrite("rejection_px", &RefineOptions::rejection_px);
+  add_validate(refine);
+
+  py::class_<Options> options(m, "Options",
+                              "The options of select(); Options() is the default mode, "
+                              "Options.paper() the published method.");
+  options.def(py::init<>())
+      .def_readwrite("degeneracy", &Options::degeneracy)
+      .def_readwrite("epipolar", &Options::epipolar)
+      .def_readwrite("essential", &Options::essential)
+      .def_readwrite("motion_vector", &Options::motion_vector)
+      .def_readwrite("refine", &Options::refine)
+      .def_readwrite("refine_rounds", &Options::refine_rounds)
+      .def_readwrite("use_noise_scales", &Options::use_noise_scales)
+      .def_static("paper", &Options::paper, "The paper's pipeline as published.");
+  add_validate(options);
+
+  py::class_<MatchingOptions> matching(m, "MatchingOptions", "Stage 1: ORB detection and matching.");
+  matching.def(py::init<>())
+      .def_readwrite("num_features", &MatchingOptions::num_features)
+      .def_readwrite("scale_factor", &MatchingOptions::scale_factor)
+      .def_readwrite("num_levels", &MatchingOptions::num_levels)
+      .def_readwrite("fast_threshold", &MatchingOptions::fast_threshold)
+      .def_readwrite("ratio", &MatchingOptions::ratio)
+      .def_readwrite("cross_check", &MatchingOptions::cross_check)
+      .def_readwrite("search_radius_px", &MatchingOptions::search_radius_px);
+  add_validate(matching);
+
+  py::class_<StageCounts>(m, "StageCounts", "How many matches each stage kept.")
+      .def_readonly("matches", &StageCounts::matches)
+      .def_readonly("epipolar_inliers", &StageCounts::epipolar_inliers)
+      .def_readonly("in_front", &StageCounts::in_front)
+      .def_readonly("motion_vector_kept", &StageCounts::motion_vector_kept)
+      .def_readonly("refined_points", &StageCounts::refined_points)
+      .def_readonly("final_epipolar", &StageCounts::final_epipolar)
+      .def_readonly("kept", &StageCounts::kept)
+      .def_readonly("rejected_epipolar", &StageCounts::rejected_epipolar)
+      .def_readonly("rejected_motion_vector", &StageCounts::rejected_motion_vector)
+      .def_readonly("undetermined", &StageCounts::undetermined)
+      .def_readonly("rejected_backward", &StageCounts::rejected_backward);
+
+  py::class_<Selection>(m, "Selection", "The result of select(); per-match fields have length N.")
+      .def_readonly("status", &Selection::status)
+      .def_property_readonly(
+          "inlier_mask",
+          [](const Selection& s) {
+            py::array_t<bool> a(static_cast<py::ssize_t>(s.inlier_mask.size()));
+            bool* out = a.mutable_data();
+            for (std::size_t i = 0; i < s.inlier_mask.size(); ++i) out[i] = s.inlier_mask[i] != 0;
+            return a;
+          },
+          "bool (N,): True = keep the match")
+      .def_property_readonly(
+          "verdicts",
+          [](const Selection& s) {
+            py::list names;
+            for (Verdict v : s.verdicts) names.append(to_string(v));
+            return py::module_::import("numpy").attr("array")(names, "U21");
+          },
+          "str (N,): kept, epipolar_outlier, motion_vector_outlier or undetermined")
+      .def_property_readonly(
+          "sampson_px", [](const Selection& s) { return array_of(s.sampson_px); },
+          "float (N,): Sampson distance to the final F, pixels")
+      .def_property_readonly(
+          "abs_cos_alpha", [](const Selection& s) { return array_of(s.abs_cos_alpha); },
+          "float (N,): |cos alpha| of Eq. 3, NaN where not tested")
+      .def_property_readonly(
+          "lambda_i", [](const Selection& s) { return array_of(s.lambda_i); },
+          "float (N,): the |cos| threshold applied per match, NaN where not tested")
+      .def_property_readonly("F", [](const Selection& s) { return matrix_array(s.F); },
+                             "(3, 3): x_b^T F x_a = 0, unit Frobenius norm")
+      .def_property_readonly("E", [](const Selection& s) { return matrix_array(s.E); },
+                             "(3, 3): [t]x R")
+      .def_property_readonly("R", [](const Selection& s) { return matrix_array(s.R); },
+                             "(3, 3): rotation b_from_a")
+      .def_property_readonly("t", [](const Selection& s) { return matrix_array(s.t); },
+                             "(3,): unit translation b_from_a")
+      .def_property_readonly("epipole", [](const Selection& s) { return matrix_array(s.epipole); },
+                             "(3,): K t, homogeneous, in image B")
+      .def_readonly("lambda_", &Selection::lambda, "the motion-vector threshold applied")
+      .def_readonly("sigma_px", &Selection::sigma_px, "the keypoint noise sigma, pixels")
+      .def_readonly("refine_rounds", &Selection::refine_rounds)
+      .def_readonly("counts", &Selection::counts)
+      .def_readonly("time_ms", &Selection::time_ms, "wall time of the call in C++, ms");
+
+  py::class_<MatchResult>(m, "MatchResult", "ORB matches of two images.")
+      .def_property_readonly("x_a", [](const MatchResult& r) { return points_array(r.x_a); },
+                             "float (N, 2): keypoints in image A, pixels")
+      .def_property_readonly("x_b", [](const MatchResult& r) { return points_array(r.x_b); },
+                             "float (N, 2): keypoints in image B, pixels")
+      .def_property_readonly("distances",
+                             [](const MatchResult& r) { return array_of(r.distances); },
+                             "float32 (N,): Hamming distance per match")
+      .def_property_readonly("octave_a", [](const MatchResult& r) { return array_of(r.octave_a); },
+                             "int (N,): pyramid level of the A keypoint")
+      .def_property_readonly("octave_b", [](const MatchResult& r) { return array_of(r.octave_b); },
+                             "int (N,): pyramid level of the B keypoint")
+      .def_readonly("num_keypoints_a", &MatchResult::num_keypoints_a)
+      .def_readonly("num_keypoints_b", &MatchResult::num_keypoints_b);
+
+  m.def("select", &run_select, py::arg("x_a"), py::arg("x_b"), py::arg("K"),
+        py::arg("options") = py::none(), py::kw_only(), py::arg("distances") = py::none(),
+        py::arg("noise_scales") = py::none(),
+        "select(x_a, x_b, K, options=None, *, distances=None, noise_scales=None) -> Selection\n\n"
+        "The paper's pipeline on matched pixel coordinates: x_a, x_b are (N, 2) arrays (any real\n"
+        "dtype, or lists), K a 3x3 intrinsic matrix. distances (N,) rank the matches for PROSAC\n"
+        "(smaller = better); noise_scales (N,) give each match's keypoint noise relative to\n"
+        "full-resolution keypoints (orb_noise_scales()). Raises InvalidInput on a broken\n"
+        "contract; unlucky data is a Status. Releases the GIL while it runs.");
+  m.def("match_orb", &run_match_orb, py::arg("image_a"), py::arg("image_b"),
+        py::arg("options") = py::none(), py::arg("mask_a") = py::none(),
+        py::arg("mask_b") = py::none(),
+        "match_orb(image_a, image_b, options=None, mask_a=None, mask_b=None) -> MatchResult\n\n"
+        "ORB detection on each image and ratio-test matching from A to B. Images are uint8\n"
+        "arrays as cv2.imread gives them, grey (H, W) or BGR (H, W, 3); masks (same size, uint8)\n"
+        "limit detection to their non-zero pixels. Releases the GIL while it runs.");
+  m.def(
+      "orb_noise_scales",
+      [](const MatchResult& r, double scale_factor) {
+        return array_of(orb_noise_scales(r, scale_factor));
+      },
+      py::arg("matches"), py::arg("scale_factor") = 1.2,
+      "orb_noise_scales(matches, scale_factor=1.2) -> float (N,)\n\n"
+      "Each match's keypoint noise relative to two full-resolution keypoints, from the\n"
+      "keypoints' pyramid levels: sqrt((f^(2 o_a) + f^(2 o_b)) / 2), for select(noise_scales=).");
+}

@@ -1,0 +1,197 @@
+"""The binding against the C++ library: results, dtypes and shapes, contract errors, the GIL."""
+import os
+import subprocess
+import tempfile
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import mvfilter
+from conftest import K, make_scene
+
+# 30 % mismatches at least 5 px off their lines, 0.5 px noise: the default mode keeps nearly all
+# rigid matches (its 3-sigma bound rejects about 0.3 %) and flags nearly all mismatches.
+MIN_RIGID_KEPT = 0.97
+MIN_MISMATCHES_FLAGGED = 0.97
+MAX_ROTATION_ERROR_DEG = 0.3
+
+
+def rotation_error_deg(A, B):
+    c = (np.trace(A.T @ B) - 1.0) / 2.0
+    return np.degrees(np.arccos(np.clip(c, -1.0, 1.0)))
+
+
+def test_keeps_the_rigid_matches_and_flags_the_mismatches(scene):
+    x_a, x_b, outlier, R, _ = scene
+    s = mvfilter.select(x_a, x_b, K)
+    assert s.status == mvfilter.Status.ok
+    assert str(s.status) == "ok"
+    assert s.inlier_mask.dtype == np.bool_ and s.inlier_mask.shape == (len(x_a),)
+    assert s.inlier_mask[~outlier].mean() >= MIN_RIGID_KEPT
+    assert (~s.inlier_mask[outlier]).mean() >= MIN_MISMATCHES_FLAGGED
+    assert rotation_error_deg(s.R, R) < MAX_ROTATION_ERROR_DEG
+    assert s.F.shape == (3, 3) and s.t.shape == (3,) and s.epipole.shape == (3,)
+    assert set(s.verdicts) <= {"kept", "epipolar_outlier", "motion_vector_outlier", "undetermined"}
+    assert (s.verdicts == "kept").sum() <= s.counts.kept  # undetermined ones may be kept too
+    assert s.counts.matches == len(x_a)
+    assert np.isclose(np.linalg.norm(s.t), 1.0)
+
+
+def test_paper_mode_float32_and_lists(scene):
+    x_a, x_b, outlier, _, _ = scene
+    paper = mvfilter.select(x_a.astype(np.float32), x_b.astype(np.float32), K.astype(np.float32),
+                            mvfilter.Options.paper())
+    assert paper.status == mvfilter.Status.ok
+    assert (~paper.inlier_mask[outlier]).mean() >= MIN_MISMATCHES_FLAGGED
+    as_lists = mvfilter.select(x_a.tolist(), x_b.tolist(), K.tolist())
+    as_arrays = mvfilter.select(x_a, x_b, K)
+    assert np.array_equal(as_lists.inlier_mask, as_arrays.inlier_mask)
+    assert np.array_equal(as_lists.F, as_arrays.F)
+
+
+def reference(x_a, x_b, K_, paper=False, distances=None, noise_scales=None):
+    """The C++ select() on the same input, through a small program that reads and writes raw
+    doubles."""
+    n = len(x_a)
+    parts = [np.array([n, 1.0 if paper else 0.0, distances is not None, noise_scales is not None],
+                      float), np.asarray(K_, float).ravel(), np.asarray(x_a, float).ravel(),
+             np.asarray(x_b, float).ravel()]
+    parts += [np.asarray(v, float) for v in (distances, noise_scales) if v is not None]
+    with tempfile.TemporaryDirectory() as d:
+        inp, out = os.path.join(d, "in.bin"), os.path.join(d, "out.bin")
+        np.concatenate(parts).tofile(inp)
+        subprocess.run([os.environ["MVFILTER_SELECT_REFERENCE"], inp, out], check=True)
+        r = np.fromfile(out, dtype=np.float64)
+    head, per = r[:36], r[36:].reshape(4, n)
+    return {"status": int(head[0]), "sigma_px": head[1], "lambda": head[2],
+            "F": head[3:12].reshape(3, 3), "E": head[12:21].reshape(3, 3),
+            "R": head[21:30].reshape(3, 3), "t": head[30:33], "epipole": head[33:36],
+            "inlier_mask": per[0] != 0, "verdict": per[1].astype(int), "sampson_px": per[2],
+            "abs_cos_alpha": per[3]}
+
+
+def same_bits(a, b):
+    return np.asarray(a, np.float64).tobytes() == np.asarray(b, np.float64).tobytes()
+
+
+@pytest.mark.skipif("MVFILTER_SELECT_REFERENCE" not in os.environ,
+                    reason="needs the C++ reference program (run through ctest)")
+@pytest.mark.parametrize("paper", [False, True])
+@pytest.mark.parametrize("priors", [False, True])
+def test_bit_identical_to_the_cpp_select(paper, priors):
+    x_a, x_b, _, _, _ = make_scene(n=400, seed=7)
+    rng = np.random.default_rng(3)
+    distances = rng.uniform(0, 64, len(x_a)) if priors else None
+    scales = rng.choice([1.0, 1.2, 1.44], len(x_a)) if priors else None
+    options = mvfilter.Options.paper() if paper else mvfilter.Options()
+    s = mvfilter.select(x_a, x_b, K, options, distances=distances, noise_scales=scales)
+    r = reference(x_a, x_b, K, paper, distances, scales)
+    assert int(s.status.value) == r["status"]
+    for name in ("F", "E", "R", "t", "epipole", "sampson_px", "abs_cos_alpha"):
+        assert same_bits(getattr(s, name), r[name]), name
+    assert same_bits(s.sigma_px, r["sigma_px"]) and same_bits(s.lambda_, r["lambda"])
+    assert np.array_equal(s.inlier_mask, r["inlier_mask"])
+    codes = {"kept": 0, "epipolar_outlier": 1, "motion_vector_outlier": 2, "undetermined": 3}
+    assert [codes[v] for v in s.verdicts] == list(r["verdict"])
+
+
+def test_contract_violations_raise_invalid_input(scene):
+    x_a, x_b, _, _, _ = scene
+    assert issubclass(mvfilter.InvalidInput, ValueError)
+    nan = x_a.copy()
+    nan[3, 1] = np.nan
+    with pytest.raises(mvfilter.InvalidInput, match="match 3"):
+        mvfilter.select(nan, x_b, K)
+    with pytest.raises(ValueError, match="differ in size"):
+        mvfilter.select(x_a[:-1], x_b, K)
+    with pytest.raises(ValueError):
+        mvfilter.select(x_a, x_b, np.zeros((3, 3)))
+    with pytest.raises(ValueError, match="shape"):
+        mvfilter.select(x_a[:, :1], x_b[:, :1], K)
+    with pytest.raises(ValueError, match="3x3"):
+        mvfilter.select(x_a, x_b, np.eye(2))
+    with pytest.raises(ValueError, match="distances"):
+        mvfilter.select(x_a, x_b, K, distances=np.ones(5))
+    with pytest.raises(ValueError):
+        mvfilter.select(x_a, x_b, K, noise_scales=-np.ones(len(x_a)))
+    with pytest.raises(ValueError):
+        mvfilter.select("not points", x_b, K)
+    bad = mvfilter.Options()
+    bad.epipolar.epsilon_px = -1.0
+    with pytest.raises(ValueError, match="epsilon_px"):
+        mvfilter.select(x_a, x_b, K, bad)
+    with pytest.raises(ValueError, match="epsilon_px"):
+        bad.validate()
+
+
+def test_too_few_matches_is_a_status(scene):
+    x_a, x_b, _, _, _ = scene
+    s = mvfilter.select(x_a[:5], x_b[:5], K)
+    assert s.status == mvfilter.Status.too_few_matches
+    assert str(s.status) == "too_few_matches"
+    assert s.inlier_mask.shape == (5,) and not s.inlier_mask.any()
+
+
+def test_options_expose_every_field_and_read_well():
+    o = mvfilter.Options()
+    assert o.epipolar.epsilon_px == 1.5
+    assert mvfilter.Options.paper().epipolar.epsilon_px == 2.0
+    assert mvfilter.Options.paper().epipolar.solver == mvfilter.MinimalSolver.eight_point
+    o.epipolar.ransac.seed = 5  # nested structs are references, not copies
+    assert o.epipolar.ransac.seed == 5
+    text = repr(o)
+    for field in ("degeneracy=DegeneracyOptions(", "epsilon_px=1.5", "seed=5",
+                  "lambda_policy=LambdaPolicy.noise_calibrated", "refine_rounds=3"):
+        assert field in text, text
+
+
+def test_select_releases_the_gil():
+    """Another Python thread runs while select() works. Held through the call, the GIL would leave
+    the other thread without a single step for as long as the C++ part takes; released, the other
+    thread's steps cover the call with gaps far shorter than that. (ctest runs this test
+    alone, so that both threads have a core.)"""
+    x_a, x_b, _, _, _ = make_scene(n=20000, seed=2)
+    stamps, stop = [], threading.Event()
+
+    def spin():
+        while not stop.is_set():
+            stamps.append(time.perf_counter())
+
+    worker = threading.Thread(target=spin)
+    worker.start()
+    time.sleep(0.01)
+    covered = 0
+    for _ in range(5):
+        t0 = time.perf_counter()
+        s = mvfilter.select(x_a, x_b, K)
+        t1 = time.perf_counter()
+        assert s.status == mvfilter.Status.ok
+        inside = [t0] + [t for t in stamps if t0 < t < t1] + [t1]
+        longest_gap = max(b - a for a, b in zip(inside, inside[1:]))
+        # The C++ part alone takes s.time_ms: held through it, the GIL leaves a gap that long.
+        covered += longest_gap < 0.5e-3 * s.time_ms
+    stop.set()
+    worker.join()
+    assert covered >= 3
+
+
+def test_match_orb_on_images_as_cv2_reads_them():
+    cv2 = pytest.importorskip("cv2")
+    pair = os.path.join(os.environ.get("MVFILTER_EXAMPLES", "examples"), "data", "pair_000")
+    grey_a = cv2.imread(os.path.join(pair, "a.jpg"), cv2.IMREAD_GRAYSCALE)
+    colour_b = cv2.imread(os.path.join(pair, "b.jpg"))
+    if grey_a is None or colour_b is None:
+        pytest.skip("no example images")
+    m = mvfilter.match_orb(grey_a, colour_b)
+    assert m.x_a.shape == m.x_b.shape and m.x_a.shape[1] == 2 and len(m.x_a) > 100
+    assert m.distances.shape == (len(m.x_a),) and m.octave_a.shape == (len(m.x_a),)
+    scales = mvfilter.orb_noise_scales(m)
+    assert scales.shape == (len(m.x_a),) and scales.min() >= 1.0
+    K_pair = np.loadtxt(os.path.join(pair, "K.txt"))
+    s = mvfilter.select(m.x_a, m.x_b, K_pair, distances=m.distances, noise_scales=scales)
+    assert s.status == mvfilter.Status.ok
+    assert s.counts.kept > 0.5 * len(m.x_a)
+    with pytest.raises(ValueError, match="uint8"):
+        mvfilter.match_orb(grey_a.astype(np.float32), colour_b)
