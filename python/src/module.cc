@@ -28,8 +28,8 @@ Points2 to_points(const py::handle& obj, const char* name) {
   if (!a) throw InvalidInput(std::string(name) + " must be an (N, 2) array of numbers");
   if (a.ndim() != 2 || a.shape(1) != 2)
     throw InvalidInput(std::string(name) + " must have shape (N, 2), got " +
-                       std::string(py::str(py::tuple(py::cast(std::vector<py::ssize_t>(
-                           a.shape(), a.shape() + a.ndim()))))));
+                       std::string(py::str(py::tuple(
+                           py::cast(std::vector<py::ssize_t>(a.shape(), a.shape() + a.ndim()))))));
   Points2 points(static_cast<std::size_t>(a.shape(0)));
   const double* data = a.data();
   for (std::size_t i = 0; i < points.size(); ++i) points[i] = Point2(data[2 * i], data[2 * i + 1]);
@@ -134,8 +134,9 @@ void add_validate(py::class_<T>& c) {
 PYBIND11_MODULE(_core, m) {
   using namespace mvfilter;          // NOLINT: the binding names every type of the library
   using namespace mvfilter::python;  // NOLINT
-  m.doc() = "mvfilter: which feature matches between two images can be trusted for rigid "
-            "two-view geometry.";
+  m.doc() =
+      "mvfilter: which feature matches between two images can be trusted for rigid "
+      "two-view geometry.";
   py::register_exception<InvalidInput>(m, "InvalidInput", PyExc_ValueError);
 
   py::enum_<Status>(m, "Status", "The outcome of select(): a data outcome, never an exception.")
@@ -245,7 +246,8 @@ PYBIND11_MODULE(_core, m) {
       .def_static("paper", &Options::paper, "The paper's pipeline as published.");
   add_validate(options);
 
-  py::class_<MatchingOptions> matching(m, "MatchingOptions", "Stage 1: ORB detection and matching.");
+  py::class_<MatchingOptions> matching(m, "MatchingOptions",
+                                       "Stage 1: ORB detection and matching.");
   matching.def(py::init<>())
       .def_readwrite("num_features", &MatchingOptions::num_features)
       .def_readwrite("scale_factor", &MatchingOptions::scale_factor)
@@ -297,16 +299,19 @@ PYBIND11_MODULE(_core, m) {
       .def_property_readonly(
           "lambda_i", [](const Selection& s) { return array_of(s.lambda_i); },
           "float (N,): the |cos| threshold applied per match, NaN where not tested")
-      .def_property_readonly("F", [](const Selection& s) { return matrix_array(s.F); },
-                             "(3, 3): x_b^T F x_a = 0, unit Frobenius norm")
-      .def_property_readonly("E", [](const Selection& s) { return matrix_array(s.E); },
-                             "(3, 3): [t]x R")
-      .def_property_readonly("R", [](const Selection& s) { return matrix_array(s.R); },
-                             "(3, 3): rotation b_from_a")
-      .def_property_readonly("t", [](const Selection& s) { return matrix_array(s.t); },
-                             "(3,): unit translation b_from_a")
-      .def_property_readonly("epipole", [](const Selection& s) { return matrix_array(s.epipole); },
-                             "(3,): K t, homogeneous, in image B")
+      .def_property_readonly(
+          "F", [](const Selection& s) { return matrix_array(s.F); },
+          "(3, 3): x_b^T F x_a = 0, unit Frobenius norm")
+      .def_property_readonly(
+          "E", [](const Selection& s) { return matrix_array(s.E); }, "(3, 3): [t]x R")
+      .def_property_readonly(
+          "R", [](const Selection& s) { return matrix_array(s.R); }, "(3, 3): rotation b_from_a")
+      .def_property_readonly(
+          "t", [](const Selection& s) { return matrix_array(s.t); },
+          "(3,): unit translation b_from_a")
+      .def_property_readonly(
+          "epipole", [](const Selection& s) { return matrix_array(s.epipole); },
+          "(3,): K t, homogeneous, in image B")
       .def_readonly("lambda_", &Selection::lambda, "the motion-vector threshold applied")
       .def_readonly("sigma_px", &Selection::sigma_px, "the keypoint noise sigma, pixels")
       .def_readonly("refine_rounds", &Selection::refine_rounds)
@@ -314,17 +319,21 @@ PYBIND11_MODULE(_core, m) {
       .def_readonly("time_ms", &Selection::time_ms, "wall time of the call in C++, ms");
 
   py::class_<MatchResult>(m, "MatchResult", "ORB matches of two images.")
-      .def_property_readonly("x_a", [](const MatchResult& r) { return points_array(r.x_a); },
-                             "float (N, 2): keypoints in image A, pixels")
-      .def_property_readonly("x_b", [](const MatchResult& r) { return points_array(r.x_b); },
-                             "float (N, 2): keypoints in image B, pixels")
-      .def_property_readonly("distances",
-                             [](const MatchResult& r) { return array_of(r.distances); },
-                             "float32 (N,): Hamming distance per match")
-      .def_property_readonly("octave_a", [](const MatchResult& r) { return array_of(r.octave_a); },
-                             "int (N,): pyramid level of the A keypoint")
-      .def_property_readonly("octave_b", [](const MatchResult& r) { return array_of(r.octave_b); },
-                             "int (N,): pyramid level of the B keypoint")
+      .def_property_readonly(
+          "x_a", [](const MatchResult& r) { return points_array(r.x_a); },
+          "float (N, 2): keypoints in image A, pixels")
+      .def_property_readonly(
+          "x_b", [](const MatchResult& r) { return points_array(r.x_b); },
+          "float (N, 2): keypoints in image B, pixels")
+      .def_property_readonly(
+          "distances", [](const MatchResult& r) { return array_of(r.distances); },
+          "float32 (N,): Hamming distance per match")
+      .def_property_readonly(
+          "octave_a", [](const MatchResult& r) { return array_of(r.octave_a); },
+          "int (N,): pyramid level of the A keypoint")
+      .def_property_readonly(
+          "octave_b", [](const MatchResult& r) { return array_of(r.octave_b); },
+          "int (N,): pyramid level of the B keypoint")
       .def_readonly("num_keypoints_a", &MatchResult::num_keypoints_a)
       .def_readonly("num_keypoints_b", &MatchResult::num_keypoints_b);
 

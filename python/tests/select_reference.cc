@@ -44,8 +44,7 @@ int main(int argc, char** argv) {
   Eigen::Matrix3d K;
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) K(r, c) = k[3 * r + c];
-  const mvfilter::Options options =
-      head[1] != 0 ? mvfilter::Options::paper() : mvfilter::Options{};
+  const mvfilter::Options options = head[1] != 0 ? mvfilter::Options::paper() : mvfilter::Options{};
   const mvfilter::Selection s = mvfilter::select(x_a, x_b, K, options, priors);
 
   std::vector<double> out = {static_cast<double>(s.status), s.sigma_px, s.lambda};
