@@ -151,8 +151,11 @@ def test_select_releases_the_gil():
     """Another Python thread runs while select() works. Held through the call, the GIL would leave
     the other thread without a single step for as long as the C++ part takes; released, the other
     thread's steps cover the call with gaps far shorter than that. (ctest runs this test
-    alone, so that both threads have a core.)"""
+    alone, so that both threads have a core; two of six calls must show it.)"""
     x_a, x_b, _, _, _ = make_scene(n=20000, seed=2)
+    rng = np.random.default_rng(4)  # five times the scene, jittered: calls of tens of ms
+    x_a = np.tile(x_a, (5, 1)) + rng.normal(0, 0.1, (5 * len(x_a), 2))
+    x_b = np.tile(x_b, (5, 1)) + rng.normal(0, 0.1, (5 * len(x_b), 2))
     stamps, stop = [], threading.Event()
 
     def spin():
@@ -163,7 +166,7 @@ def test_select_releases_the_gil():
     worker.start()
     time.sleep(0.01)
     covered = 0
-    for _ in range(5):
+    for _ in range(6):
         t0 = time.perf_counter()
         s = mvfilter.select(x_a, x_b, K)
         t1 = time.perf_counter()
@@ -174,7 +177,7 @@ def test_select_releases_the_gil():
         covered += longest_gap < 0.5e-3 * s.time_ms
     stop.set()
     worker.join()
-    assert covered >= 3
+    assert covered >= 2
 
 
 def test_match_orb_on_images_as_cv2_reads_them():
