@@ -1,5 +1,5 @@
 # ctest driver: install the built library into a scratch prefix, then configure, build and run an
-# outside project against it with find_package(mvfilter).
+# outside project against it with find_package(mvfilter), and run the installed tools.
 set(work ${BINARY_DIR}/install_consumer)
 file(REMOVE_RECURSE ${work})
 function(run)
@@ -13,4 +13,13 @@ run(${CMAKE_COMMAND} -S ${SOURCE_DIR}/tests/consumer -B ${work}/build
     -DCMAKE_PREFIX_PATH=${work}/prefix -DCMAKE_BUILD_TYPE=Release)
 run(${CMAKE_COMMAND} --build ${work}/build)
 run(${work}/build/consumer)
+# The tools are installed with the library (when they are built) and run from the prefix.
+if(EXISTS ${BINARY_DIR}/bin/mvfilter_match)
+  foreach(tool mvfilter_evaluate mvfilter_match mvfilter_render)
+    if(NOT EXISTS ${work}/prefix/bin/${tool})
+      message(FATAL_ERROR "${tool} is not installed in ${work}/prefix/bin")
+    endif()
+    run(${work}/prefix/bin/${tool} --help)
+  endforeach()
+endif()
 message(STATUS "installed package consumed and run")

@@ -19,3 +19,7 @@ foreach(tool evaluate match render)
   target_link_libraries(mvfilter_${tool} PRIVATE mvfilter_tools)
   target_compile_options(mvfilter_${tool} PRIVATE -Wall -Wextra)
 endforeach()
+
+# The tools go with the library: cmake --install puts them in bin/.
+install(TARGETS mvfilter_evaluate mvfilter_match mvfilter_render
+        RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
