@@ -16,7 +16,13 @@ namespace {
 
 // Sigma is estimated from the Sampson distances below this many epsilons: wide enough that the
 // epsilon gate does not truncate the noise distribution, narrow enough to leave gross outliers out.
+// The pair's keypoint noise sigma from its Sampson distances (motion_vector.h).
 constexpr double kNoiseWindow = 3.0;
+double pair_sigma(const std::vector<double>& sampson_px, const Options& options,
+                  const std::vector<double>& scales) {
+  return estimate_noise_sigma(sampson_px, kNoiseWindow * options.epipolar.epsilon_px,
+                              options.motion_vector.noise_floor_px, scales);
+}
 
 // Stages 2 and 3 with the RANSAC F, behind the gates and with model selection. The input is
 // checked (select() and calibrate_lambda() do it once).
@@ -93,8 +99,7 @@ PosePass score_pose(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3
   Mask gate(n, 0);
   for (std::size_t i = 0; i < n; ++i)
     gate[i] = p.sampson_px[i] < options.epipolar.epsilon_px * internal::noise_scale(scales, i);
-  p.sigma_px = estimate_noise_sigma(p.sampson_px, kNoiseWindow * options.epipolar.epsilon_px,
-                                    options.motion_vector.noise_floor_px, scales);
+  p.sigma_px = pair_sigma(p.sampson_px, options, scales);
   p.motion_vector = test_motion_vectors(x_a, x_b, K, pose, gate, p.sigma_px, options, scales);
   return p;
 }
@@ -171,9 +176,7 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
 
   // Stages 4 and 5 under the RANSAC pose (Eqs. 2 and 3).
   Pose pose = pass.essential.b_from_a;
-  s.sigma_px =
-      estimate_noise_sigma(pass.epipolar.sampson_px, kNoiseWindow * options.epipolar.epsilon_px,
-                           options.motion_vector.noise_floor_px, scales);
+  s.sigma_px = pair_sigma(pass.epipolar.sampson_px, options, scales);
   const CompensationResult compensated = internal::compensate_rotation_core(x_a, K, pose.R);
   if (!options.refine.enabled) {
     const MotionVectorResult mv =
@@ -231,9 +234,7 @@ double calibrate_lambda(const std::vector<RigidPair>& rigid_pairs, const Options
     internal::check_intrinsics(pair.K);
     const FirstPass pass = first_pass(pair.x_a, pair.x_b, pair.K, options, {});
     if (pass.status != Status::kOk) continue;
-    const double sigma_px =
-        estimate_noise_sigma(pass.epipolar.sampson_px, kNoiseWindow * options.epipolar.epsilon_px,
-                             options.motion_vector.noise_floor_px, {});
+    const double sigma_px = pair_sigma(pass.epipolar.sampson_px, options, {});
     const MotionVectorResult mv =
         test_motion_vectors(pair.x_a, pair.x_b, pair.K, pass.essential.b_from_a,
                             pass.epipolar.inlier_mask, sigma_px, options, {});

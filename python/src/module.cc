@@ -28,8 +28,7 @@ Points2 to_points(const py::handle& obj, const char* name) {
   if (!a) throw InvalidInput(std::string(name) + " must be an (N, 2) array of numbers");
   if (a.ndim() != 2 || a.shape(1) != 2)
     throw InvalidInput(std::string(name) + " must have shape (N, 2), got " +
-                       std::string(py::str(py::tuple(
-                           py::cast(std::vector<py::ssize_t>(a.shape(), a.shape() + a.ndim()))))));
+                       std::string(py::str(a.attr("shape"))));
   Points2 points(static_cast<std::size_t>(a.shape(0)));
   const double* data = a.data();
   for (std::size_t i = 0; i < points.size(); ++i) points[i] = Point2(data[2 * i], data[2 * i + 1]);
