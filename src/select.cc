@@ -14,9 +14,8 @@
 namespace mvfilter {
 namespace {
 
-// Sigma is estimated from the Sampson distances below this many epsilons: wide enough that the
-// epsilon gate does not truncate the noise distribution, narrow enough to leave gross outliers out.
-// The pair's keypoint noise sigma from its Sampson distances (motion_vector.h).
+// The pair's keypoint noise sigma, from the Sampson distances below kNoiseWindow epsilons: wide
+// enough that the epsilon gate does not truncate the noise, narrow enough to leave outliers out.
 constexpr double kNoiseWindow = 3.0;
 double pair_sigma(const std::vector<double>& sampson_px, const Options& options,
                   const std::vector<double>& scales) {
