@@ -126,10 +126,7 @@ int main(int argc, char** argv) {
         sfm.push_back(rotation_error_deg(R_ba, Eigen::Matrix3d::Identity()));
         // The default mode as the tools call it: PROSAC by descriptor distance, and each match's
         // noise from its keypoints' pyramid levels.
-        mvfilter::MatchPriors priors;
-        priors.distances.assign(m.distances.begin(), m.distances.end());
-        priors.noise_scales =
-            mvfilter::orb_noise_scales(m, mvfilter::MatchingOptions{}.scale_factor);
+        const mvfilter::MatchPriors priors = m.priors();
         mvfilter::Options default_mode, paper_mode = mvfilter::Options::paper();
         default_mode.epipolar.ransac.seed = paper_mode.epipolar.ransac.seed = seed;
         const mvfilter::Selection sd = mvfilter::select(m.x_a, m.x_b, K, default_mode, priors);

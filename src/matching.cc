@@ -116,6 +116,13 @@ std::vector<Nearest> windowed_nearest(const OrbFeatures& query, const OrbFeature
   return nearest;
 }
 
+// A match's keypoint noise relative to two level-0 keypoints (MatchResult::noise_scales).
+double noise_scale(double step_a, int octave_a, double step_b, int octave_b) {
+  const double sa = std::pow(step_a, std::max(octave_a, 0));
+  const double sb = std::pow(step_b, std::max(octave_b, 0));
+  return std::sqrt(0.5 * (sa * sa + sb * sb));
+}
+
 }  // namespace
 
 bool MatchingOptions::validate(std::string* why) const {
@@ -143,6 +150,7 @@ OrbFeatures detect_orb(const cv::Mat& image, const MatchingOptions& options, con
     throw InvalidInput(
         "detect_orb: the mask must be 8-bit single-channel and as large as the image");
   OrbFeatures features;
+  features.scale_factor = options.scale_factor;
   // ORB needs its 31 px patch plus a border at the finest level; a smaller image has no
   // features (and OpenCV's pyramid would shrink it to nothing).
   constexpr int kMinSidePx = 2 * 31 + 1;
@@ -176,6 +184,9 @@ MatchResult match_features(const OrbFeatures& a, const OrbFeatures& b,
   if (a.descriptors.type() != CV_8U || b.descriptors.type() != CV_8U ||
       a.descriptors.cols != b.descriptors.cols)
     throw InvalidInput("match_features: descriptors must be 8-bit rows of one length");
+  if (!(a.scale_factor >= 1.0f) || !(b.scale_factor >= 1.0f) || !std::isfinite(a.scale_factor) ||
+      !std::isfinite(b.scale_factor))
+    throw InvalidInput("match_features: a feature set's scale_factor is not a finite number >= 1");
 
   // The two nearest neighbours in B of each A feature, and (cross check) the nearest in A of each
   // B feature.
@@ -215,28 +226,15 @@ MatchResult match_features(const OrbFeatures& a, const OrbFeatures& b,
     const cv::Point2f& pb = b.keypoints[static_cast<std::size_t>(m.best)].pt;
     result.x_a.emplace_back(pa.x, pa.y);
     result.x_b.emplace_back(pb.x, pb.y);
-    result.distances.push_back(static_cast<float>(m.best_distance));
+    result.distances.push_back(m.best_distance);
     result.index_a.push_back(static_cast<int>(i));
     result.index_b.push_back(m.best);
     result.octave_a.push_back(a.keypoints[i].octave);
     result.octave_b.push_back(b.keypoints[static_cast<std::size_t>(m.best)].octave);
+    result.noise_scales.push_back(noise_scale(a.scale_factor, result.octave_a.back(),
+                                              b.scale_factor, result.octave_b.back()));
   }
   return result;
-}
-
-std::vector<double> orb_noise_scales(const MatchResult& matches, double scale_factor) {
-  if (!(scale_factor >= 1.0) || !std::isfinite(scale_factor))
-    throw InvalidInput("orb_noise_scales: the scale factor must be a finite number >= 1");
-  if (matches.octave_a.size() != matches.x_a.size() ||
-      matches.octave_b.size() != matches.x_a.size())
-    throw InvalidInput("orb_noise_scales: the matches carry no octave per match");
-  std::vector<double> scales(matches.x_a.size());
-  for (std::size_t i = 0; i < scales.size(); ++i) {
-    const double sa = std::pow(scale_factor, std::max(matches.octave_a[i], 0));
-    const double sb = std::pow(scale_factor, std::max(matches.octave_b[i], 0));
-    scales[i] = std::sqrt(0.5 * (sa * sa + sb * sb));
-  }
-  return scales;
 }
 
 MatchResult match_orb(const cv::Mat& image_a, const cv::Mat& image_b,
@@ -247,7 +245,7 @@ MatchResult match_orb(const cv::Mat& image_a, const cv::Mat& image_b,
 }
 
 Selection select(const std::vector<cv::Point2f>& x_a, const std::vector<cv::Point2f>& x_b,
-                 const cv::Matx33d& K, const Options& options) {
+                 const cv::Matx33d& K, const Options& options, const MatchPriors& priors) {
   Points2 a, b;
   a.reserve(x_a.size());
   b.reserve(x_b.size());
@@ -256,7 +254,7 @@ Selection select(const std::vector<cv::Point2f>& x_a, const std::vector<cv::Poin
   Eigen::Matrix3d K_e;
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) K_e(r, c) = K(r, c);
-  return select(a, b, K_e, options);
+  return select(a, b, K_e, options, priors);
 }
 
 }  // namespace mvfilter

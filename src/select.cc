@@ -171,6 +171,8 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
   s.counts.in_front = pass.essential.num_in_front;
   if (s.status == Status::kPureRotation)
     judge_pure_rotation(x_a, x_b, K, pass.rotation, options, &s);
+  else if (s.status != Status::kOk)
+    s.counts.undetermined = s.counts.matches;  // no geometry: every verdict is undetermined
   if (s.status != Status::kOk) return finish();
 
   // Stages 4 and 5 under the RANSAC pose (Eqs. 2 and 3).

@@ -41,7 +41,7 @@ TEST(MatchOrb, RecoversAKnownShift) {
     correct += (r.x_b[i] - r.x_a[i] - Point2(12, -7)).norm() < kShiftTolPx;
   EXPECT_GT(correct, kMinCorrectFraction * r.x_a.size());
   // Distances are Hamming distances of 256-bit descriptors.
-  for (float d : r.distances) EXPECT_LE(d, 256.0f);
+  for (double d : r.distances) EXPECT_LE(d, 256.0);
 }
 
 // The pyramid level of each match's keypoints, and the noise scale it implies: on a known shift,
@@ -55,8 +55,11 @@ TEST(MatchOrb, OctavesAndNoiseScales) {
   const MatchResult r = match_orb(a, b, o);
   ASSERT_EQ(r.octave_a.size(), r.x_a.size());
   ASSERT_EQ(r.octave_b.size(), r.x_a.size());
-  const std::vector<double> scales = orb_noise_scales(r, o.scale_factor);
+  const std::vector<double>& scales = r.noise_scales;
   ASSERT_EQ(scales.size(), r.x_a.size());
+  const MatchPriors priors = r.priors();
+  EXPECT_EQ(priors.noise_scales, r.noise_scales);
+  EXPECT_EQ(priors.distances, r.distances);
   double fine_sq = 0.0, coarse_sq = 0.0;
   int fine = 0, coarse = 0;
   for (std::size_t i = 0; i < r.x_a.size(); ++i) {
@@ -73,10 +76,11 @@ TEST(MatchOrb, OctavesAndNoiseScales) {
   ASSERT_GT(fine, 50);
   ASSERT_GT(coarse, 50);
   EXPECT_GT(std::sqrt(coarse_sq / coarse), 1.5 * std::sqrt(fine_sq / fine));
-  MatchResult no_octaves = r;
-  no_octaves.octave_b.clear();
-  EXPECT_THROW(orb_noise_scales(no_octaves, 1.2), InvalidInput);
-  EXPECT_THROW(orb_noise_scales(r, 0.5), InvalidInput);
+  // The scale factor comes with the features; a broken one is refused.
+  OrbFeatures fa = detect_orb(a, o), fb = detect_orb(b, o);
+  EXPECT_FLOAT_EQ(fa.scale_factor, o.scale_factor);
+  fb.scale_factor = 0.5f;
+  EXPECT_THROW(match_features(fa, fb, o), InvalidInput);
 }
 
 TEST(MatchOrb, CrossCheckKeepsASubset) {

@@ -191,10 +191,7 @@ TEST(RealData, JhuSinusRotationsAgreeWithTheSfmPoses) {
         !sfm_rotation(poses, b, &R_b))
       continue;
     const MatchResult m = match_orb(read(image_a), read(image_b), {}, mask, mask);
-    MatchPriors priors;
-    priors.distances.assign(m.distances.begin(), m.distances.end());
-    priors.noise_scales = orb_noise_scales(m, MatchingOptions{}.scale_factor);
-    const Selection s = select(m.x_a, m.x_b, K, Options{}, priors);
+    const Selection s = select(m.x_a, m.x_b, K, Options{}, m.priors());
     const Eigen::Matrix3d R_sfm = R_b.transpose() * R_a;  // b_from_a
     sfm.push_back(rotation_angle_deg(R_sfm));
     // A pure rotation comes with its rotation; any other status has none.

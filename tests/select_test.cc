@@ -177,6 +177,17 @@ TEST(Select, OpenCvOverloadMatchesEigenOverload) {
   const cv::Matx33d K_cv(K(0, 0), K(0, 1), K(0, 2), K(1, 0), K(1, 1), K(1, 2), K(2, 0), K(2, 1),
                          K(2, 2));
   EXPECT_EQ(select(a, b, K_cv).inlier_mask, select(a_rounded, b_rounded, K).inlier_mask);
+  // With priors: the same result as the Eigen overload given the same priors.
+  MatchPriors priors;
+  for (std::size_t i = 0; i < scene.x_a.size(); ++i) {
+    priors.distances.push_back(scene.is_outlier[i] ? 60.0 : 20.0 + i % 7);
+    priors.noise_scales.push_back(1.0 + 0.2 * (i % 3));
+  }
+  const Selection with_cv = select(a, b, K_cv, Options{}, priors);
+  const Selection with_eigen = select(a_rounded, b_rounded, K, Options{}, priors);
+  EXPECT_EQ(with_cv.inlier_mask, with_eigen.inlier_mask);
+  EXPECT_EQ(with_cv.ransac.iterations, with_eigen.ransac.iterations);
+  EXPECT_NE(with_cv.sigma_px, select(a, b, K_cv).sigma_px);  // the noise scales are used
 }
 
 TEST(Select, ContractViolationsThrowWithAMessage) {
@@ -265,6 +276,10 @@ TEST(Select, UnluckyDataGivesAStatus) {
 
   s = select(scene.x_a, scene.x_a, scene.K);
   EXPECT_EQ(s.status, Status::kNoMotion);
+  // Without a geometry every verdict is undetermined, and the counts say so.
+  EXPECT_EQ(s.verdicts, std::vector<Verdict>(scene.x_a.size(), Verdict::kUndetermined));
+  EXPECT_EQ(s.counts.undetermined, static_cast<int>(scene.x_a.size()));
+  EXPECT_EQ(s.counts.kept + s.counts.rejected_epipolar + s.counts.rejected_motion_vector, 0);
 
   Points2 line_a, line_b;
   for (int i = 0; i < 100; ++i) {

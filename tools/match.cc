@@ -102,9 +102,8 @@ int run(int argc, char** argv) {
   } else {
     m = match_orb(a, b, matching, mask, mask);
   }
-  MatchPriors priors;  // PROSAC by distance; per-match noise from the keypoints' pyramid levels
-  priors.distances.assign(m.distances.begin(), m.distances.end());
-  priors.noise_scales = orb_noise_scales(m, matching.scale_factor);
+  // PROSAC by distance; per-match noise from the keypoints' pyramid levels.
+  const MatchPriors priors = m.priors();
   const Selection s = select(m.x_a, m.x_b, K, options, priors);
   std::printf(
       "%s: %d keypoints in A, %d in B, %zu matches; status %s; kept %d, epipolar %d, "

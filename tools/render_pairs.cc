@@ -369,8 +369,8 @@ int run(int argc, char** argv) {
     AnnotatedPair pair;
     pair.x_a = m.x_a;
     pair.x_b = m.x_b;
-    pair.distance.assign(m.distances.begin(), m.distances.end());
-    pair.noise_scale = orb_noise_scales(m, MatchingOptions{}.scale_factor);
+    pair.distance = m.distances;
+    pair.noise_scale = m.noise_scales;
     int counts[4] = {0, 0, 0, 0};
     for (std::size_t k = 0; k < m.x_a.size(); ++k) {
       double offset;

@@ -38,7 +38,7 @@ def main(argv):
     K = np.loadtxt(argv[3])
     m = mvfilter.match_orb(image_a, image_b)
     s = mvfilter.select(m.x_a, m.x_b, K, distances=m.distances,
-                        noise_scales=mvfilter.orb_noise_scales(m))
+                        noise_scales=m.noise_scales)
     print(f"{len(m.x_a)} matches, status {s.status}, kept {s.counts.kept}, "
           f"epipolar {s.counts.rejected_epipolar}, motion vector {s.counts.rejected_motion_vector}, "
           f"sigma {s.sigma_px:.2f} px, {s.time_ms:.1f} ms")

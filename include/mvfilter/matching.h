@@ -37,18 +37,28 @@ struct MatchingOptions {
 
 struct OrbFeatures {
   std::vector<cv::KeyPoint> keypoints;
-  cv::Mat descriptors;  // CV_8U, one 32-byte row per keypoint
+  cv::Mat descriptors;        // CV_8U, one 32-byte row per keypoint
+  float scale_factor = 1.2f;  // the pyramid step the keypoints' octaves refer to
 };
 
 struct MatchResult {
-  Points2 x_a, x_b;              // matched keypoint positions, pixels
-  std::vector<float> distances;  // Hamming distance per match
-  std::vector<int> index_a;      // keypoint index in A per match
-  std::vector<int> index_b;      // keypoint index in B per match
-  std::vector<int> octave_a;     // pyramid level of the A keypoint per match (0 = full size)
-  std::vector<int> octave_b;     // pyramid level of the B keypoint per match
+  Points2 x_a, x_b;               // matched keypoint positions, pixels
+  std::vector<double> distances;  // Hamming distance per match
+  // The keypoint noise of each match relative to two full-resolution keypoints: a keypoint
+  // found at level o of a pyramid with step f sits on a grid f^o times coarser, so its position
+  // error is f^o times larger (ORB-SLAM weighs its residuals by the same factor). The match's
+  // epipolar residual mixes both keypoints' errors: s = sqrt((f^(2 o_a) + f^(2 o_b)) / 2), which
+  // is 1 for two level-0 keypoints.
+  std::vector<double> noise_scales;
+  std::vector<int> index_a;   // keypoint index in A per match
+  std::vector<int> index_b;   // keypoint index in B per match
+  std::vector<int> octave_a;  // pyramid level of the A keypoint per match (0 = full size)
+  std::vector<int> octave_b;  // pyramid level of the B keypoint per match
   int num_keypoints_a = 0;
   int num_keypoints_b = 0;
+
+  // The side information select() takes: PROSAC order by distance, noise by pyramid level.
+  MatchPriors priors() const { return MatchPriors{distances, noise_scales}; }
 };
 
 // ORB on one image (grey or BGR, 8-bit). `mask` (optional, 8-bit, same size) limits detection to
@@ -57,25 +67,19 @@ struct MatchResult {
 OrbFeatures detect_orb(const cv::Mat& image, const MatchingOptions& options = {},
                        const cv::Mat& mask = cv::Mat());
 
-// Ratio-test matches from a to b; an empty feature set gives no matches.
+// Ratio-test matches from a to b, with their priors (distances and noise scales from a's and
+// b's scale_factor); an empty feature set gives no matches.
 MatchResult match_features(const OrbFeatures& a, const OrbFeatures& b,
                            const MatchingOptions& options = {});
-
-// The keypoint noise of each match relative to two full-resolution keypoints, for
-// MatchPriors::noise_scales: a keypoint found at level o of a pyramid with step f sits on a grid
-// f^o times coarser, so its position error is f^o times larger (ORB-SLAM weighs its residuals by
-// the same factor). The match's epipolar residual mixes both keypoints' errors:
-// s = sqrt((f^(2 o_a) + f^(2 o_b)) / 2), which is 1 for two level-0 keypoints.
-std::vector<double> orb_noise_scales(const MatchResult& matches, double scale_factor);
 
 // Stage 1 on two images: detect_orb on each, then match_features.
 MatchResult match_orb(const cv::Mat& image_a, const cv::Mat& image_b,
                       const MatchingOptions& options = {}, const cv::Mat& mask_a = cv::Mat(),
                       const cv::Mat& mask_b = cv::Mat());
 
-// select() (select.h) on OpenCV points and intrinsics.
+// select() (select.h) on OpenCV points and intrinsics, with optional priors.
 Selection select(const std::vector<cv::Point2f>& x_a, const std::vector<cv::Point2f>& x_b,
-                 const cv::Matx33d& K, const Options& options = {});
+                 const cv::Matx33d& K, const Options& options = {}, const MatchPriors& priors = {});
 
 }  // namespace mvfilter
 

@@ -86,7 +86,7 @@ struct StageCounts {
   int refined_points = 0;      // stage 6, matches in the refinement problem
   int final_epipolar = 0;      // final pass, Sampson < epsilon under the refined F
   int kept = 0;                // final pass, kept
-  int rejected_epipolar = 0;   // final verdict counts
+  int rejected_epipolar = 0;   // final verdict counts (no geometry: all N undetermined)
   int rejected_motion_vector = 0;
   int undetermined = 0;
   int rejected_backward = 0;  // of rejected_motion_vector: motion vector pointing backwards

@@ -29,7 +29,6 @@ from ._core import (  # noqa: F401
     Status,
     Verdict,
     match_orb,
-    orb_noise_scales,
     select,
 )
 
@@ -37,7 +36,7 @@ __all__ = [
     "DegeneracyOptions", "EpipolarOptions", "EssentialOptions", "InvalidInput", "LambdaPolicy",
     "MatchingOptions", "MatchResult", "MinimalSolver", "MotionVectorOptions", "Options",
     "RansacOptions", "RansacScoring", "RefineMethod", "RefineOptions", "Selection",
-    "StageCounts", "Status", "Verdict", "match_orb", "orb_noise_scales", "select",
+    "StageCounts", "Status", "Verdict", "match_orb", "select",
 ]
 
 

@@ -168,7 +168,8 @@ class Selection:
 class MatchResult:
     x_a: npt.NDArray[np.float64]
     x_b: npt.NDArray[np.float64]
-    distances: npt.NDArray[np.float32]
+    distances: npt.NDArray[np.float64]
+    noise_scales: npt.NDArray[np.float64]
     octave_a: npt.NDArray[np.int32]
     octave_b: npt.NDArray[np.int32]
     num_keypoints_a: int
@@ -181,4 +182,3 @@ def match_orb(image_a: npt.NDArray[np.uint8], image_b: npt.NDArray[np.uint8],
               options: Optional[MatchingOptions] = None,
               mask_a: Optional[npt.NDArray[np.uint8]] = None,
               mask_b: Optional[npt.NDArray[np.uint8]] = None) -> MatchResult: ...
-def orb_noise_scales(matches: MatchResult, scale_factor: float = 1.2) -> npt.NDArray[np.float64]: ...

@@ -326,7 +326,11 @@ PYBIND11_MODULE(_core, m) {
           "float (N, 2): keypoints in image B, pixels")
       .def_property_readonly(
           "distances", [](const MatchResult& r) { return array_of(r.distances); },
-          "float32 (N,): Hamming distance per match")
+          "float (N,): Hamming distance per match")
+      .def_property_readonly(
+          "noise_scales", [](const MatchResult& r) { return array_of(r.noise_scales); },
+          "float (N,): keypoint noise relative to two full-resolution keypoints, from the\n"
+          "keypoints' pyramid levels: sqrt((f^(2 o_a) + f^(2 o_b)) / 2)")
       .def_property_readonly(
           "octave_a", [](const MatchResult& r) { return array_of(r.octave_a); },
           "int (N,): pyramid level of the A keypoint")
@@ -343,7 +347,7 @@ PYBIND11_MODULE(_core, m) {
         "The paper's pipeline on matched pixel coordinates: x_a, x_b are (N, 2) arrays (any real\n"
         "dtype, or lists), K a 3x3 intrinsic matrix. distances (N,) rank the matches for PROSAC\n"
         "(smaller = better); noise_scales (N,) give each match's keypoint noise relative to\n"
-        "full-resolution keypoints (orb_noise_scales()). Raises InvalidInput on a broken\n"
+        "full-resolution keypoints (MatchResult.noise_scales). Raises InvalidInput on a broken\n"
         "contract; unlucky data is a Status. Releases the GIL while it runs.");
   m.def("match_orb", &run_match_orb, py::arg("image_a"), py::arg("image_b"),
         py::arg("options") = py::none(), py::arg("mask_a") = py::none(),
@@ -352,13 +356,4 @@ PYBIND11_MODULE(_core, m) {
         "ORB detection on each image and ratio-test matching from A to B. Images are uint8\n"
         "arrays as cv2.imread gives them, grey (H, W) or BGR (H, W, 3); masks (same size, uint8)\n"
         "limit detection to their non-zero pixels. Releases the GIL while it runs.");
-  m.def(
-      "orb_noise_scales",
-      [](const MatchResult& r, double scale_factor) {
-        return array_of(orb_noise_scales(r, scale_factor));
-      },
-      py::arg("matches"), py::arg("scale_factor") = 1.2,
-      "orb_noise_scales(matches, scale_factor=1.2) -> float (N,)\n\n"
-      "Each match's keypoint noise relative to two full-resolution keypoints, from the\n"
-      "keypoints' pyramid levels: sqrt((f^(2 o_a) + f^(2 o_b)) / 2), for select(noise_scales=).");
 }

@@ -190,7 +190,7 @@ def test_match_orb_on_images_as_cv2_reads_them():
     m = mvfilter.match_orb(grey_a, colour_b)
     assert m.x_a.shape == m.x_b.shape and m.x_a.shape[1] == 2 and len(m.x_a) > 100
     assert m.distances.shape == (len(m.x_a),) and m.octave_a.shape == (len(m.x_a),)
-    scales = mvfilter.orb_noise_scales(m)
+    scales = m.noise_scales
     assert scales.shape == (len(m.x_a),) and scales.min() >= 1.0
     K_pair = np.loadtxt(os.path.join(pair, "K.txt"))
     s = mvfilter.select(m.x_a, m.x_b, K_pair, distances=m.distances, noise_scales=scales)
