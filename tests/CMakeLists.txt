@@ -30,15 +30,18 @@ add_test(NAME install_consumer
 
 if(MVFILTER_BUILD_EXAMPLES)
   add_executable(mvfilter_tools_tests tools_test.cc real_data_test.cc fuzz/corpus_test.cc)
-  target_link_libraries(mvfilter_tools_tests PRIVATE mvfilter_tools GTest::gtest GTest::gtest_main)
+  target_link_libraries(mvfilter_tools_tests PRIVATE mvfilter_tools mvfilter_synthetic GTest::gtest
+                                                     GTest::gtest_main)
   target_compile_definitions(mvfilter_tools_tests PRIVATE
     MVFILTER_EVALUATE="$<TARGET_FILE:mvfilter_evaluate>"
     MVFILTER_MATCH="$<TARGET_FILE:mvfilter_match>"
     MVFILTER_RENDER="$<TARGET_FILE:mvfilter_render>"
+    MVFILTER_SELECT="$<TARGET_FILE:mvfilter_select>"
     MVFILTER_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data"
     MVFILTER_FUZZ_CORPUS="${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus")
   target_include_directories(mvfilter_tools_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/fuzz)
-  add_dependencies(mvfilter_tools_tests mvfilter_evaluate mvfilter_match mvfilter_render)
+  add_dependencies(mvfilter_tools_tests mvfilter_evaluate mvfilter_match mvfilter_render
+                   mvfilter_select)
   gtest_discover_tests(mvfilter_tools_tests DISCOVERY_TIMEOUT 60)
 endif()
 

@@ -15,7 +15,7 @@ run(${CMAKE_COMMAND} --build ${work}/build)
 run(${work}/build/consumer)
 # The tools are installed with the library (when they are built) and run from the prefix.
 if(EXISTS ${BINARY_DIR}/bin/mvfilter_match)
-  foreach(tool mvfilter_evaluate mvfilter_match mvfilter_render)
+  foreach(tool mvfilter_evaluate mvfilter_match mvfilter_render mvfilter_select)
     if(NOT EXISTS ${work}/prefix/bin/${tool})
       message(FATAL_ERROR "${tool} is not installed in ${work}/prefix/bin")
     endif()

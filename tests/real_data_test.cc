@@ -64,7 +64,7 @@ Outcome match(const fs::path& a, const fs::path& b, const std::string& K_text,
     std::ifstream in(dir / "m.json");
     const nlohmann::json j = nlohmann::json::parse(in);
     o.status = j.at("status").get<std::string>();
-    o.kept = j.at("kept").get<int>();
+    o.kept = j.at("counts").at("kept").get<int>();
     o.verdicts = j.at("outlier").size();
     const std::vector<double> R = j.at("R").get<std::vector<double>>();  // row-major
     for (int r = 0; r < 3; ++r)

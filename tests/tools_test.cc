@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -12,7 +13,9 @@
 #include <string>
 
 #include "annotated_pair.h"
+#include "drawing.h"
 #include "evaluation.h"
+#include "synthetic.h"
 
 namespace mvfilter {
 namespace tools {
@@ -180,8 +183,81 @@ TEST_F(ToolsTest, EvaluateWritesOneVerdictPerRowAndTheTable) {
     // The two mismatches (last rows) are far off the epipolar lines: both flagged.
     EXPECT_EQ(outlier[60], 1);
     EXPECT_EQ(outlier[61], 1);
+    // The shared schema per pair: the geometry and a verdict per match.
+    EXPECT_EQ(pair.at("verdict").size(), 62u);
+    EXPECT_EQ(pair.at("verdict")[60], "epipolar_outlier");
+    EXPECT_EQ(pair.at("F").size(), 9u);
+    EXPECT_EQ(pair.at("K").size(), 9u);
+    EXPECT_EQ(pair.at("labels").at("tp"), 2);
   }
-  EXPECT_FALSE(j.at("summary").at("methods").empty());
+  EXPECT_EQ(j.at("schema_version"), 1);
+  EXPECT_EQ(j.at("tool"), "mvfilter_evaluate");
+  // The default comparison: both modes, the epipolar stage and MAGSAC; FM_RANSAC on request.
+  std::vector<std::string> methods;
+  for (const nlohmann::json& m : j.at("summary").at("methods")) methods.push_back(m.at("method"));
+  EXPECT_EQ(methods, (std::vector<std::string>{"mvfilter default", "mvfilter paper",
+                                               "mvfilter epipolar stage", "OpenCV USAC_MAGSAC"}));
+  EXPECT_EQ(r.output.find("FM_RANSAC"), std::string::npos);
+  EXPECT_NE(r.output.find("[2/2] p2: ok"), std::string::npos) << r.output;  // progress
+  const Ran all = run(std::string(MVFILTER_EVALUATE) + " " + q(dir_ / "data") +
+                      " --quiet --compare fm_ransac,magsac");
+  ASSERT_EQ(all.exit_code, 0) << all.output;
+  EXPECT_NE(all.output.find("| OpenCV FM_RANSAC "), std::string::npos) << all.output;
+  EXPECT_EQ(all.output.find("mvfilter paper"), std::string::npos) << all.output;
+  EXPECT_EQ(all.output.find("[1/2]"), std::string::npos) << all.output;
+  const Ran bogus =
+      run(std::string(MVFILTER_EVALUATE) + " " + q(dir_ / "data") + " --compare magsac,fast");
+  EXPECT_EQ(bogus.exit_code, 2);
+  EXPECT_NE(bogus.output.find("unknown method 'fast'"), std::string::npos) << bogus.output;
+  // A pair's matches.csv names its pair.
+  const Ran one =
+      run(std::string(MVFILTER_EVALUATE) + " " + q(dir_ / "data" / "p1" / "matches.csv"));
+  EXPECT_EQ(one.exit_code, 0) << one.output;
+  EXPECT_NE(one.output.find("| p1 "), std::string::npos) << one.output;
+}
+
+// Matches without labels, with annotated correspondences (gt_matches.csv): scored by the mean
+// Sampson distance of the annotated ones under each method's F.
+TEST_F(ToolsTest, EvaluateScoresUnlabelledPairsByAnnotatedCorrespondences) {
+  synthetic::SceneOptions o;
+  o.num_points = 300;
+  o.noise_px = 0.5;
+  o.outlier_ratio = 0.3;
+  const synthetic::Scene scene = synthetic::make_scene(o);
+  const fs::path d = dir_ / "data" / "unlabelled";
+  std::ostringstream csv, gt, k;
+  csv << std::setprecision(10) << "xa,ya,xb,yb\n";
+  gt << std::setprecision(10) << "xa,ya,xb,yb\n";
+  for (std::size_t i = 0; i < scene.x_a.size(); ++i) {
+    csv << scene.x_a[i].x() << "," << scene.x_a[i].y() << "," << scene.x_b[i].x() << ","
+        << scene.x_b[i].y() << "\n";
+    if (!scene.is_outlier[i] && i % 25 == 0)  // a dozen noise-free annotated correspondences
+      gt << scene.x_a[i].x() << "," << scene.x_a[i].y() << "," << scene.x_b_true[i].x() << ","
+         << scene.x_b_true[i].y() << "\n";
+  }
+  write(d / "matches.csv", csv.str());
+  write(d / "gt_matches.csv", gt.str());
+  write(d / "K.txt", format_intrinsics(scene.K));
+  const fs::path json = dir_ / "u.json";
+  const Ran r = run(std::string(MVFILTER_EVALUATE) + " " + q(d) + " --json " + q(json));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("annot. median px"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("precision |"), std::string::npos) << r.output;  // no label columns
+  std::ifstream in(json);
+  const nlohmann::json j = nlohmann::json::parse(in);
+  const nlohmann::json& pair = j.at("pairs").at(0);
+  EXPECT_EQ(pair.at("status"), "ok");
+  EXPECT_EQ(pair.at("F").size(), 9u);
+  EXPECT_FALSE(pair.contains("labels"));
+  // The scene's 0.5 px noise sits in the matches; the annotated points are noise-free, so the
+  // estimated F keeps them well within a pixel.
+  constexpr double kAnnotatedBoundPx = 1.0;
+  EXPECT_LT(pair.at("annotated_sampson_px").get<double>(), kAnnotatedBoundPx);
+  for (const nlohmann::json& m : j.at("summary").at("methods")) {
+    EXPECT_LT(m.at("median_annotated_sampson_px").get<double>(), kAnnotatedBoundPx)
+        << m.at("method");
+    EXPECT_FALSE(m.contains("precision"));
+  }
 }
 
 TEST_F(ToolsTest, EvaluateBadInputExitsTwoAndLeavesNoOutput) {
@@ -221,7 +297,8 @@ TEST_F(ToolsTest, EvaluateBadInputExitsTwoAndLeavesNoOutput) {
   expect_bad("K.txt: expected 9 numbers");
   const Ran missing = run(std::string(MVFILTER_EVALUATE) + " " + q(dir_ / "nowhere"));
   EXPECT_EQ(missing.exit_code, 2);
-  EXPECT_NE(missing.output.find("nowhere: no such folder"), std::string::npos) << missing.output;
+  EXPECT_NE(missing.output.find("nowhere: no such file or folder"), std::string::npos)
+      << missing.output;
   const Ran usage = run(std::string(MVFILTER_EVALUATE) + " " + q(dir_ / "data") + " --mode fast");
   EXPECT_EQ(usage.exit_code, 2);
 }
@@ -264,6 +341,170 @@ TEST_F(ToolsTest, MatchWritesAnnotatedMatchesJsonAndDrawings) {
   EXPECT_EQ(j.at("status"), "ok");
   EXPECT_FALSE(cv::imread(png.string()).empty());
   EXPECT_FALSE(cv::imread((dir_ / "m_cos_hist.png").string()).empty());
+  // The shared schema.
+  for (const char* field : {"schema_version", "tool", "mode", "seed", "K", "F", "E", "epipole",
+                            "sigma_px", "counts", "time_ms", "matching_ms", "verdict"})
+    EXPECT_TRUE(j.contains(field)) << field;
+  EXPECT_EQ(j.at("verdict").size(), p.x_a.size());
+  EXPECT_EQ(j.at("tool"), "mvfilter_match");
+
+  // A drawing's format follows its extension.
+  const fs::path jpg = dir_ / "m.jpg";
+  const Ran as_jpg = run(std::string(MVFILTER_MATCH) + " " + q(dir_ / "a.png") + " " +
+                         q(dir_ / "b.png") + " --K " + q(dir_ / "K.txt") + " --draw " + q(jpg));
+  ASSERT_EQ(as_jpg.exit_code, 0) << as_jpg.output;
+  for (const fs::path& f : {jpg, dir_ / "m_cos_hist.jpg"}) {
+    std::ifstream bytes(f, std::ios::binary);
+    unsigned char magic[2] = {0, 0};
+    bytes.read(reinterpret_cast<char*>(magic), 2);
+    EXPECT_TRUE(magic[0] == 0xFF && magic[1] == 0xD8) << f;  // JPEG's start-of-image marker
+  }
+
+  // Identical images: no motion, every verdict undetermined, and the counts agree.
+  const Ran same = run(std::string(MVFILTER_MATCH) + " " + q(dir_ / "a.png") + " " +
+                       q(dir_ / "a.png") + " --K " + q(dir_ / "K.txt") + " --json " + q(json));
+  ASSERT_EQ(same.exit_code, 0) << same.output;
+  std::ifstream same_in(json);
+  const nlohmann::json js = nlohmann::json::parse(same_in);
+  EXPECT_EQ(js.at("status"), "no_motion");
+  const std::size_t n = js.at("verdict").size();
+  EXPECT_GT(n, 100u);
+  EXPECT_EQ(js.at("counts").at("undetermined"), n);
+  for (const nlohmann::json& v : js.at("verdict")) EXPECT_EQ(v, "undetermined");
+
+  // Suspicious input gets a warning: images of two sizes, a principal point off the image.
+  cv::Mat small;
+  cv::resize(b, small, cv::Size(320, 240));
+  cv::imwrite((dir_ / "small.png").string(), small);
+  write(dir_ / "K_far.txt", "500 0 1320 0 500 240 0 0 1");
+  const Ran warned = run(std::string(MVFILTER_MATCH) + " " + q(dir_ / "a.png") + " " +
+                         q(dir_ / "small.png") + " --K " + q(dir_ / "K_far.txt"));
+  EXPECT_EQ(warned.exit_code, 0) << warned.output;
+  EXPECT_NE(warned.output.find("warning: A is 640x480, B is 320x240"), std::string::npos)
+      << warned.output;
+  EXPECT_NE(warned.output.find("warning: K's principal point (1320.0, 240.0) lies outside"),
+            std::string::npos)
+      << warned.output;
+}
+
+// Output paths are checked before any work: a missing folder, a folder for a file, a drawing
+// extension that names no image format. Exit 2 with the reason, and no file written.
+TEST_F(ToolsTest, MatchRefusesBadOutputPathsBeforeAnyWork) {
+  cv::Mat a(240, 320, CV_8UC1, cv::Scalar(90));
+  cv::imwrite((dir_ / "a.png").string(), a);
+  write(dir_ / "K.txt", "500 0 160 0 500 120 0 0 1");
+  fs::create_directories(dir_ / "folder");
+  const std::pair<std::string, std::string> cases[] = {
+      {" --out " + q(dir_ / "nodir" / "m.csv"), "does not exist"},
+      {" --json " + q(dir_ / "folder"), "is a folder"},
+      {" --draw " + q(dir_ / "m.txt"), "names no image format"},
+      {" --draw " + q(dir_ / "m"), "names no image format"},
+  };
+  for (const auto& [args, needle] : cases) {
+    const Ran r = run(std::string(MVFILTER_MATCH) + " " + q(dir_ / "a.png") + " " +
+                      q(dir_ / "a.png") + " --K " + q(dir_ / "K.txt") + args);
+    EXPECT_EQ(r.exit_code, 2) << args << ": " << r.output;
+    EXPECT_NE(r.output.find(needle), std::string::npos) << r.output;
+    EXPECT_EQ(r.output.find("keypoints"), std::string::npos) << "work was done: " << r.output;
+  }
+  EXPECT_FALSE(fs::exists(dir_ / "m.txt"));
+  EXPECT_FALSE(fs::exists(dir_ / "nodir"));
+}
+
+// mvfilter_select on matches from elsewhere: a synthetic unlabelled CSV with known truth.
+TEST_F(ToolsTest, SelectFlagsTheMismatchesOfAnUnlabelledCsv) {
+  synthetic::SceneOptions o;
+  o.num_points = 600;
+  o.noise_px = 0.5;
+  o.outlier_ratio = 0.3;
+  o.seed = 11;
+  const synthetic::Scene scene = synthetic::make_scene(o);
+  std::ostringstream csv;
+  csv << std::setprecision(10) << "xa,ya,xb,yb,distance\n";
+  for (std::size_t i = 0; i < scene.x_a.size(); ++i)
+    csv << scene.x_a[i].x() << "," << scene.x_a[i].y() << "," << scene.x_b[i].x() << ","
+        << scene.x_b[i].y() << "," << 30 + i % 20 << "\n";
+  write(dir_ / "m.csv", csv.str());
+  write(dir_ / "K.txt", format_intrinsics(scene.K));
+  const fs::path json = dir_ / "s.json", out = dir_ / "verdicts.csv";
+  const Ran r = run(std::string(MVFILTER_SELECT) + " " + q(dir_ / "m.csv") + " --K " +
+                    q(dir_ / "K.txt") + " --json " + q(json) + " --out " + q(out));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::ifstream in(json);
+  const nlohmann::json j = nlohmann::json::parse(in);
+  for (const char* field : {"schema_version", "tool", "mode", "seed", "K", "status", "R", "t", "F",
+                            "E", "epipole", "sigma_px", "counts", "time_ms", "outlier", "verdict"})
+    EXPECT_TRUE(j.contains(field)) << field;
+  EXPECT_EQ(j.at("status"), "ok");
+  const std::vector<int> outlier = j.at("outlier").get<std::vector<int>>();
+  ASSERT_EQ(outlier.size(), scene.x_a.size());
+  int mismatches = 0, flagged_mismatches = 0, rigid = 0, flagged_rigid = 0;
+  for (std::size_t i = 0; i < outlier.size(); ++i) {
+    if (scene.is_outlier[i])
+      ++mismatches, flagged_mismatches += outlier[i];
+    else
+      ++rigid, flagged_rigid += outlier[i];
+  }
+  constexpr double kMinMismatchesFlagged = 0.95, kMaxRigidFlagged = 0.03;
+  EXPECT_GE(flagged_mismatches, kMinMismatchesFlagged * mismatches);
+  EXPECT_LE(flagged_rigid, kMaxRigidFlagged * rigid);
+  // --out: the annotated-pair format, outlier = the verdict, the distances passed through.
+  AnnotatedPair written;
+  std::ifstream out_in(out);
+  parse_matches_csv(out_in, out.string(), &written);
+  EXPECT_EQ(std::vector<int>(written.outlier.begin(), written.outlier.end()), outlier);
+  EXPECT_EQ(written.distance.size(), scene.x_a.size());
+  EXPECT_EQ(written.kind[0], j.at("verdict")[0]);
+}
+
+TEST_F(ToolsTest, SelectBadCsvExitsTwoNamingTheLineAndWritesNothing) {
+  write(dir_ / "K.txt", "500 0 320 0 500 240 0 0 1");
+  const fs::path json = dir_ / "s.json", out = dir_ / "v.csv";
+  const std::pair<std::string, std::string> cases[] = {
+      {"xa,ya,xb\n1,2,3\n", "m.csv:1: header lacks the required column 'yb'"},
+      {"xa,ya,xb,yb\n1,2,3,4\n5,6,seven,8\n", "m.csv:3: xb 'seven' is not a number"},
+      {"xa,ya,xb,yb,noise_scale\n1,2,3,4,0\n", "m.csv:2: noise_scale must be > 0"},
+      {"xa,ya,xb,yb\n1,2,3\n", "m.csv:2: expected 4 fields, found 3"},
+  };
+  for (const auto& [text, needle] : cases) {
+    write(dir_ / "m.csv", text);
+    const Ran r = run(std::string(MVFILTER_SELECT) + " " + q(dir_ / "m.csv") + " --K " +
+                      q(dir_ / "K.txt") + " --json " + q(json) + " --out " + q(out));
+    EXPECT_EQ(r.exit_code, 2) << r.output;
+    EXPECT_NE(r.output.find(needle), std::string::npos) << r.output;
+    EXPECT_FALSE(fs::exists(json));
+    EXPECT_FALSE(fs::exists(out));
+  }
+  const Ran missing =
+      run(std::string(MVFILTER_SELECT) + " " + q(dir_ / "none.csv") + " --K " + q(dir_ / "K.txt"));
+  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_NE(missing.output.find("none.csv: cannot open"), std::string::npos) << missing.output;
+  const Ran help = run(std::string(MVFILTER_SELECT) + " --help");
+  EXPECT_EQ(help.exit_code, 0);
+  EXPECT_NE(help.output.find("Exit codes: 0 done, 2 bad input"), std::string::npos);
+}
+
+// The drawings: rejections lie on top of kept matches, the flow view draws on B alone, and the
+// label colouring counts TN, TP, FN and FP.
+TEST(Drawing, RejectionsOnTopFlowViewAndLabelClasses) {
+  const cv::Mat a(200, 300, CV_8UC3, cv::Scalar(0, 0, 0)), b = a.clone();
+  // Two matches along the same segment, one kept and one rejected by the epipolar test.
+  const Points2 x_a = {Point2(50, 100), Point2(50, 100)}, x_b = {Point2(60, 100), Point2(60, 100)};
+  const Colouring c = by_verdict({Verdict::kKept, Verdict::kEpipolarOutlier}, Mask{1, 0});
+  const cv::Mat flow = draw_matches(a, b, x_a, x_b, c, "t", DrawView::kFlow);
+  EXPECT_EQ(flow.cols, 640);  // B's width, widened to the legend's minimum
+  const cv::Vec3b on_vector = flow.at<cv::Vec3b>(100, 55);
+  EXPECT_GT(on_vector[2], 200);  // red, the epipolar colour (BGR), drawn after the green
+  EXPECT_LT(on_vector[1], 100);
+  const cv::Mat wide_a(200, 700, CV_8UC3, cv::Scalar(0, 0, 0)), wide_b = wide_a.clone();
+  EXPECT_EQ(draw_matches(wide_a, wide_b, x_a, x_b, c, "t", DrawView::kSideBySide).cols, 1400);
+  // A 10 px motion on a 700 x 200 image is small: auto picks the flow view.
+  EXPECT_EQ(draw_matches(wide_a, wide_b, x_a, x_b, c, "t", DrawView::kAuto).cols, 700);
+
+  const Colouring l = by_label(Mask{0, 1, 1, 0}, Mask{0, 1, 0, 1});
+  EXPECT_EQ(l.class_of, (std::vector<int>{0, 1, 2, 3}));
+  EXPECT_EQ(l.classes[3].name, "FP rigid rejected");
+  EXPECT_THROW(parse_draw_view("zigzag"), std::exception);
 }
 
 TEST_F(ToolsTest, MatchBadImagesExitTwoBlankImagesGiveAStatus) {
@@ -335,6 +576,7 @@ TEST(TwoViewLimit, TakesTheSmallestThresholdWithinTheFpRate) {
   std::vector<AnnotatedPair> pairs(2);
   for (int p = 0; p < 2; ++p) {
     AnnotatedPair& pair = pairs[static_cast<std::size_t>(p)];
+    pair.has_labels = true;
     auto add = [&](double offset, double scale, bool outlier) {
       pair.x_a.emplace_back(0, 0);
       pair.x_b.emplace_back(0, 0);
@@ -366,7 +608,10 @@ TEST(TwoViewLimit, TakesTheSmallestThresholdWithinTheFpRate) {
   }
   EXPECT_EQ(fp, 2);
   EXPECT_EQ(tp, 2);
-  // Without the offsets there is no limit to compute.
+  // Without labels, or without the offsets, there is no limit to compute.
+  pairs[0].has_labels = false;
+  EXPECT_TRUE(two_view_limit(pairs, 0.01, "limit").empty());
+  pairs[0].has_labels = true;
   pairs[1].epi_offset.clear();
   EXPECT_TRUE(two_view_limit(pairs, 0.01, "limit").empty());
 }

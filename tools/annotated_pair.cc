@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -83,13 +84,15 @@ void parse_matches_csv(std::istream& in, const std::string& file, AnnotatedPair*
   const std::vector<std::string> header = split_commas(line);
   std::map<std::string, int> column;
   for (std::size_t i = 0; i < header.size(); ++i) column.emplace(header[i], static_cast<int>(i));
-  for (const char* required : {"xa", "ya", "xb", "yb", "outlier"})
+  for (const char* required : {"xa", "ya", "xb", "yb"})
     if (!column.count(required))
-      throw FormatError(file, 1,
-                        std::string("header lacks the required column '") + required +
-                            "' (needs xa,ya,xb,yb,outlier)");
+      throw FormatError(
+          file, 1,
+          std::string("header lacks the required column '") + required + "' (needs xa,ya,xb,yb)");
   auto col = [&](const char* name) { return column.count(name) ? column[name] : -1; };
+  const int c_outlier = col("outlier");
   const int c_kind = col("kind"), c_dist = col("distance"), c_epi = col("epi_offset");
+  pair->has_labels = c_outlier >= 0;
   const int c_scale = col("noise_scale");
   pair->x_a.clear();
   pair->x_b.clear();
@@ -108,10 +111,12 @@ void parse_matches_csv(std::istream& in, const std::string& file, AnnotatedPair*
     auto num = [&](const char* name) { return parse_number(f[column[name]], name, file, number); };
     pair->x_a.emplace_back(num("xa"), num("ya"));
     pair->x_b.emplace_back(num("xb"), num("yb"));
-    const std::string& label = f[column["outlier"]];
-    if (label != "0" && label != "1")
-      throw FormatError(file, number, "outlier label '" + label + "' is not 0 or 1");
-    pair->outlier.push_back(label == "1" ? 1 : 0);
+    if (c_outlier >= 0) {
+      const std::string& label = f[c_outlier];
+      if (label != "0" && label != "1")
+        throw FormatError(file, number, "outlier label '" + label + "' is not 0 or 1");
+      pair->outlier.push_back(label == "1" ? 1 : 0);
+    }
     if (c_kind >= 0) pair->kind.push_back(f[c_kind]);
     if (c_dist >= 0) pair->distance.push_back(parse_number(f[c_dist], "distance", file, number));
     if (c_epi >= 0) pair->epi_offset.push_back(parse_number(f[c_epi], "epi_offset", file, number));
@@ -187,6 +192,14 @@ AnnotatedPair read_pair(const std::string& dir) {
   std::ifstream in(csv, std::ios::binary);
   if (!in) throw FormatError(csv.string(), 0, "missing or unreadable");
   parse_matches_csv(in, csv.string(), &pair);
+  const fs::path gt = d / "gt_matches.csv";
+  if (fs::is_regular_file(gt)) {
+    std::ifstream gin(gt, std::ios::binary);
+    AnnotatedPair annotated;
+    parse_matches_csv(gin, gt.string(), &annotated);
+    pair.gt_a = std::move(annotated.x_a);
+    pair.gt_b = std::move(annotated.x_b);
+  }
   const fs::path pose = d / "pose.txt";
   if (fs::is_regular_file(pose)) {
     pair.b_from_a = read_pose(pose.string());
@@ -198,8 +211,16 @@ AnnotatedPair read_pair(const std::string& dir) {
 }
 
 std::vector<std::string> list_pairs(const std::string& dataset) {
-  const fs::path root(dataset);
-  if (!fs::is_directory(root)) throw FormatError(dataset, 0, "no such folder");
+  fs::path root(dataset);
+  if (fs::is_regular_file(root)) {
+    if (root.filename() != "matches.csv")
+      throw FormatError(dataset, 0,
+                        "is a file: give a pair folder, a dataset folder, or a pair's "
+                        "matches.csv");
+    root = root.parent_path().empty() ? fs::path(".") : root.parent_path();
+  }
+  if (!fs::exists(root)) throw FormatError(dataset, 0, "no such file or folder");
+  if (!fs::is_directory(root)) throw FormatError(dataset, 0, "not a folder");
   if (fs::is_regular_file(root / "matches.csv")) return {root.string()};
   std::vector<std::string> pairs;
   for (const auto& entry : fs::directory_iterator(root))
@@ -246,21 +267,26 @@ void write_file_atomic(const std::string& path, const std::string& content) {
   const fs::path target(path);
   const fs::path tmp = target.parent_path() / ("." + target.filename().string() + ".tmp");
   {
+    errno = 0;
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error(path + ": cannot write");
+    if (!out)
+      throw std::runtime_error(
+          path + ": cannot write: " + (errno ? std::strerror(errno) : "cannot create the file"));
     out.write(content.data(), static_cast<std::streamsize>(content.size()));
     out.close();
     if (!out) {
+      const std::string why = errno ? std::strerror(errno) : "write failed";
       std::error_code ec;
       fs::remove(tmp, ec);
-      throw std::runtime_error(path + ": write failed");
+      throw std::runtime_error(path + ": cannot write: " + why);
     }
   }
   std::error_code ec;
   fs::rename(tmp, target, ec);
   if (ec) {
+    const std::string why = ec.message();
     fs::remove(tmp, ec);
-    throw std::runtime_error(path + ": cannot rename the temporary file into place");
+    throw std::runtime_error(path + ": cannot move the temporary file into place: " + why);
   }
 }
 

@@ -29,7 +29,8 @@ struct AnnotatedPair {
   std::string dir;   // the pair folder's path
   Eigen::Matrix3d K = Eigen::Matrix3d::Identity();
   Points2 x_a, x_b;
-  Mask outlier;                     // 1 = outlier (the paper's "true")
+  bool has_labels = false;          // the file has the outlier column
+  Mask outlier;                     // 1 = outlier (the paper's "true"); empty without labels
   std::vector<std::string> kind;    // empty when the file has no kind column
   std::vector<double> distance;     // empty when the file has no distance column
   std::vector<double> epi_offset;   // empty when the file has no epi_offset column
@@ -37,9 +38,12 @@ struct AnnotatedPair {
   bool has_pose = false;            // pose.txt present: the true b_from_a
   Pose b_from_a;
   std::string image_a, image_b;  // paths of a.* and b.*, empty when absent
+  // gt_matches.csv (optional): manually annotated correspondences, columns xa,ya,xb,yb.
+  Points2 gt_a, gt_b;
 };
 
-// matches.csv from a stream; `file` names it in errors. Throws FormatError.
+// matches.csv from a stream; `file` names it in errors. Needs xa,ya,xb,yb; the outlier label and
+// the other columns are optional. Throws FormatError.
 void parse_matches_csv(std::istream& in, const std::string& file, AnnotatedPair* pair);
 
 // K.txt: exactly 9 numbers, row-major, forming a valid intrinsic matrix. Throws FormatError.
@@ -49,11 +53,12 @@ Eigen::Matrix3d read_intrinsics(const std::string& path);
 // pose.txt: 12 numbers, R row-major then t (b_from_a). Throws FormatError.
 Pose read_pose(const std::string& path);
 
-// One pair folder. Throws FormatError on a missing or bad file.
+// One pair folder: K.txt, matches.csv, optional pose.txt, gt_matches.csv, a.*, b.*. Throws
+// FormatError on a missing or bad file.
 AnnotatedPair read_pair(const std::string& dir);
 
-// The pair folders of a dataset in name order; a folder that holds matches.csv is one pair.
-// Throws FormatError when the folder does not exist or holds no pair.
+// The pair folders of a dataset in name order; a folder that holds matches.csv is one pair, and
+// so is the path of a matches.csv. Throws FormatError when there is no such folder or no pair.
 std::vector<std::string> list_pairs(const std::string& dataset);
 
 // Writes matches.csv (with the kind, distance, epi_offset and noise_scale columns when present).

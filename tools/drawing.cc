@@ -2,12 +2,15 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <map>
+#include <numeric>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
 #include "annotated_pair.h"
+#include "cli.h"
 
 namespace mvfilter {
 namespace tools {
@@ -31,76 +34,172 @@ cv::Mat as_bgr(const cv::Mat& image, const Points2& pts) {
 }
 
 const cv::Scalar kGreen(60, 200, 60), kRed(40, 40, 230), kYellow(0, 220, 255), kGrey(170, 170, 170),
-    kWhite(255, 255, 255);
-
-cv::Scalar colour(Verdict v, bool kept) {
-  if (kept) return kGreen;
-  switch (v) {
-    case Verdict::kEpipolarOutlier:
-      return kRed;
-    case Verdict::kMotionVectorOutlier:
-      return kYellow;
-    default:
-      return kGrey;
-  }
-}
+    kBlue(230, 140, 30), kOrange(0, 140, 255), kMagenta(220, 60, 220), kWhite(255, 255, 255);
 
 void label(cv::Mat& img, const std::string& text, cv::Point at, const cv::Scalar& c) {
   cv::putText(img, text, at, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 3, cv::LINE_AA);
   cv::putText(img, text, at, cv::FONT_HERSHEY_SIMPLEX, 0.5, c, 1, cv::LINE_AA);
 }
 
+double median_motion(const Points2& x_a, const Points2& x_b) {
+  std::vector<double> d;
+  d.reserve(x_a.size());
+  for (std::size_t i = 0; i < x_a.size() && i < x_b.size(); ++i)
+    d.push_back((x_b[i] - x_a[i]).norm());
+  if (d.empty()) return 0.0;
+  std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
+  return d[d.size() / 2];
+}
+
+cv::Point pixel(const Point2& p, int dx = 0) {
+  return cv::Point(cvRound(p.x()) + dx, cvRound(p.y()));
+}
+
 }  // namespace
 
+DrawView parse_draw_view(const std::string& name) {
+  if (name == "auto") return DrawView::kAuto;
+  if (name == "sides") return DrawView::kSideBySide;
+  if (name == "flow") return DrawView::kFlow;
+  throw UsageError("the drawing view '" + name + "' is none of auto, sides, flow");
+}
+
+Colouring by_verdict(const std::vector<Verdict>& verdicts, const Mask& kept) {
+  Colouring c;
+  c.classes = {{"kept", kGreen},
+               {"undetermined, dropped", kGrey},
+               {"motion vector", kYellow},
+               {"epipolar", kRed}};
+  c.class_of.resize(verdicts.size());
+  for (std::size_t i = 0; i < verdicts.size(); ++i) {
+    if (i < kept.size() && kept[i])
+      c.class_of[i] = 0;
+    else if (verdicts[i] == Verdict::kEpipolarOutlier)
+      c.class_of[i] = 3;
+    else if (verdicts[i] == Verdict::kMotionVectorOutlier)
+      c.class_of[i] = 2;
+    else
+      c.class_of[i] = 1;
+  }
+  return c;
+}
+
+Colouring by_label(const Mask& outlier, const Mask& rejected) {
+  Colouring c;
+  c.classes = {{"TN rigid kept", kGreen},
+               {"TP outlier rejected", kBlue},
+               {"FN outlier kept", kOrange},
+               {"FP rigid rejected", kMagenta}};
+  c.class_of.resize(outlier.size());
+  for (std::size_t i = 0; i < outlier.size(); ++i) {
+    const bool out = outlier[i] != 0, rej = i < rejected.size() && rejected[i] != 0;
+    c.class_of[i] = out ? (rej ? 1 : 2) : (rej ? 3 : 0);
+  }
+  return c;
+}
+
 cv::Mat draw_matches(const cv::Mat& image_a, const cv::Mat& image_b, const Points2& x_a,
-                     const Points2& x_b, const std::vector<Verdict>& verdicts, const Mask& kept,
-                     const std::string& title) {
-  const cv::Mat a = as_bgr(image_a, x_a), b = as_bgr(image_b, x_b);
-  const int h = std::max(a.rows, b.rows);
-  cv::Mat canvas(h + 70, a.cols + b.cols, CV_8UC3, cv::Scalar(30, 30, 30));
-  a.copyTo(canvas(cv::Rect(0, 0, a.cols, a.rows)));
-  b.copyTo(canvas(cv::Rect(a.cols, 0, b.cols, b.rows)));
-  int n_kept = 0, n_epi = 0, n_mv = 0, n_und = 0;
-  // Rejected first, kept on top.
-  for (int pass = 0; pass < 2; ++pass) {
-    for (std::size_t i = 0; i < x_a.size(); ++i) {
-      const bool k = i < kept.size() && kept[i];
-      if ((pass == 1) != k) continue;
-      const Verdict v = i < verdicts.size() ? verdicts[i] : Verdict::kUndetermined;
-      const cv::Point pa(cvRound(x_a[i].x()), cvRound(x_a[i].y()));
-      const cv::Point pb(cvRound(x_b[i].x()) + a.cols, cvRound(x_b[i].y()));
-      cv::line(canvas, pa, pb, colour(v, k), 1, cv::LINE_AA);
-      cv::circle(canvas, pa, 2, colour(v, k), 1, cv::LINE_AA);
-      cv::circle(canvas, pb, 2, colour(v, k), 1, cv::LINE_AA);
-      if (k)
-        ++n_kept;
-      else if (v == Verdict::kEpipolarOutlier)
-        ++n_epi;
-      else if (v == Verdict::kMotionVectorOutlier)
-        ++n_mv;
-      else
-        ++n_und;
+                     const Points2& x_b, const Colouring& colouring, const std::string& title,
+                     DrawView view) {
+  const cv::Mat b = as_bgr(image_b, x_b);
+  if (view == DrawView::kAuto)
+    view = median_motion(x_a, x_b) < kFlowMotionShare * std::hypot(b.cols, b.rows)
+               ? DrawView::kFlow
+               : DrawView::kSideBySide;
+  cv::Mat a;
+  int offset = 0;  // x offset of image B on the canvas
+  int h = b.rows, w = b.cols;
+  if (view == DrawView::kSideBySide) {
+    a = as_bgr(image_a, x_a);
+    offset = a.cols;
+    h = std::max(a.rows, b.rows);
+    w = a.cols + b.cols;
+  }
+  // The legend: the title, then the classes with their counts, wrapped to the canvas width.
+  const int canvas_w = std::max(w, 640);
+  std::vector<std::string> entries;
+  std::vector<cv::Point> at;
+  {
+    int x = 8, row = 0;
+    for (const MatchClass& c : colouring.classes) {
+      entries.push_back(c.name + " 0000000");  // room for the count
+      int baseline = 0;
+      const int width =
+          cv::getTextSize(entries.back(), cv::FONT_HERSHEY_SIMPLEX, 0.5, 1, &baseline).width;
+      if (x > 8 && x + width > canvas_w) x = 8, ++row;
+      at.emplace_back(x, 50 + 24 * row);
+      x += width + 16;
     }
   }
-  label(canvas, title, cv::Point(8, h + 20), kWhite);
-  label(canvas, "kept " + std::to_string(n_kept), cv::Point(8, h + 45), kGreen);
-  label(canvas, "epipolar " + std::to_string(n_epi), cv::Point(120, h + 45), kRed);
-  label(canvas, "motion vector " + std::to_string(n_mv), cv::Point(250, h + 45), kYellow);
-  label(canvas, "undetermined, dropped " + std::to_string(n_und), cv::Point(430, h + 45), kGrey);
+  const int legend_h = (at.empty() ? 50 : at.back().y) + 20;
+  cv::Mat canvas(h + legend_h, canvas_w, CV_8UC3, cv::Scalar(30, 30, 30));
+  if (view == DrawView::kSideBySide) {
+    a.copyTo(canvas(cv::Rect(0, 0, a.cols, a.rows)));
+    b.copyTo(canvas(cv::Rect(offset, 0, b.cols, b.rows)));
+  } else {
+    // Dimmed, so that thin coloured vectors stand out on textured tissue.
+    cv::Mat dim;
+    b.convertTo(dim, -1, 0.55, 0);
+    dim.copyTo(canvas(cv::Rect(0, 0, b.cols, b.rows)));
+  }
+  const std::size_t n = std::min({x_a.size(), x_b.size(), colouring.class_of.size()});
+  std::vector<int> count(colouring.classes.size(), 0);
+  for (std::size_t k = 0; k < colouring.classes.size(); ++k) {
+    const cv::Scalar colour = colouring.classes[k].colour;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (colouring.class_of[i] != static_cast<int>(k)) continue;
+      ++count[k];
+      if (view == DrawView::kSideBySide) {
+        const cv::Point pa = pixel(x_a[i]), pb = pixel(x_b[i], offset);
+        cv::line(canvas, pa, pb, colour, 1, cv::LINE_AA);
+        cv::circle(canvas, pa, 2, colour, 1, cv::LINE_AA);
+        cv::circle(canvas, pb, 2, colour, 1, cv::LINE_AA);
+      } else {
+        const cv::Point pa = pixel(x_a[i]), pb = pixel(x_b[i]);
+        cv::line(canvas, pa, pb, colour, 1, cv::LINE_AA);
+        cv::circle(canvas, pb, 1, colour, -1, cv::LINE_AA);
+      }
+    }
+  }
+  const std::string layout =
+      view == DrawView::kFlow ? "motion vectors x_a -> x_b on image B" : "A | B";
+  label(canvas, title + "  (" + layout + ")", cv::Point(8, h + 20), kWhite);
+  for (std::size_t k = 0; k < colouring.classes.size(); ++k)
+    label(canvas, colouring.classes[k].name + " " + std::to_string(count[k]),
+          at[k] + cv::Point(0, h), colouring.classes[k].colour);
   return canvas;
 }
 
 cv::Mat draw_cos_histogram(const std::vector<double>& abs_cos, const std::vector<std::string>& kind,
                            double lambda, const std::string& title) {
-  constexpr int kBins = 50, kW = 640, kH = 360, kLeft = 50, kBottom = 40, kTop = 50;
+  constexpr int kBins = 50, kW = 640, kH = 380, kLeft = 50, kBottom = 40, kTop = 56;
+  // The range: from the 2nd percentile of the data to 1, but no lower than six times lambda's
+  // distance from 1 (the noise-calibrated lambda lies close to 1), and below lambda.
+  std::vector<double> values;
+  for (double v : abs_cos)
+    if (!std::isnan(v)) values.push_back(v);
+  double lo = 0.0;
+  if (!values.empty()) {
+    const std::size_t k = values.size() / 50;
+    std::nth_element(values.begin(), values.begin() + k, values.end());
+    lo = values[k];
+  }
+  const bool has_lambda = lambda > 0 && lambda < 1;
+  if (has_lambda)
+    lo = std::min(std::max(lo, 1.0 - 6.0 * (1.0 - lambda)), 1.0 - 1.5 * (1.0 - lambda));
+  // Down to a round number: the largest power-of-ten step of at most a fifth of the span.
+  const double step = std::pow(10.0, std::floor(std::log10(std::max(1e-4, (1.0 - lo) / 5.0))));
+  lo = std::clamp(std::floor(lo / step) * step, 0.0, 1.0 - step);
+  const double span = 1.0 - lo;
+
   std::map<std::string, std::vector<int>> counts;
   for (std::size_t i = 0; i < abs_cos.size(); ++i) {
     if (std::isnan(abs_cos[i])) continue;
     const std::string k = kind.size() == abs_cos.size() ? kind[i] : "match";
     auto& c = counts[k];
     c.resize(kBins, 0);
-    const int bin = std::min(kBins - 1, static_cast<int>(abs_cos[i] * kBins));
-    ++c[std::max(bin, 0)];
+    const int bin = static_cast<int>((abs_cos[i] - lo) / span * kBins);
+    ++c[std::clamp(bin, 0, kBins - 1)];
   }
   int peak = 1;
   for (const auto& kv : counts)
@@ -109,8 +208,10 @@ cv::Mat draw_cos_histogram(const std::vector<double>& abs_cos, const std::vector
   const cv::Scalar palette[] = {cv::Scalar(200, 120, 40), cv::Scalar(40, 40, 220),
                                 cv::Scalar(40, 160, 40),  cv::Scalar(0, 160, 230),
                                 cv::Scalar(160, 60, 160), cv::Scalar(90, 90, 90)};
-  const double bin_w = static_cast<double>(kW - kLeft - 10) / kBins;
+  const int plot_w = kW - kLeft - 10;
+  const double bin_w = static_cast<double>(plot_w) / kBins;
   const int plot_h = kH - kBottom - kTop;
+  auto x_of = [&](double v) { return kLeft + static_cast<int>((v - lo) / span * plot_w); };
   int series = 0;
   for (const auto& kv : counts) {
     const cv::Scalar c = palette[series % 6];
@@ -119,25 +220,37 @@ cv::Mat draw_cos_histogram(const std::vector<double>& abs_cos, const std::vector
       const int bar = static_cast<int>(plot_h * std::sqrt(kv.second[b] / double(peak)));
       const int x0 = kLeft + static_cast<int>(b * bin_w) + series;
       cv::rectangle(img, cv::Point(x0, kH - kBottom - bar),
-                    cv::Point(x0 + static_cast<int>(bin_w) - 2, kH - kBottom), c, 1);
+                    cv::Point(x0 + std::max(1, static_cast<int>(bin_w) - 2), kH - kBottom), c, 1);
     }
-    cv::putText(img, kv.first, cv::Point(kLeft + 10 + 110 * series, 40), cv::FONT_HERSHEY_SIMPLEX,
-                0.45, c, 1, cv::LINE_AA);
+    cv::putText(
+        img,
+        kv.first + " " + std::to_string(std::accumulate(kv.second.begin(), kv.second.end(), 0)),
+        cv::Point(10 + 150 * series, 38), cv::FONT_HERSHEY_SIMPLEX, 0.45, c, 1, cv::LINE_AA);
     ++series;
   }
   cv::line(img, cv::Point(kLeft, kH - kBottom), cv::Point(kW - 10, kH - kBottom),
            cv::Scalar(0, 0, 0));
-  for (int t = 0; t <= 10; ++t) {
-    const int x = kLeft + static_cast<int>(t * (kW - kLeft - 10) / 10.0);
-    cv::putText(img, cv::format("%.1f", t / 10.0), cv::Point(x - 10, kH - kBottom + 18),
+  // Ticks on round values: 1, 2 or 5 times a power of ten, at most six of them.
+  double tick = step;
+  for (double m : {1.0, 2.0, 5.0, 10.0, 20.0, 50.0})
+    if (span / (step * m) <= 6.0) {
+      tick = step * m;
+      break;
+    }
+  const int digits = std::max(1, static_cast<int>(std::ceil(-std::log10(tick) - 1e-9)));
+  for (double v = std::ceil(lo / tick - 1e-9) * tick; v <= 1.0 + 1e-9; v += tick)
+    cv::putText(img, cv::format("%.*f", digits, v), cv::Point(x_of(v) - 14, kH - kBottom + 18),
                 cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-  }
-  if (lambda > 0 && lambda <= 1) {
-    const int x = kLeft + static_cast<int>(lambda * (kW - kLeft - 10));
-    cv::line(img, cv::Point(x, kTop), cv::Point(x, kH - kBottom), cv::Scalar(0, 0, 0), 1);
-    cv::putText(img, cv::format("lambda %.3f", lambda),
-                cv::Point(std::max(kLeft, x - 90), kTop - 5), cv::FONT_HERSHEY_SIMPLEX, 0.4,
-                cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  if (lo > 0)
+    cv::putText(img, cv::format("(the first bin holds everything below %g)", lo),
+                cv::Point(kLeft, kH - 6), cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(0, 0, 0), 1,
+                cv::LINE_AA);
+  if (has_lambda) {
+    const int x = x_of(lambda);
+    cv::line(img, cv::Point(x, kTop + 8), cv::Point(x, kH - kBottom), cv::Scalar(0, 0, 200), 1);
+    cv::putText(img, cv::format("lambda %.4f", lambda),
+                cv::Point(std::clamp(x - 45, kLeft, kW - 110), kTop + 4), cv::FONT_HERSHEY_SIMPLEX,
+                0.4, cv::Scalar(0, 0, 200), 1, cv::LINE_AA);
   }
   cv::putText(img, title + "  |cos alpha| (bar height ~ sqrt(count))", cv::Point(10, 18),
               cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
@@ -146,15 +259,16 @@ cv::Mat draw_cos_histogram(const std::vector<double>& abs_cos, const std::vector
 
 void write_image_atomic(const std::string& path, const std::string& ext, const cv::Mat& image) {
   std::vector<unsigned char> buffer;
+  const bool jpeg = ext == ".jpg" || ext == ".jpeg" || ext == ".JPG" || ext == ".JPEG";
   const std::vector<int> params =
-      ext == ".jpg" ? std::vector<int>{cv::IMWRITE_JPEG_QUALITY, 90} : std::vector<int>{};
+      jpeg ? std::vector<int>{cv::IMWRITE_JPEG_QUALITY, 90} : std::vector<int>{};
   if (!cv::imencode(ext, image, buffer, params))
     throw std::runtime_error(path + ": " + ext + " encoding failed");
   write_file_atomic(path, std::string(buffer.begin(), buffer.end()));
 }
 
-void write_png_atomic(const std::string& path, const cv::Mat& image) {
-  write_image_atomic(path, ".png", image);
+void write_image_atomic(const std::string& path, const cv::Mat& image) {
+  write_image_atomic(path, std::filesystem::path(path).extension().string(), image);
 }
 
 }  // namespace tools

@@ -1,5 +1,5 @@
-// Pictures like the paper's Figs. 3, 5 and 6: matches side by side coloured by verdict, and the
-// |cos alpha| histogram.
+// Pictures like the paper's Figs. 3, 5 and 6: matches coloured by verdict (or against labels),
+// side by side or as motion vectors on image B, and the |cos alpha| histogram.
 #ifndef MVFILTER_TOOLS_DRAWING_H_
 #define MVFILTER_TOOLS_DRAWING_H_
 
@@ -12,22 +12,53 @@
 namespace mvfilter {
 namespace tools {
 
-// The two images side by side; kept matches green, rejected ones coloured by reason (epipolar
-// red, motion vector yellow, undetermined grey), a legend and the counts. Missing images
+// How the matches are laid out.
+enum class DrawView {
+  kAuto,        // kFlow when the median motion is below kFlowMotionShare of B's diagonal
+  kSideBySide,  // A and B side by side, a line per match
+  kFlow,        // B alone (dimmed), each match its motion vector x_a -> x_b (video, small motion)
+};
+constexpr double kFlowMotionShare = 0.05;
+DrawView parse_draw_view(const std::string& name);  // "auto", "sides" or "flow"; else UsageError
+
+// A colour class of matches with its legend name.
+struct MatchClass {
+  std::string name;
+  cv::Scalar colour;  // BGR
+};
+
+// Each match's class and the classes, drawn in order (the last lies on top), each listed in the
+// legend with its count.
+struct Colouring {
+  std::vector<MatchClass> classes;
+  std::vector<int> class_of;  // one index into classes per match
+};
+
+// By verdict: kept (green) at the bottom, then undetermined (grey), motion vector (yellow) and
+// epipolar (red) on top, so that rejections show through a dense kept set.
+Colouring by_verdict(const std::vector<Verdict>& verdicts, const Mask& kept);
+
+// Against labels (positive = outlier): rigid kept (TN, green), outlier rejected (TP, blue),
+// outlier kept (FN, orange) and rigid rejected (FP, magenta) on top.
+Colouring by_label(const Mask& outlier, const Mask& rejected);
+
+// The matches, laid out by `view`, with the title and a legend of counts below. Missing images
 // (empty Mats) are drawn as grey canvases sized to the points.
 cv::Mat draw_matches(const cv::Mat& image_a, const cv::Mat& image_b, const Points2& x_a,
-                     const Points2& x_b, const std::vector<Verdict>& verdicts, const Mask& kept,
-                     const std::string& title);
+                     const Points2& x_b, const Colouring& colouring, const std::string& title,
+                     DrawView view = DrawView::kAuto);
 
-// Histogram of |cos alpha| over [0, 1], one colour per kind (all "match" when kinds are empty).
+// Histogram of |cos alpha|, one colour per kind (all "match" when kinds are empty). The range
+// spans the data from its 2nd percentile (anything lower falls in the first bin) to 1, and
+// includes lambda, which is marked.
 cv::Mat draw_cos_histogram(const std::vector<double>& abs_cos, const std::vector<std::string>& kind,
                            double lambda, const std::string& title);
 
-// Encodes as PNG and writes through a temporary file and a rename.
-void write_png_atomic(const std::string& path, const cv::Mat& image);
-
-// Encodes by the extension `ext` (".png", ".jpg" at quality 90, ...) and writes through a
+// Encodes by the path's extension (".png", ".jpg" at quality 90, ...) and writes through a
 // temporary file and a rename.
+void write_image_atomic(const std::string& path, const cv::Mat& image);
+
+// The same with the encoding named separately (`ext`, e.g. ".png").
 void write_image_atomic(const std::string& path, const std::string& ext, const cv::Mat& image);
 
 }  // namespace tools

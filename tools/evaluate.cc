@@ -1,12 +1,15 @@
-// mvfilter_evaluate DATASET [--mode default|paper] [--json FILE] [--draw DIR] [options]; --help
+// mvfilter_evaluate DATASET [--mode default|paper] [--compare LIST] [--json FILE] [--draw DIR];
+// --help
 //
-// Runs select() on each annotated pair and prints the paper's Table 1 per pair and the mean,
-// then every method on the same matches and threshold. Positive = outlier.
+// Runs select() on each pair and prints the paper's Table 1 per pair and the mean, then the
+// compared methods on the same matches and threshold. Positive = outlier. Pairs without labels
+// are scored by their annotated correspondences (gt_matches.csv) and, with pose.txt, by rotation.
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <iostream>
 #include <limits>
-#include <nlohmann/json.hpp>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <set>
@@ -16,10 +19,14 @@
 #include "cli.h"
 #include "drawing.h"
 #include "evaluation.h"
+#include "report.h"
 
 namespace mvfilter {
 namespace tools {
 namespace {
+
+// Annotated correspondences count as fitting when their mean Sampson distance is below this.
+constexpr double kAnnotatedFitPx = 3.0;
 
 std::string pct(double v) {
   char buf[16];
@@ -36,81 +43,107 @@ std::string fixed(double v, int digits) {
   return buf;
 }
 
-void print_table1_row(const std::string& name, const std::string& status, std::size_t n,
-                      const Confusion& c) {
-  std::printf("| %-24s | %-17s | %5zu | %5ld | %5ld | %7s | %9s | %7s | %7s |\n", name.c_str(),
-              status.c_str(), n, c.tp, c.fp, pct(c.fp_rate()).c_str(), pct(c.precision()).c_str(),
-              pct(c.recall()).c_str(), pct(c.miss_rate()).c_str());
+// A method of the comparison: its --compare key, its row name, and how it runs on a pair.
+struct Method {
+  std::string key, name;
+  std::function<MethodRun(const AnnotatedPair&)> run;
+};
+
+const char* const kMethodKeys = "default, paper, epipolar, magsac, fm_ransac, one_sigma";
+
+Method make_method(const std::string& key, const SelectFlags& flags) {
+  const Options mode_options = options_from_flags(flags, key == "paper" ? "paper" : "default");
+  const double eps = options_from_flags(flags).epipolar.epsilon_px;
+  if (key == "default" || key == "paper") {
+    const std::string name = "mvfilter " + key;
+    return {key, name, [=](const AnnotatedPair& p) { return run_mvfilter(p, mode_options, name); }};
+  }
+  if (key == "one_sigma") {
+    // The default mode without the per-match noise scales (one sigma for every keypoint), to
+    // show what MatchPriors::noise_scales changes; the same as the default row without them.
+    Options o = mode_options;
+    o.use_noise_scales = false;
+    return {key, "mvfilter default 1 sigma",
+            [=](const AnnotatedPair& p) { return run_mvfilter(p, o, "mvfilter default 1 sigma"); }};
+  }
+  if (key == "epipolar") {
+    const Options o = options_from_flags(flags);
+    return {key, "mvfilter epipolar stage",
+            [=](const AnnotatedPair& p) { return run_epipolar_stage(p, o); }};
+  }
+  if (key == "magsac")
+    return {key, "OpenCV USAC_MAGSAC", [=](const AnnotatedPair& p) {
+              return run_opencv_fundamental(p, cv::USAC_MAGSAC, eps, "OpenCV USAC_MAGSAC");
+            }};
+  if (key == "fm_ransac")
+    return {key, "OpenCV FM_RANSAC", [=](const AnnotatedPair& p) {
+              return run_opencv_fundamental(p, cv::FM_RANSAC, eps, "OpenCV FM_RANSAC");
+            }};
+  throw UsageError("--compare: unknown method '" + key + "' (known: " + kMethodKeys + ", all)");
 }
 
-void write_json(const std::string& path, const std::string& mode, const Options& options,
-                const std::vector<AnnotatedPair>& pairs, const std::vector<MethodRun>& runs,
-                const std::vector<MethodSummary>& summaries) {
-  nlohmann::ordered_json j;  // NaN and inf are written as null
-  j["mode"] = mode;
-  j["epsilon_px"] = options.epipolar.epsilon_px;
-  j["pairs"] = nlohmann::ordered_json::array();
-  for (std::size_t p = 0; p < pairs.size(); ++p) {
-    const Confusion c = confusion(pairs[p].outlier, runs[p].flagged);
-    nlohmann::ordered_json e;
-    e["name"] = pairs[p].name;
-    e["status"] = runs[p].status;
-    e["matches"] = pairs[p].x_a.size();
-    e["outlier"] = std::vector<int>(runs[p].flagged.begin(), runs[p].flagged.end());
-    e["tp"] = c.tp;
-    e["fp"] = c.fp;
-    e["tn"] = c.tn;
-    e["fn"] = c.fn;
-    e["fp_rate"] = c.fp_rate();
-    e["precision"] = c.precision();
-    e["recall"] = c.recall();
-    e["miss_rate"] = c.miss_rate();
-    if (pairs[p].has_pose)
-      e["rotation_error_deg"] = runs[p].has_pose
-                                    ? rotation_error_deg(runs[p].R, pairs[p].b_from_a.R)
-                                    : std::numeric_limits<double>::infinity();
-    e["time_ms"] = runs[p].ms;
-    j["pairs"].push_back(e);
+// Columns: the label ones when any pair has labels, "annot. px" when any has gt_matches.csv.
+void print_table1_row(const std::string& name, const std::string& status, std::size_t n,
+                      const AnnotatedPair& pair, const MethodRun& run, bool labels,
+                      bool annotated) {
+  std::printf("| %-24s | %-17s | %6zu |", name.c_str(), status.c_str(), n);
+  if (!labels) {
+  } else if (pair.has_labels) {
+    const Confusion c = confusion(pair.outlier, run.flagged);
+    std::printf(" %5ld | %5ld | %7s | %9s | %7s | %7s |", c.tp, c.fp, pct(c.fp_rate()).c_str(),
+                pct(c.precision()).c_str(), pct(c.recall()).c_str(), pct(c.miss_rate()).c_str());
+  } else {
+    std::printf(" %5s | %5s | %7s | %9s | %7s | %7s |", "-", "-", "-", "-", "-", "-");
   }
-  nlohmann::ordered_json methods = nlohmann::ordered_json::array();
-  for (const MethodSummary& s : summaries) {
-    nlohmann::ordered_json m;
-    m["method"] = s.method;
-    m["tp"] = s.total.tp;
-    m["fp"] = s.total.fp;
-    m["tn"] = s.total.tn;
-    m["fn"] = s.total.fn;
-    m["fp_rate"] = s.total.fp_rate();
-    m["precision"] = s.total.precision();
-    m["recall"] = s.total.recall();
-    m["miss_rate"] = s.total.miss_rate();
-    m["recall_detectable"] = s.detectable.recall();
-    m["recall_per_kind"] = nlohmann::ordered_json::object();
-    for (const auto& kv : s.per_kind) m["recall_per_kind"][kv.first] = kv.second.recall();
-    m["median_rotation_error_deg"] = median(s.rotation_errors_deg);
-    m["failures"] = s.failures;
-    m["time_ms_per_pair"] = s.total_ms / std::max<std::size_t>(1, pairs.size());
-    methods.push_back(m);
-  }
-  j["summary"]["methods"] = methods;
-  write_file_atomic(path, j.dump(2) + "\n");
+  if (annotated) std::printf(" %9s |", fixed(annotated_sampson_px(pair, run), 2).c_str());
+  std::printf("\n");
+}
+
+Json confusion_json(const Confusion& c) {
+  return Json{{"tp", c.tp},
+              {"fp", c.fp},
+              {"tn", c.tn},
+              {"fn", c.fn},
+              {"fp_rate", c.fp_rate()},
+              {"precision", c.precision()},
+              {"recall", c.recall()},
+              {"miss_rate", c.miss_rate()}};
+}
+
+int share_below(const std::vector<double>& v, double bound) {
+  int n = 0;
+  for (double x : v) n += x < bound;
+  return n;
 }
 
 int run(int argc, char** argv) {
   CLI::App app(
-      "Runs select() on each annotated pair and prints the paper's Table 1 per pair, then every\n"
-      "method on the same matches and threshold (positive = outlier).",
+      "Runs select() on each pair and prints the paper's Table 1 per pair, then the compared\n"
+      "methods on the same matches and threshold (positive = outlier). Pairs without labels are\n"
+      "scored by gt_matches.csv and pose.txt where present.\n"
+      "Exit codes: 0 done, 2 bad input or argument, 1 an internal error.",
       "mvfilter_evaluate");
-  std::string dataset, json_path, draw_dir;
+  std::string dataset, json_path, draw_dir, view = "auto";
+  std::vector<std::string> compare = {"default", "paper", "epipolar", "magsac"};
   SelectFlags flags;
   bool quiet = false, targets = false;
   app.add_option("DATASET", dataset,
-                 "a folder of pair folders, or one pair folder (K.txt, matches.csv, a.*, b.*)")
+                 "a folder of pair folders, one pair folder (K.txt, matches.csv, optional "
+                 "pose.txt, gt_matches.csv, a.*, b.*), or a pair's matches.csv")
       ->required();
   add_select_flags(&app, &flags);
-  app.add_option("--json", json_path, "write per-pair verdicts and the summary as JSON");
+  app.add_option("--compare", compare,
+                 std::string("the methods of the comparison table, comma-separated: ") +
+                     kMethodKeys + ", or all")
+      ->delimiter(',')
+      ->capture_default_str();
+  app.add_option("--json", json_path, "write per-pair results and the summary as JSON");
   app.add_option("--draw", draw_dir,
-                 "write <pair>_matches.png and <pair>_cos_hist.png per pair into this folder");
+                 "write <pair>_matches.png (coloured TP/FP/FN against the labels, by verdict "
+                 "without them) and <pair>_cos_hist.png per pair into this folder");
+  app.add_option("--view", view, "the drawings' layout: auto, flow or sides")
+      ->check(CLI::IsMember({"auto", "sides", "flow"}))
+      ->capture_default_str();
   app.add_flag("--quiet", quiet, "no progress lines on stderr");
   app.add_flag("--targets", targets,
                "also print the default mode's accuracy targets with PASS or FAIL, beside the "
@@ -118,58 +151,86 @@ int run(int argc, char** argv) {
   parse(app, argc, argv);
   const std::string mode = flags.mode;
   const Options options = options_from_flags(flags);
-  // The other mode, with the same threshold and seed, for the comparison rows.
-  const Options other = options_from_flags(flags, mode == "paper" ? "default" : "paper");
+  if (!json_path.empty()) check_output_path(json_path, "--json");
   if (!draw_dir.empty() && !std::filesystem::is_directory(draw_dir))
     throw FormatError(draw_dir, 0, "--draw folder does not exist");
+  if (!draw_dir.empty())
+    check_output_path((std::filesystem::path(draw_dir) / "x.png").string(), "--draw");
+  const DrawView draw_view = parse_draw_view(view);
+
+  // The --mode method first (the per-pair table), then the compared ones in the given order.
+  std::vector<std::string> keys = {mode};
+  for (const std::string& k : compare) {
+    if (k == "all") {
+      for (const char* a : {"default", "paper", "epipolar", "magsac", "fm_ransac", "one_sigma"})
+        if (std::find(keys.begin(), keys.end(), a) == keys.end()) keys.emplace_back(a);
+    } else if (std::find(keys.begin(), keys.end(), k) == keys.end()) {
+      keys.push_back(k);
+    }
+  }
+  std::vector<Method> methods;
+  for (const std::string& k : keys) methods.push_back(make_method(k, flags));
 
   const std::vector<std::string> dirs = list_pairs(dataset);
   std::vector<AnnotatedPair> pairs;
   for (const std::string& d : dirs) pairs.push_back(read_pair(d));  // all input checked first
+  bool any_labels = false, any_offset = false, any_pose = false, any_annotated = false;
+  std::set<std::string> kinds;
+  for (const AnnotatedPair& p : pairs) {
+    any_labels = any_labels || p.has_labels;
+    any_offset = any_offset || (p.has_labels && !p.epi_offset.empty());
+    any_pose = any_pose || p.has_pose;
+    any_annotated = any_annotated || !p.gt_a.empty();
+    if (p.has_labels) kinds.insert(p.kind.begin(), p.kind.end());
+  }
 
-  // The default mode without the per-match noise scales (one sigma for every keypoint), to show
-  // what MatchPriors::noise_scales changes; the same as the default row when a file has none.
-  Options one_sigma = mode == "paper" ? other : options;
-  one_sigma.use_noise_scales = false;
-  std::vector<MethodSummary> summaries(6);
-  summaries[0].method = "mvfilter " + mode;
-  summaries[1].method = std::string("mvfilter ") + (mode == "paper" ? "default" : "paper");
-  summaries[2].method = "mvfilter epipolar stage";
-  summaries[3].method = "OpenCV FM_RANSAC";
-  summaries[4].method = "OpenCV USAC_MAGSAC";
-  summaries[5].method = "mvfilter default 1 sigma";
-  std::vector<MethodRun> main_runs;
-  const bool progress = pairs.size() > 5 && !quiet;
+  std::vector<MethodSummary> summaries(methods.size());
+  for (std::size_t m = 0; m < methods.size(); ++m) summaries[m].method = methods[m].name;
 
   std::printf("Per pair, mvfilter %s mode, epsilon %.2f px. Positive = outlier.\n\n", mode.c_str(),
               options.epipolar.epsilon_px);
-  std::printf("| %-24s | %-17s | %5s | %5s | %5s | %7s | %9s | %7s | %7s |\n", "pair", "status",
-              "N", "TP", "FP", "FP rate", "precision", "recall", "miss");
-  std::printf("|%s|%s|%s|%s|%s|%s|%s|%s|%s|\n", std::string(26, '-').c_str(),
-              std::string(19, '-').c_str(), "-------", "-------", "-------", "---------",
-              "-----------", "---------", "---------");
+  std::printf("| %-24s | %-17s | %6s |%s%s\n", "pair", "status", "N",
+              any_labels ? "    TP |    FP | FP rate | precision |  recall |    miss |" : "",
+              any_annotated ? " annot. px |" : "");
+  std::printf("|%s|%s|--------|%s%s\n", std::string(26, '-').c_str(), std::string(19, '-').c_str(),
+              any_labels ? "-------|-------|---------|-----------|---------|---------|" : "",
+              any_annotated ? "-----------|" : "");
   double mean[4] = {0, 0, 0, 0};
   int mean_n[4] = {0, 0, 0, 0};
+  Json json_pairs = Json::array();
+  const auto start = std::chrono::steady_clock::now();
   for (std::size_t p = 0; p < pairs.size(); ++p) {
     const AnnotatedPair& pair = pairs[p];
-    if (progress) std::fprintf(stderr, "[%zu/%zu] %s\n", p + 1, pairs.size(), pair.name.c_str());
     Selection selection;
-    MethodRun runs[6] = {run_mvfilter(pair, options, summaries[0].method, &selection),
-                         run_mvfilter(pair, other, summaries[1].method, nullptr),
-                         run_epipolar_stage(pair, options),
-                         run_opencv_fundamental(pair, cv::FM_RANSAC, options.epipolar.epsilon_px,
-                                                summaries[3].method),
-                         run_opencv_fundamental(pair, cv::USAC_MAGSAC, options.epipolar.epsilon_px,
-                                                summaries[4].method),
-                         run_mvfilter(pair, one_sigma, summaries[5].method, nullptr)};
-    for (int m = 0; m < 6; ++m) summaries[m].add(pair, runs[m]);
-    const Confusion c = confusion(pair.outlier, runs[0].flagged);
-    print_table1_row(pair.name, runs[0].status, pair.x_a.size(), c);
-    const double v[4] = {c.fp_rate(), c.precision(), c.recall(), c.miss_rate()};
-    for (int k = 0; k < 4; ++k)
-      if (!std::isnan(v[k])) mean[k] += v[k], ++mean_n[k];
-    main_runs.push_back(runs[0]);
-
+    std::vector<MethodRun> runs;
+    runs.push_back(run_mvfilter(pair, options, methods[0].name, &selection));
+    for (std::size_t m = 1; m < methods.size(); ++m) runs.push_back(methods[m].run(pair));
+    for (std::size_t m = 0; m < methods.size(); ++m) summaries[m].add(pair, runs[m]);
+    print_table1_row(pair.name, runs[0].status, pair.x_a.size(), pair, runs[0], any_labels,
+                     any_annotated);
+    if (pair.has_labels) {
+      const Confusion c = confusion(pair.outlier, runs[0].flagged);
+      const double v[4] = {c.fp_rate(), c.precision(), c.recall(), c.miss_rate()};
+      for (int k = 0; k < 4; ++k)
+        if (!std::isnan(v[k])) mean[k] += v[k], ++mean_n[k];
+    }
+    if (!quiet) {
+      const double s =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      std::fprintf(stderr, "[%zu/%zu] %s: %s, %.1f s elapsed\n", p + 1, pairs.size(),
+                   pair.name.c_str(), runs[0].status.c_str(), s);
+    }
+    if (!json_path.empty()) {
+      Json e;
+      e["name"] = pair.name;
+      e.update(selection_json(selection, pair.K));
+      if (pair.has_labels) e["labels"] = confusion_json(confusion(pair.outlier, runs[0].flagged));
+      if (pair.has_pose)
+        e["rotation_error_deg"] = runs[0].has_pose ? rotation_error_deg(runs[0].R, pair.b_from_a.R)
+                                                   : std::numeric_limits<double>::infinity();
+      if (!pair.gt_a.empty()) e["annotated_sampson_px"] = annotated_sampson_px(pair, runs[0]);
+      json_pairs.push_back(std::move(e));
+    }
     if (!draw_dir.empty()) {
       const cv::Mat a = pair.image_a.empty() ? cv::Mat() : cv::imread(pair.image_a);
       const cv::Mat b = pair.image_b.empty() ? cv::Mat() : cv::imread(pair.image_b);
@@ -178,22 +239,33 @@ int run(int argc, char** argv) {
       if (!pair.image_b.empty() && b.empty())
         throw FormatError(pair.image_b, 0, "cannot read image");
       const std::filesystem::path dir(draw_dir);
-      write_png_atomic((dir / (pair.name + "_matches.png")).string(),
-                       draw_matches(a, b, pair.x_a, pair.x_b, selection.verdicts,
-                                    selection.inlier_mask, pair.name + " (" + mode + ")"));
-      write_png_atomic(
+      const Colouring colouring = pair.has_labels
+                                      ? by_label(pair.outlier, runs[0].flagged)
+                                      : by_verdict(selection.verdicts, selection.inlier_mask);
+      write_image_atomic((dir / (pair.name + "_matches.png")).string(),
+                         draw_matches(a, b, pair.x_a, pair.x_b, colouring,
+                                      pair.name + ", mvfilter " + mode, draw_view));
+      write_image_atomic(
           (dir / (pair.name + "_cos_hist.png")).string(),
-          draw_cos_histogram(selection.abs_cos_alpha, pair.kind, selection.lambda, pair.name));
+          draw_cos_histogram(selection.abs_cos_alpha,
+                             pair.has_labels ? pair.kind : std::vector<std::string>{},
+                             selection.lambda, pair.name + ", mvfilter " + mode));
     }
   }
-  std::printf("| %-24s | %-17s | %5s | %5s | %5s | %7s | %9s | %7s | %7s |\n", "mean over pairs",
-              "", "", "", "", pct(mean[0] / std::max(1, mean_n[0])).c_str(),
-              pct(mean[1] / std::max(1, mean_n[1])).c_str(),
-              pct(mean[2] / std::max(1, mean_n[2])).c_str(),
-              pct(mean[3] / std::max(1, mean_n[3])).c_str());
+  auto mean_of = [&](int k) { return mean_n[k] > 0 ? mean[k] / mean_n[k] : std::nan(""); };
+  std::printf("| %-24s | %-17s | %6s |", any_labels ? "mean over pairs" : "median over pairs", "",
+              "");
+  if (any_labels)
+    std::printf(" %5s | %5s | %7s | %9s | %7s | %7s |", "", "", pct(mean_of(0)).c_str(),
+                pct(mean_of(1)).c_str(), pct(mean_of(2)).c_str(), pct(mean_of(3)).c_str());
+  if (any_annotated)
+    std::printf(" %9s |", fixed(median(summaries[0].annotated_sampson_px), 2).c_str());
+  std::printf("\n");
+  if (any_annotated && any_labels)
+    std::printf("(annot. px: its last row is the median over pairs)\n");
 
   // The two-view limit at the target FP rate: what a per-match test given the true geometry
-  // reaches (only when every pair has the epi_offset column).
+  // reaches (only when every pair has labels and the epi_offset column).
   constexpr double kTargetFpRate = 0.01;
   double limit_c = 0;
   const std::vector<MethodRun> limit =
@@ -205,31 +277,32 @@ int run(int argc, char** argv) {
   }
 
   // Comparison over all matches of all pairs.
-  std::set<std::string> kinds;
-  for (const AnnotatedPair& p : pairs) kinds.insert(p.kind.begin(), p.kind.end());
-  bool any_offset = false, any_pose = false;
-  for (const AnnotatedPair& p : pairs) {
-    any_offset = any_offset || !p.epi_offset.empty();
-    any_pose = any_pose || p.has_pose;
-  }
-  std::printf(
-      "\nAll methods on the same %zu pairs, epsilon %.2f px, micro-averaged over matches.\n\n",
-      pairs.size(), options.epipolar.epsilon_px);
+  std::printf("\nThe methods on the same %zu pairs, epsilon %.2f px%s.\n\n", pairs.size(),
+              options.epipolar.epsilon_px,
+              any_labels ? ", micro-averaged over the labelled matches" : "");
   std::ostringstream head, rule;
-  head << "| method                   |     TP |     FP | FP rate | precision | recall |";
-  rule << "|--------------------------|--------|--------|---------|-----------|--------|";
+  head << "| method                   |";
+  rule << "|--------------------------|";
+  if (any_labels) {
+    head << "     TP |     FP | FP rate | precision | recall |";
+    rule << "--------|--------|---------|-----------|--------|";
+  }
   if (any_offset) head << " recall >=2px |", rule << "-------------|";
   for (const std::string& k : kinds)
     if (k != "rigid")
       head << " " << k << " recall |", rule << std::string(k.size() + 9, '-') << "|";
   if (any_pose) head << " median R err deg |", rule << "------------------|";
+  if (any_annotated)
+    head << " annot. median px | annot. < 3 px |", rule << "------------------|---------------|";
   head << " failed | ms/pair |";
   rule << "--------|---------|";
   std::printf("%s\n%s\n", head.str().c_str(), rule.str().c_str());
   for (const MethodSummary& s : summaries) {
-    std::printf("| %-24s | %6ld | %6ld | %7s | %9s | %6s |", s.method.c_str(), s.total.tp,
-                s.total.fp, pct(s.total.fp_rate()).c_str(), pct(s.total.precision()).c_str(),
-                pct(s.total.recall()).c_str());
+    std::printf("| %-24s |", s.method.c_str());
+    if (any_labels)
+      std::printf(" %6ld | %6ld | %7s | %9s | %6s |", s.total.tp, s.total.fp,
+                  pct(s.total.fp_rate()).c_str(), pct(s.total.precision()).c_str(),
+                  pct(s.total.recall()).c_str());
     if (any_offset) std::printf(" %11s |", pct(s.detectable.recall()).c_str());
     for (const std::string& k : kinds) {
       if (k == "rigid") continue;
@@ -238,14 +311,25 @@ int run(int argc, char** argv) {
                   it == s.per_kind.end() ? "-" : pct(it->second.recall()).c_str());
     }
     if (any_pose) std::printf(" %16s |", fixed(median(s.rotation_errors_deg), 3).c_str());
+    if (any_annotated)
+      std::printf(" %16s | %7d of %3zu |", fixed(median(s.annotated_sampson_px), 2).c_str(),
+                  share_below(s.annotated_sampson_px, kAnnotatedFitPx),
+                  s.annotated_sampson_px.size());
     std::printf(" %6d | %7.2f |\n", s.failures,
                 s.total_ms / std::max<std::size_t>(1, pairs.size()));
   }
-  std::printf(
-      "\nPercentages. FP rate = FP/(FP+TN), precision = TP/(TP+FP), recall = TP/(TP+FN).\n");
+  if (any_labels)
+    std::printf(
+        "\nPercentages. FP rate = FP/(FP+TN), precision = TP/(TP+FP), recall = TP/(TP+FN).\n");
   if (any_offset)
     std::printf("recall >=2px: outliers whose true epipolar offset is at least %.0f px.\n",
                 kDetectableOffsetPx);
+  if (any_annotated)
+    std::printf(
+        "annot.: the mean Sampson distance, px, of a pair's annotated correspondences "
+        "(gt_matches.csv) under the\nmethod's F; its median over pairs, and the pairs under "
+        "%.0f px (fail: no F).\n",
+        kAnnotatedFitPx);
   if (!limit.empty())
     std::printf(
         "limit: flags a match when its true epipolar offset exceeds c s_i (s_i its noise scale), "
@@ -255,9 +339,11 @@ int run(int argc, char** argv) {
         limit_c, 100 * kTargetFpRate);
 
   if (targets) {
-    // summaries[0] is the --mode method; summaries[4] is OpenCV USAC_MAGSAC.
+    // summaries[0] is the --mode method; the rotation target needs OpenCV USAC_MAGSAC's row.
     const MethodSummary& m = summaries[0];
-    const double magsac_rot = median(summaries[4].rotation_errors_deg);
+    double magsac_rot = std::nan("");
+    for (std::size_t k = 0; k < methods.size(); ++k)
+      if (methods[k].key == "magsac") magsac_rot = median(summaries[k].rotation_errors_deg);
     struct Target {
       const char* name;
       double value, bound;
@@ -297,7 +383,31 @@ int run(int argc, char** argv) {
     std::printf("\n(median rotation error target: half of OpenCV USAC_MAGSAC's %.3f deg)\n",
                 magsac_rot);
   }
-  if (!json_path.empty()) write_json(json_path, mode, options, pairs, main_runs, summaries);
+  if (!json_path.empty()) {
+    Json j = document_head("mvfilter_evaluate", mode, options);
+    j["pairs"] = std::move(json_pairs);
+    Json rows = Json::array();
+    for (const MethodSummary& s : summaries) {
+      Json m;
+      m["method"] = s.method;
+      if (any_labels) {
+        m.update(confusion_json(s.total));
+        m["recall_detectable"] = s.detectable.recall();
+        m["recall_per_kind"] = Json::object();
+        for (const auto& kv : s.per_kind) m["recall_per_kind"][kv.first] = kv.second.recall();
+      }
+      if (any_pose) m["median_rotation_error_deg"] = median(s.rotation_errors_deg);
+      if (any_annotated) {
+        m["median_annotated_sampson_px"] = median(s.annotated_sampson_px);
+        m["pairs_annotated_below_3px"] = share_below(s.annotated_sampson_px, kAnnotatedFitPx);
+      }
+      m["failures"] = s.failures;
+      m["time_ms_per_pair"] = s.total_ms / std::max<std::size_t>(1, pairs.size());
+      rows.push_back(std::move(m));
+    }
+    j["summary"]["methods"] = std::move(rows);
+    write_file_atomic(json_path, j.dump(2) + "\n");
+  }
   return kExitOk;
 }
 

@@ -78,6 +78,8 @@ MethodRun run_mvfilter(const AnnotatedPair& pair, const Options& options, const 
   run.has_pose = s.status == Status::kOk;
   run.R = s.R;
   run.t = s.t;
+  run.has_F = s.status == Status::kOk;
+  run.F = s.F;
   if (selection) *selection = s;
   return run;
 }
@@ -93,6 +95,8 @@ MethodRun run_epipolar_stage(const AnnotatedPair& pair, const Options& options) 
   run.flagged.assign(pair.x_a.size(), 1);
   if (r.status == Status::kOk) {
     for (std::size_t i = 0; i < pair.x_a.size(); ++i) run.flagged[i] = r.inlier_mask[i] ? 0 : 1;
+    run.has_F = true;
+    run.F = r.F;
     const EssentialResult e = recover_pose(r.F, pair.K, pair.x_a, pair.x_b, r.inlier_mask);
     run.has_pose = e.status == Status::kOk;
     run.R = e.b_from_a.R;
@@ -126,6 +130,8 @@ MethodRun run_opencv_fundamental(const AnnotatedPair& pair, int method, double e
   }
   for (std::size_t i = 0; i < pair.x_a.size(); ++i)
     run.flagged[i] = mask.at<unsigned char>(static_cast<int>(i)) ? 0 : 1;
+  cv::cv2eigen(cv::Mat(F.rowRange(0, 3)), run.F);
+  run.has_F = true;
   cv::Mat K_cv;
   cv::eigen2cv(pair.K, K_cv);
   const cv::Mat E = K_cv.t() * F.rowRange(0, 3) * K_cv;
@@ -143,12 +149,26 @@ MethodRun run_opencv_fundamental(const AnnotatedPair& pair, int method, double e
   return run;
 }
 
+double annotated_sampson_px(const AnnotatedPair& pair, const MethodRun& run) {
+  if (pair.gt_a.empty()) return std::numeric_limits<double>::quiet_NaN();
+  if (!run.has_F) return std::numeric_limits<double>::infinity();
+  double sum = 0.0;
+  for (std::size_t i = 0; i < pair.gt_a.size(); ++i)
+    sum += sampson_distance(run.F, pair.gt_a[i], pair.gt_b[i]);
+  return sum / static_cast<double>(pair.gt_a.size());
+}
+
 void MethodSummary::add(const AnnotatedPair& pair, const MethodRun& run) {
+  total_ms += run.ms;
+  if (run.status != "ok") ++failures;
+  if (!pair.gt_a.empty()) annotated_sampson_px.push_back(tools::annotated_sampson_px(pair, run));
+  if (pair.has_pose)
+    rotation_errors_deg.push_back(run.has_pose ? rotation_error_deg(run.R, pair.b_from_a.R)
+                                               : std::numeric_limits<double>::infinity());
+  if (!pair.has_labels) return;
   const Confusion c = confusion(pair.outlier, run.flagged);
   total.add(c);
   per_pair.push_back(c);
-  total_ms += run.ms;
-  if (run.status != "ok") ++failures;
   for (std::size_t i = 0; i < pair.kind.size(); ++i) {
     Confusion& k = per_kind[pair.kind[i]];
     const bool t = pair.outlier[i], f = run.flagged[i];
@@ -167,9 +187,6 @@ void MethodSummary::add(const AnnotatedPair& pair, const MethodRun& run) {
       detectable.fn += t && !f;
     }
   }
-  if (pair.has_pose)
-    rotation_errors_deg.push_back(run.has_pose ? rotation_error_deg(run.R, pair.b_from_a.R)
-                                               : std::numeric_limits<double>::infinity());
 }
 
 std::vector<MethodRun> two_view_limit(const std::vector<AnnotatedPair>& pairs, double max_fp_rate,
@@ -179,7 +196,7 @@ std::vector<MethodRun> two_view_limit(const std::vector<AnnotatedPair>& pairs, d
   };
   std::vector<double> rigid;
   for (const AnnotatedPair& p : pairs) {
-    if (p.epi_offset.size() != p.x_a.size()) return {};
+    if (!p.has_labels || p.epi_offset.size() != p.x_a.size()) return {};
     for (std::size_t i = 0; i < p.x_a.size(); ++i)
       if (!p.outlier[i]) rigid.push_back(ratio(p, i));
   }

@@ -32,6 +32,8 @@ struct MethodRun {
   bool has_pose = false;      // R, t estimated
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
   Eigen::Vector3d t = Eigen::Vector3d::Zero();
+  bool has_F = false;  // F estimated
+  Eigen::Matrix3d F = Eigen::Matrix3d::Zero();
   double ms = 0;  // wall time of the method on this pair
 };
 
@@ -46,15 +48,20 @@ MethodRun run_opencv_fundamental(const AnnotatedPair& pair, int method, double e
 
 double rotation_error_deg(const Eigen::Matrix3d& R1, const Eigen::Matrix3d& R2);
 
+// The mean Sampson distance, pixels, of the pair's annotated correspondences (gt_a, gt_b) under
+// the run's F; NaN when the pair has none, infinity when the run has no F.
+double annotated_sampson_px(const AnnotatedPair& pair, const MethodRun& run);
+
 // Per-method totals over a dataset.
 struct MethodSummary {
   std::string method;
-  Confusion total;  // micro-averaged over all matches
+  Confusion total;  // micro-averaged over all labelled matches
   std::vector<Confusion> per_pair;
   std::map<std::string, Confusion> per_kind;  // recall per kind (kind "rigid": FP rate)
   Confusion detectable;                       // outliers with epi_offset >= 2 px, and all inliers
   std::vector<double> rotation_errors_deg;
-  int failures = 0;  // pairs without a geometry
+  std::vector<double> annotated_sampson_px;  // per pair with annotated correspondences
+  int failures = 0;                          // pairs without a geometry
   double total_ms = 0;
   void add(const AnnotatedPair& pair, const MethodRun& run);
 };
@@ -67,8 +74,8 @@ constexpr double kDetectableOffsetPx = 2.0;
 // column), with the smallest c that keeps the FP rate over all rigid matches of all `pairs` at
 // most `max_fp_rate`. A two-view test only estimates what this one is given, so at that FP rate
 // it sees no more of the outliers, in particular none of a deformation's component along the
-// epipolar line. One run per pair, each with the true pose; empty when some pair has no
-// epi_offset column. *c_px (optional) receives c.
+// epipolar line. One run per pair, each with the true pose; empty when some pair has no labels
+// or no epi_offset column. *c_px (optional) receives c.
 std::vector<MethodRun> two_view_limit(const std::vector<AnnotatedPair>& pairs, double max_fp_rate,
                                       const std::string& name, double* c_px = nullptr);
 

@@ -3,10 +3,10 @@
 // ORB matching and select() on two images. --out writes the matches in the annotated-pair format
 // with the library's verdict in the outlier column, ready to be corrected by hand.
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -15,6 +15,7 @@
 #include "drawing.h"
 #include "mvfilter/matching.h"
 #include "mvfilter/select.h"
+#include "report.h"
 
 namespace mvfilter {
 namespace tools {
@@ -28,17 +29,19 @@ cv::Mat read_image(const std::string& path) {
   return img;
 }
 
+// <stem>_cos_hist<ext> beside the drawing.
 std::string histogram_path(const std::string& draw) {
   const std::filesystem::path p(draw);
-  return (p.parent_path() / (p.stem().string() + "_cos_hist.png")).string();
+  return (p.parent_path() / (p.stem().string() + "_cos_hist" + p.extension().string())).string();
 }
 
 int run(int argc, char** argv) {
   CLI::App app(
       "ORB matching and select() on two images. --out writes the matches in the annotated-pair\n"
-      "format with the library's verdict in the outlier column, ready to be corrected by hand.",
+      "format with the library's verdict in the outlier column, ready to be corrected by hand.\n"
+      "Exit codes: 0 done, 2 bad input or argument, 1 an internal error.",
       "mvfilter_match");
-  std::string path_a, path_b, k_path, out_path, json_path, draw_path, mask_path;
+  std::string path_a, path_b, k_path, out_path, json_path, draw_path, mask_path, view = "auto";
   SelectFlags flags;
   MatchingOptions matching;
   double scale = 1.0;
@@ -47,10 +50,15 @@ int run(int argc, char** argv) {
   app.add_option("--K", k_path, "the intrinsics, 3 rows of 3 numbers")->required();
   app.add_option("--out", out_path,
                  "matches.csv in the annotated-pair format, outlier = the library's verdict");
-  app.add_option("--json", json_path, "status, R, t, F, counts and the per-match outlier list");
+  app.add_option("--json", json_path, "the result as JSON (docs/json.md)");
   app.add_option("--draw", draw_path,
-                 "the matches coloured by verdict (PNG); the |cos alpha| histogram goes next to "
-                 "it as <name>_cos_hist.png");
+                 "the matches coloured by verdict, in the format its extension names (.png, "
+                 ".jpg); the |cos alpha| histogram goes next to it as <name>_cos_hist.<ext>");
+  app.add_option("--view", view,
+                 "the drawing's layout: flow (motion vectors on B), sides (A | B), or auto (flow "
+                 "when the median motion is under 5 % of the image diagonal)")
+      ->check(CLI::IsMember({"auto", "sides", "flow"}))
+      ->capture_default_str();
   add_select_flags(&app, &flags);
   app.add_option("--features", matching.num_features, "ORB features per image")
       ->capture_default_str();
@@ -73,10 +81,27 @@ int run(int argc, char** argv) {
   std::string why;
   if (!matching.validate(&why)) throw UsageError(why);
   if (!(scale > 0.0)) throw UsageError("--scale must be in (0, 1]");
+  // Every output path is checked before any work.
+  if (!out_path.empty()) check_output_path(out_path, "--out");
+  if (!json_path.empty()) check_output_path(json_path, "--json");
+  if (!draw_path.empty()) {
+    check_image_output_path(draw_path, "--draw");
+    check_image_output_path(histogram_path(draw_path), "--draw");
+  }
 
   const Eigen::Matrix3d K = read_intrinsics(k_path);
   const cv::Mat a = read_image(path_a);
   const cv::Mat b = read_image(path_b);
+  // Suspicious but legal: one camera's K cannot fit two image sizes, nor a principal point
+  // outside the image.
+  if (a.size() != b.size())
+    std::fprintf(stderr, "mvfilter_match: warning: A is %dx%d, B is %dx%d; one K serves both\n",
+                 a.cols, a.rows, b.cols, b.rows);
+  if (!(K(0, 2) >= 0 && K(0, 2) <= a.cols && K(1, 2) >= 0 && K(1, 2) <= a.rows))
+    std::fprintf(stderr,
+                 "mvfilter_match: warning: K's principal point (%.1f, %.1f) lies outside the "
+                 "%dx%d image; is K made for another resolution?\n",
+                 K(0, 2), K(1, 2), a.cols, a.rows);
 
   cv::Mat mask;
   if (!mask_path.empty()) {
@@ -86,6 +111,7 @@ int run(int argc, char** argv) {
     cv::threshold(mask, mask, 127, 255, cv::THRESH_BINARY);
     cv::erode(mask, mask, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(31, 31)));
   }
+  const auto start = std::chrono::steady_clock::now();
   MatchResult m;
   // An image that the scale would shrink below one pixel is matched as it is (it is tiny
   // anyway, and gives a status).
@@ -102,6 +128,8 @@ int run(int argc, char** argv) {
   } else {
     m = match_orb(a, b, matching, mask, mask);
   }
+  const double matching_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   // PROSAC by distance; per-match noise from the keypoints' pyramid levels.
   const MatchPriors priors = m.priors();
   const Selection s = select(m.x_a, m.x_b, K, options, priors);
@@ -127,33 +155,25 @@ int run(int argc, char** argv) {
     write_file_atomic(out_path, format_matches_csv(out));
   }
   if (!json_path.empty()) {
-    nlohmann::ordered_json j;  // NaN and inf are written as null
-    j["status"] = to_string(s.status);
-    j["matches"] = m.x_a.size();
+    Json j = document_head("mvfilter_match", flags.mode, options);
+    j["image_a"] = path_a;
+    j["image_b"] = path_b;
     j["keypoints_a"] = m.num_keypoints_a;
     j["keypoints_b"] = m.num_keypoints_b;
-    std::vector<double> R_rows, F_rows;  // row-major
-    for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) R_rows.push_back(s.R(r, c)), F_rows.push_back(s.F(r, c));
-    j["R"] = R_rows;
-    j["t"] = {s.t.x(), s.t.y(), s.t.z()};
-    j["F"] = F_rows;
-    j["lambda"] = s.lambda;
-    j["kept"] = s.counts.kept;
-    j["rejected_epipolar"] = s.counts.rejected_epipolar;
-    j["rejected_motion_vector"] = s.counts.rejected_motion_vector;
-    j["undetermined"] = s.counts.undetermined;
-    std::vector<int> outlier;
-    for (std::uint8_t k : s.inlier_mask) outlier.push_back(k ? 0 : 1);
-    j["outlier"] = outlier;
+    j["matching_ms"] = matching_ms;
+    j.update(selection_json(s, K));
     write_file_atomic(json_path, j.dump(2) + "\n");
   }
   if (!draw_path.empty()) {
     const cv::Mat colour_a = cv::imread(path_a), colour_b = cv::imread(path_b);
-    write_png_atomic(draw_path, draw_matches(colour_a, colour_b, m.x_a, m.x_b, s.verdicts,
-                                             s.inlier_mask, "mvfilter " + flags.mode));
-    write_png_atomic(histogram_path(draw_path),
-                     draw_cos_histogram(s.abs_cos_alpha, {}, s.lambda, "pair"));
+    const std::string name = std::filesystem::path(path_a).filename().string() + " -> " +
+                             std::filesystem::path(path_b).filename().string();
+    write_image_atomic(
+        draw_path,
+        draw_matches(colour_a, colour_b, m.x_a, m.x_b, by_verdict(s.verdicts, s.inlier_mask),
+                     name + ", mvfilter " + flags.mode, parse_draw_view(view)));
+    write_image_atomic(histogram_path(draw_path),
+                       draw_cos_histogram(s.abs_cos_alpha, {}, s.lambda, name));
   }
   return kExitOk;
 }

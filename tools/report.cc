@@ -1,0 +1,97 @@
+#include "report.h"
+
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+#include <opencv2/imgcodecs.hpp>
+#include <vector>
+
+#include "annotated_pair.h"
+
+namespace mvfilter {
+namespace tools {
+namespace fs = std::filesystem;
+namespace {
+
+template <int Rows, int Cols>
+std::vector<double> row_major(const Eigen::Matrix<double, Rows, Cols>& m) {
+  std::vector<double> v;
+  for (int r = 0; r < Rows; ++r)
+    for (int c = 0; c < Cols; ++c) v.push_back(m(r, c));
+  return v;
+}
+
+}  // namespace
+
+Json document_head(const std::string& tool, const std::string& mode, const Options& options) {
+  Json j;
+  j["schema_version"] = kJsonSchemaVersion;
+  j["tool"] = tool;
+  j["mode"] = mode;
+  j["seed"] = options.epipolar.ransac.seed;
+  j["epsilon_px"] = options.epipolar.epsilon_px;
+  return j;
+}
+
+Json selection_json(const Selection& s, const Eigen::Matrix3d& K) {
+  Json j;
+  j["K"] = row_major(K);
+  j["status"] = to_string(s.status);
+  j["R"] = row_major(s.R);
+  j["t"] = row_major(s.t);
+  j["F"] = row_major(s.F);
+  j["E"] = row_major(s.E);
+  j["epipole"] = row_major(s.epipole);
+  j["sigma_px"] = s.sigma_px;
+  j["lambda"] = s.lambda;
+  const StageCounts& c = s.counts;
+  j["counts"] = {{"matches", c.matches},
+                 {"epipolar_inliers", c.epipolar_inliers},
+                 {"in_front", c.in_front},
+                 {"kept", c.kept},
+                 {"rejected_epipolar", c.rejected_epipolar},
+                 {"rejected_motion_vector", c.rejected_motion_vector},
+                 {"undetermined", c.undetermined}};
+  j["ransac_iterations"] = s.ransac.iterations;
+  j["time_ms"] = s.time_ms;
+  std::vector<int> outlier;
+  std::vector<std::string> verdict;
+  outlier.reserve(s.inlier_mask.size());
+  verdict.reserve(s.verdicts.size());
+  for (std::uint8_t k : s.inlier_mask) outlier.push_back(k ? 0 : 1);
+  for (Verdict v : s.verdicts) verdict.emplace_back(to_string(v));
+  j["outlier"] = outlier;
+  j["verdict"] = verdict;
+  return j;
+}
+
+void check_output_path(const std::string& path, const std::string& what) {
+  const fs::path p(path);
+  if (path.empty()) throw FormatError(what, 0, "empty path");
+  std::error_code ec;
+  if (fs::is_directory(p, ec)) throw FormatError(path, 0, what + ": is a folder, not a file");
+  const fs::path dir = p.parent_path().empty() ? fs::path(".") : p.parent_path();
+  if (!fs::exists(dir, ec))
+    throw FormatError(path, 0, what + ": cannot write: folder " + dir.string() + " does not exist");
+  if (!fs::is_directory(dir, ec))
+    throw FormatError(path, 0, what + ": cannot write: " + dir.string() + " is not a folder");
+  if (::access(dir.c_str(), W_OK | X_OK) != 0)
+    throw FormatError(path, 0,
+                      what + ": cannot write in " + dir.string() + ": " + std::strerror(errno));
+  if (fs::exists(p, ec) && ::access(p.c_str(), W_OK) != 0)
+    throw FormatError(path, 0, what + ": cannot write: " + std::strerror(errno));
+}
+
+void check_image_output_path(const std::string& path, const std::string& what) {
+  check_output_path(path, what);
+  const std::string ext = fs::path(path).extension().string();
+  if (ext.empty() || !cv::haveImageWriter(path))
+    throw FormatError(path, 0,
+                      what + ": the extension '" + ext +
+                          "' names no image format that can be written (use .png or .jpg)");
+}
+
+}  // namespace tools
+}  // namespace mvfilter

@@ -1,0 +1,37 @@
+// What the tools write: the JSON schema shared by mvfilter_match, mvfilter_select and
+// mvfilter_evaluate (docs/json.md), and the checks on output paths made before any work.
+#ifndef MVFILTER_TOOLS_REPORT_H_
+#define MVFILTER_TOOLS_REPORT_H_
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "mvfilter/select.h"
+
+namespace mvfilter {
+namespace tools {
+
+// The version of the JSON layout; it changes when a field changes meaning or goes away.
+constexpr int kJsonSchemaVersion = 1;
+
+using Json = nlohmann::ordered_json;  // keeps the documented field order; NaN and inf -> null
+
+// The head of every document: schema_version, tool, mode, seed, epsilon_px.
+Json document_head(const std::string& tool, const std::string& mode, const Options& options);
+
+// One pair's result: K, status, R, t, F, E, epipole, sigma_px, lambda, counts, time_ms, and per
+// match `outlier` (0/1) and `verdict` (to_string(Verdict)).
+Json selection_json(const Selection& s, const Eigen::Matrix3d& K);
+
+// Throws FormatError (exit 2) unless a file can be created at `path`: its folder exists and is
+// writable, and `path` is not a folder. `what` names the option, e.g. "--json".
+void check_output_path(const std::string& path, const std::string& what);
+
+// check_output_path, and the extension must name an image format OpenCV can write.
+void check_image_output_path(const std::string& path, const std::string& what);
+
+}  // namespace tools
+}  // namespace mvfilter
+
+#endif  // MVFILTER_TOOLS_REPORT_H_
