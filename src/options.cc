@@ -36,6 +36,7 @@ Options Options::paper() {
   o.epipolar.ransac.sprt = false;
   o.epipolar.prosac = false;  // uniform samples even when distances are given
   o.use_noise_scales = false;
+  o.adaptive_epsilon = false;
   o.epipolar.ransac.final_refit = true;
   o.epipolar.ransac.local_optimization_points = 0;
   o.epipolar.ransac.local_optimization_rounds = o.epipolar.ransac.refit_rounds;
@@ -56,6 +57,10 @@ Options Options::paper() {
 bool Options::validate(std::string* why) const {
   if (refine_rounds < 1) {
     if (why) *why = "refine_rounds must be >= 1";
+    return false;
+  }
+  if (!(epsilon_sigmas > 0.0) || !std::isfinite(epsilon_sigmas)) {
+    if (why) *why = "epsilon_sigmas must be a finite number > 0";
     return false;
   }
   return degeneracy.validate(why) && epipolar.validate(why) && essential.validate(why) &&

@@ -14,26 +14,52 @@
 namespace mvfilter {
 namespace {
 
-// The pair's keypoint noise sigma, from the Sampson distances below kNoiseWindow epsilons: wide
-// enough that the epsilon gate does not truncate the noise, narrow enough to leave outliers out.
+// The pair's epsilon gate and keypoint noise sigma from its Sampson distances. sigma is measured
+// on the distances below kNoiseWindow epsilons: wide enough that the gate does not truncate the
+// noise, narrow enough to leave outliers out. With Options::adaptive_epsilon the gate widens to
+// epsilon_sigmas sigmas when the pair is noisier than epsilon assumes (real keypoints at full
+// resolution have 1-2 px of noise), and sigma is measured again in the wider window, up to
+// kEpsilonRounds times and kMaxEpsilonGrowth times the given epsilon, until the gate grows by
+// less than kSettledGrowth.
 constexpr double kNoiseWindow = 3.0;
-double pair_sigma(const std::vector<double>& sampson_px, const Options& options,
-                  const std::vector<double>& scales) {
-  return estimate_noise_sigma(sampson_px, kNoiseWindow * options.epipolar.epsilon_px,
-                              options.motion_vector.noise_floor_px, scales);
+constexpr int kEpsilonRounds = 3;
+constexpr double kMaxEpsilonGrowth = 4.0;
+constexpr double kSettledGrowth = 1.1;
+struct PairNoise {
+  double epsilon_px = 0;
+  double sigma_px = 0;
+};
+PairNoise pair_noise(const std::vector<double>& sampson_px, const Options& options,
+                     const std::vector<double>& scales) {
+  const double given = options.epipolar.epsilon_px;
+  const double floor = options.motion_vector.noise_floor_px;
+  PairNoise noise{given, estimate_noise_sigma(sampson_px, kNoiseWindow * given, floor, scales)};
+  for (int round = 0; options.adaptive_epsilon && round < kEpsilonRounds; ++round) {
+    const double wider =
+        std::min(kMaxEpsilonGrowth * given, options.epsilon_sigmas * noise.sigma_px);
+    if (!(wider > noise.epsilon_px)) break;
+    // A window that grows by less than kSettledGrowth measures the same sigma again.
+    const bool settled = wider < kSettledGrowth * noise.epsilon_px;
+    noise.epsilon_px = wider;
+    if (settled) break;
+    noise.sigma_px = estimate_noise_sigma(sampson_px, kNoiseWindow * wider, floor, scales);
+  }
+  return noise;
 }
 
 // Stages 2 and 3 with the RANSAC F, behind the gates and with model selection. The input is
 // checked (select() and calibrate_lambda() do it once).
 struct FirstPass {
   Status status = Status::kEstimationFailed;
+  double sigma_px = 0;  // the pair's noise under the RANSAC F
   EpipolarResult epipolar;
   EssentialResult essential;
   Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();  // kPureRotation: the rotation
 };
 
 FirstPass first_pass(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
-                     const Options& options, const std::vector<double>& distances) {
+                     const Options& options, const std::vector<double>& distances,
+                     const std::vector<double>& scales) {
   FirstPass pass;
   pass.status = internal::check_pair(x_a, x_b, K, options.degeneracy);
   if (pass.status != Status::kOk) return pass;
@@ -44,6 +70,12 @@ FirstPass first_pass(const Points2& x_a, const Points2& x_b, const Eigen::Matrix
   pass.epipolar = internal::estimate_epipolar_core(x_a, x_b, &K, epipolar, distances);  // Eq. 1
   pass.status = pass.epipolar.status;
   if (pass.status != Status::kOk) return pass;
+  // The first pass keeps the given epsilon: under the unrefined RANSAC F the residuals hold
+  // model error besides the noise, and a gate widened on them admits matches that pull the pose.
+  // The final passes measure the gate under the refined pose (score_pose).
+  Options fixed = options;
+  fixed.adaptive_epsilon = false;
+  pass.sigma_px = pair_noise(pass.epipolar.sampson_px, fixed, scales).sigma_px;
   if (options.degeneracy.significance_sigmas > 0.0 &&
       !internal::significant_support(x_b, pass.epipolar.num_inliers, options)) {
     pass.status = Status::kEstimationFailed;  // random matches: no geometry to speak of
@@ -82,23 +114,29 @@ MotionVectorResult test_motion_vectors(const Points2& x_a, const Points2& x_b,
 // sigma re-estimated, then stages 4 and 5.
 struct PosePass {
   Eigen::Matrix3d E, F;
+  double epsilon_px = 0;
   std::vector<double> sampson_px;
   double sigma_px = 0;
   MotionVectorResult motion_vector;
 };
 
 PosePass score_pose(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
-                    const Pose& pose, const Options& options, const std::vector<double>& scales) {
+                    const Pose& pose, const Options& caller_options,
+                    const std::vector<double>& scales) {
   PosePass p;
   const std::size_t n = x_a.size();
   p.E = essential_from_pose(pose);
   p.F = fundamental_from_essential(p.E, K);
   p.sampson_px.resize(n);
   internal::sampson_distances(p.F, x_a, x_b, p.sampson_px.data());
+  // The pair's epsilon and sigma, measured again under the refined pose.
+  const PairNoise noise = pair_noise(p.sampson_px, caller_options, scales);
+  Options options = caller_options;
+  options.epipolar.epsilon_px = p.epsilon_px = noise.epsilon_px;
+  p.sigma_px = noise.sigma_px;
   Mask gate(n, 0);
   for (std::size_t i = 0; i < n; ++i)
     gate[i] = p.sampson_px[i] < options.epipolar.epsilon_px * internal::noise_scale(scales, i);
-  p.sigma_px = pair_sigma(p.sampson_px, options, scales);
   p.motion_vector = test_motion_vectors(x_a, x_b, K, pose, gate, p.sigma_px, options, scales);
   return p;
 }
@@ -164,7 +202,8 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
   };
 
   // Stages 2 and 3: RANSAC F (Eq. 1), E = K^T F K and its pose.
-  FirstPass pass = first_pass(x_a, x_b, K, options, priors.distances);
+  FirstPass pass = first_pass(x_a, x_b, K, options, priors.distances, scales);
+  s.epsilon_px = options.epipolar.epsilon_px;
   s.status = pass.status;
   s.ransac = pass.epipolar.ransac;
   s.counts.epipolar_inliers = pass.epipolar.num_inliers;
@@ -177,7 +216,7 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
 
   // Stages 4 and 5 under the RANSAC pose (Eqs. 2 and 3).
   Pose pose = pass.essential.b_from_a;
-  s.sigma_px = pair_sigma(pass.epipolar.sampson_px, options, scales);
+  s.sigma_px = pass.sigma_px;
   const CompensationResult compensated = internal::compensate_rotation_core(x_a, K, pose.R);
   if (!options.refine.enabled) {
     const MotionVectorResult mv =
@@ -203,6 +242,7 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
       if (round == 0 || refined.success) s.refine = refined;
       pose = refined.b_from_a;
       PosePass scored = score_pose(x_a, x_b, K, pose, options, scales);
+      s.epsilon_px = scored.epsilon_px;
       s.F = scored.F;
       s.E = scored.E;
       s.sampson_px = std::move(scored.sampson_px);
@@ -233,12 +273,11 @@ double calibrate_lambda(const std::vector<RigidPair>& rigid_pairs, const Options
   for (const RigidPair& pair : rigid_pairs) {
     internal::check_matches(pair.x_a, pair.x_b);
     internal::check_intrinsics(pair.K);
-    const FirstPass pass = first_pass(pair.x_a, pair.x_b, pair.K, options, {});
+    const FirstPass pass = first_pass(pair.x_a, pair.x_b, pair.K, options, {}, {});
     if (pass.status != Status::kOk) continue;
-    const double sigma_px = pair_sigma(pass.epipolar.sampson_px, options, {});
     const MotionVectorResult mv =
         test_motion_vectors(pair.x_a, pair.x_b, pair.K, pass.essential.b_from_a,
-                            pass.epipolar.inlier_mask, sigma_px, options, {});
+                            pass.epipolar.inlier_mask, pass.sigma_px, options, {});
     for (double c : mv.abs_cos_alpha) {
       if (std::isnan(c)) continue;
       sum += c;

@@ -422,7 +422,60 @@ TEST(Options, PaperModeIsValidAndFaithful) {
   EXPECT_FALSE(p.epipolar.ransac.sprt);
   EXPECT_FALSE(p.epipolar.prosac);
   EXPECT_FALSE(p.use_noise_scales);
+  EXPECT_FALSE(p.adaptive_epsilon);
   EXPECT_TRUE(Options{}.validate(&why)) << why;
+  Options bad;
+  bad.epsilon_sigmas = 0.0;
+  EXPECT_FALSE(bad.validate(&why));
+  EXPECT_NE(why.find("epsilon_sigmas"), std::string::npos) << why;
+}
+
+// Real keypoints at full resolution carry 1-2 px of noise, three times the renderer's. The
+// default mode's gate follows the noise measured on the pair; a fixed 1.5 px gate rejects a
+// large share of the rigid matches there.
+constexpr double kNoisyMinRigidKept = 0.97;          // adaptive gate
+constexpr double kNoisyMaxRigidKeptFixedGate = 0.9;  // the fixed gate loses more than a tenth
+TEST(Select, TheGateFollowsThePairsNoise) {
+  for (const double noise_px : {1.0, 1.5}) {
+    for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+      SceneOptions o;
+      o.num_points = 600;
+      o.noise_px = noise_px;
+      o.outlier_ratio = 0.3;
+      o.min_outlier_px = 10.0;  // beyond any gate the noise asks for
+      o.seed = seed;
+      const Scene scene = make_scene(o);
+      Options fixed;
+      fixed.adaptive_epsilon = false;
+      const Selection adaptive = select(scene.x_a, scene.x_b, scene.K);
+      const Selection gated = select(scene.x_a, scene.x_b, scene.K, fixed);
+      ASSERT_EQ(adaptive.status, Status::kOk);
+      int rigid = 0, kept = 0, kept_fixed = 0, outliers = 0, caught = 0;
+      for (std::size_t i = 0; i < scene.x_a.size(); ++i) {
+        if (scene.is_outlier[i]) {
+          ++outliers;
+          caught += !adaptive.inlier_mask[i];
+        } else {
+          ++rigid;
+          kept += adaptive.inlier_mask[i];
+          kept_fixed += gated.inlier_mask[i];
+        }
+      }
+      EXPECT_GE(kept, kNoisyMinRigidKept * rigid) << noise_px << " px, seed " << seed;
+      EXPECT_LE(kept_fixed, kNoisyMaxRigidKeptFixedGate * rigid) << noise_px << " px";
+      EXPECT_GE(caught, kMinOutlierRecall * outliers) << noise_px << " px, seed " << seed;
+      EXPECT_GT(adaptive.epsilon_px, fixed.epipolar.epsilon_px);
+      EXPECT_EQ(gated.epsilon_px, fixed.epipolar.epsilon_px);
+    }
+  }
+  // On a clean pair the gate stays the given one.
+  SceneOptions clean;
+  clean.noise_px = 0.2;
+  clean.outlier_ratio = 0.3;
+  const Scene scene = make_scene(clean);
+  EXPECT_EQ(select(scene.x_a, scene.x_b, scene.K).epsilon_px, Options{}.epipolar.epsilon_px);
+  EXPECT_EQ(select(scene.x_a, scene.x_b, scene.K, Options::paper()).epsilon_px,
+            Options::paper().epipolar.epsilon_px);
 }
 
 }  // namespace

@@ -20,7 +20,8 @@ void add_select_flags(CLI::App* app, SelectFlags* f) {
       ->check(CLI::IsMember({"default", "paper"}))
       ->capture_default_str();
   app->add_option("--epsilon", f->epsilon_px,
-                  "Sampson threshold epsilon in pixels (default: the mode's)")
+                  "a fixed Sampson threshold epsilon in pixels (default: the mode's; the default "
+                  "mode's widens to 3 sigma of the pair's measured noise)")
       ->check(CLI::PositiveNumber);
   app->add_option("--lambda", f->lambda,
                   "a fixed motion-vector threshold on |cos alpha| (default: the mode's policy)")
@@ -32,7 +33,10 @@ void add_select_flags(CLI::App* app, SelectFlags* f) {
 
 Options options_from_flags(const SelectFlags& f, const std::string& mode) {
   Options o = mode == "paper" ? Options::paper() : Options();
-  if (!std::isnan(f.epsilon_px)) o.epipolar.epsilon_px = f.epsilon_px;
+  if (!std::isnan(f.epsilon_px)) {
+    o.epipolar.epsilon_px = f.epsilon_px;
+    o.adaptive_epsilon = false;  // an explicit gate is fixed
+  }
   if (!std::isnan(f.lambda)) {
     o.motion_vector.lambda_policy = LambdaPolicy::kFixed;
     o.motion_vector.lambda = f.lambda;

@@ -63,6 +63,12 @@ struct Options {
   // Refine, re-score with an updated noise sigma, and repeat while more than 1 % of the
   // verdicts change, at most this many times (>= 1; the paper refines once).
   int refine_rounds = 3;
+  // The final passes' epsilon gate follows the pair's noise: max(epipolar.epsilon_px,
+  // epsilon_sigmas sigma), sigma measured on the Sampson distances under the refined pose, at
+  // most 4 epipolar.epsilon_px (Selection::epsilon_px is the one applied). RANSAC and the first
+  // pass keep epipolar.epsilon_px. false: a fixed gate (paper(), and select() without refine).
+  bool adaptive_epsilon = true;
+  double epsilon_sigmas = 3.0;
   // Use MatchPriors::noise_scales when given: match i's keypoint noise is sigma * s_i, so its
   // epsilon gate is epsilon * s_i and its motion-vector bound k sigma s_i (paper(): false, the
   // paper treats every keypoint alike).
@@ -106,6 +112,7 @@ struct Selection {
   Eigen::Vector3d epipole = Eigen::Vector3d::Zero();  // K t, homogeneous, in image B
   std::vector<double> lambda_i;  // size N, per-match |cos| threshold; NaN where untested
   double lambda = 0.0;  // the motion-vector threshold applied (noise-calibrated: median lambda_i)
+  double epsilon_px = 0.0;  // the epsilon gate applied (Options::adaptive_epsilon may widen it)
   // Keypoint noise sigma estimated from the final Sampson distances; with noise scales, the
   // sigma of a keypoint of scale 1 (match i's is sigma_px * s_i).
   double sigma_px = 0.0;

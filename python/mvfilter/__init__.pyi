@@ -118,6 +118,8 @@ class Options:
     refine: RefineOptions
     refine_rounds: int
     use_noise_scales: bool
+    adaptive_epsilon: bool
+    epsilon_sigmas: float
     def __init__(self) -> None: ...
     @staticmethod
     def paper() -> Options: ...
@@ -161,6 +163,7 @@ class Selection:
     epipole: npt.NDArray[np.float64]
     lambda_: float
     sigma_px: float
+    epsilon_px: float
     refine_rounds: int
     counts: StageCounts
     time_ms: float

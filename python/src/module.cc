@@ -242,6 +242,8 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("refine", &Options::refine)
       .def_readwrite("refine_rounds", &Options::refine_rounds)
       .def_readwrite("use_noise_scales", &Options::use_noise_scales)
+      .def_readwrite("adaptive_epsilon", &Options::adaptive_epsilon)
+      .def_readwrite("epsilon_sigmas", &Options::epsilon_sigmas)
       .def_static("paper", &Options::paper, "The paper's pipeline as published.");
   add_validate(options);
 
@@ -313,6 +315,7 @@ PYBIND11_MODULE(_core, m) {
           "(3,): K t, homogeneous, in image B")
       .def_readonly("lambda_", &Selection::lambda, "the motion-vector threshold applied")
       .def_readonly("sigma_px", &Selection::sigma_px, "the keypoint noise sigma, pixels")
+      .def_readonly("epsilon_px", &Selection::epsilon_px, "the epsilon gate applied, pixels")
       .def_readonly("refine_rounds", &Selection::refine_rounds)
       .def_readonly("counts", &Selection::counts)
       .def_readonly("time_ms", &Selection::time_ms, "wall time of the call in C++, ms");
