@@ -63,6 +63,9 @@ std::vector<cv::Point2d> to_cv(const mvfilter::Points2& p) {
 void Sizes(benchmark::internal::Benchmark* b) {
   for (int m : {250, 1000, 2000, 5000, 20000})
     for (int o : {10, 30, 50}) b->Args({m, o});
+  // Hard pairs: few matches, most of them wrong, or all of them (no geometry at all).
+  for (int m : {250, 1000})
+    for (int o : {70, 100}) b->Args({m, o});
   b->Unit(benchmark::kMillisecond);
 }
 

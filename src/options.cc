@@ -16,6 +16,10 @@ bool DegeneracyOptions::validate(std::string* why) const {
     if (why) *why = "degeneracy.pure_rotation_share and planar_share must be in (0, 1]";
     return false;
   }
+  if (hopeless_iterations < 0) {
+    if (why) *why = "degeneracy.hopeless_iterations must be >= 0 (0 = never give up)";
+    return false;
+  }
   if (!(no_motion_px >= 0.0) || !std::isfinite(no_motion_px)) {
     if (why) *why = "degeneracy.no_motion_px must be a finite number >= 0";
     return false;

@@ -30,6 +30,9 @@ bool RansacOptions::validate(std::string* why) const {
   if (local_optimization_rounds < 1) return fail("ransac.local_optimization_rounds must be >= 1");
   if (local_optimization_points < 0)
     return fail("ransac.local_optimization_points must be >= 0 (0 = all)");
+  if (give_up_iterations < 0) return fail("ransac.give_up_iterations must be >= 0 (0 = never)");
+  if (!(give_up_inlier_ratio >= 0.0 && give_up_inlier_ratio <= 1.0))
+    return fail("ransac.give_up_inlier_ratio must be in [0, 1]");
   if (max_iterations < min_iterations)
     return fail("ransac.max_iterations must be >= ransac.min_iterations");
   return true;

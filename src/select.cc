@@ -67,6 +67,10 @@ FirstPass first_pass(const Points2& x_a, const Points2& x_b, const Eigen::Matrix
   // Without stage 6, RANSAC's own final refit is the only polish the geometry gets.
   EpipolarOptions epipolar = options.epipolar;
   if (!options.refine.enabled) epipolar.ransac.final_refit = true;
+  if (options.degeneracy.significance_sigmas > 0.0 && options.degeneracy.hopeless_iterations > 0) {
+    epipolar.ransac.give_up_iterations = options.degeneracy.hopeless_iterations;
+    epipolar.ransac.give_up_inlier_ratio = internal::insignificant_inlier_ratio(x_b, options);
+  }
   pass.epipolar = internal::estimate_epipolar_core(x_a, x_b, &K, epipolar, distances);  // Eq. 1
   pass.status = pass.epipolar.status;
   if (pass.status != Status::kOk) return pass;

@@ -360,6 +360,37 @@ TEST(Ransac, FinalRefitOnlyAboveTheMinimumInlierRatio) {
   }
 }
 
+// Giving up: after give_up_iterations samples, a best model holding no more than the give-up
+// share ends the search; a line that holds more carries on to the usual stopping rule.
+TEST(Ransac, GivesUpOnAHopelessProblemOnly) {
+  std::vector<int> truth;
+  // Only outliers: points 5 units off a line in random directions, no line holds many.
+  const auto noise = line_with_outliers(400, 1.0, 4, &truth);
+  LineEstimator hopeless{noise};
+  RansacOptions opt;
+  opt.seed = 4;
+  opt.min_iterations = 1;
+  opt.max_iterations = 5000;
+  opt.confidence = 0.999999;  // so that the usual rule alone would draw many samples
+  Eigen::Vector3d line;
+  Mask mask;
+  const int full = ransac(hopeless, 0.5, opt, &line, &mask).iterations;
+  opt.give_up_iterations = 100;
+  opt.give_up_inlier_ratio = 0.5;  // far above what a chance line holds here
+  EXPECT_EQ(ransac(hopeless, 0.5, opt, &line, &mask).iterations, 100);
+  EXPECT_GT(full, 100);
+  // A real line with 60 % of the data is not given up on.
+  const auto pts = line_with_outliers(400, 0.4, 4, &truth);
+  LineEstimator solvable{pts};
+  const RansacStats stats = ransac(solvable, 0.5, opt, &line, &mask);
+  EXPECT_TRUE(stats.success);
+  EXPECT_EQ(stats.num_inliers, 240);
+  opt.give_up_iterations = -1;
+  std::string why;
+  EXPECT_FALSE(opt.validate(&why));
+  EXPECT_NE(why.find("give_up_iterations"), std::string::npos) << why;
+}
+
 TEST(Ransac, TooFewDataIsNoSuccess) {
   const std::vector<Eigen::Vector2d> pts = {Eigen::Vector2d(0, 0)};
   LineEstimator est{pts};

@@ -301,6 +301,29 @@ TEST(Select, RandomMatchesGiveNoGeometry) {
     const Selection s = select(scene.x_a, scene.x_b, scene.K);
     EXPECT_EQ(s.status, Status::kEstimationFailed) << "seed " << seed << ", kept " << s.counts.kept;
     EXPECT_EQ(s.counts.kept, 0);
+    // No model is significant, so RANSAC gives up early instead of drawing all its samples.
+    EXPECT_EQ(s.ransac.iterations, Options{}.degeneracy.hopeless_iterations) << "seed " << seed;
+    Options patient;
+    patient.degeneracy.hopeless_iterations = 0;
+    EXPECT_EQ(select(scene.x_a, scene.x_b, scene.K, patient).ransac.iterations,
+              patient.epipolar.ransac.max_iterations);
+  }
+  // 80 % mismatches among 250 matches: hard, but a geometry, which the early give-up must not
+  // abandon.
+  constexpr double kHardMinRigidKept = 0.9;
+  for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+    SceneOptions o;
+    o.num_points = 250;
+    o.noise_px = 0.5;
+    o.outlier_ratio = 0.8;
+    o.seed = seed;
+    const Scene scene = make_scene(o);
+    const Selection s = select(scene.x_a, scene.x_b, scene.K);
+    ASSERT_EQ(s.status, Status::kOk) << "seed " << seed;
+    int rigid = 0, kept = 0;
+    for (std::size_t i = 0; i < scene.x_a.size(); ++i)
+      if (!scene.is_outlier[i]) ++rigid, kept += s.inlier_mask[i];
+    EXPECT_GE(kept, kHardMinRigidKept * rigid) << "seed " << seed;
   }
   // A small but real rigid set still passes: 20 noise-free matches.
   SceneOptions o;

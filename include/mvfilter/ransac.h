@@ -38,6 +38,11 @@ struct RansacOptions {
   int local_optimization_points = 64;
   int local_optimization_rounds = 3;  // refit rounds per LO (the final refit: refit_rounds)
   bool sprt = true;  // early rejection of bad models by the sequential probability ratio test
+  // Give up on a hopeless problem: stop after give_up_iterations samples when no model so far
+  // holds more than give_up_inlier_ratio of the data (0 iterations = never give up). select()
+  // sets the ratio to what random matches can explain.
+  int give_up_iterations = 0;
+  double give_up_inlier_ratio = 0.0;
 
   bool validate(std::string* why) const;
 };

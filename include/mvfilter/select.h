@@ -43,6 +43,11 @@ struct DegeneracyOptions {
   // Reject a model whose support random matches could give: it must beat their binomial mean by
   // this many standard deviations (see select.cc); 0 = no test (the paper has none).
   double significance_sigmas = 5.0;
+  // With the significance test: RANSAC gives up after this many samples when no model has
+  // significant support (random matches, a camera cut, a wrong pair), instead of drawing all
+  // max_iterations; 0 = never. Models of a pair with 20 % inliers reach significance within a
+  // few hundred samples.
+  int hopeless_iterations = 1000;
 
   bool validate(std::string* why) const;
 };

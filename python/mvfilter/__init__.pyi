@@ -50,6 +50,8 @@ class RansacOptions:
     confidence: float
     min_iterations: int
     max_iterations: int
+    give_up_iterations: int
+    give_up_inlier_ratio: float
     seed: int
     scoring: RansacScoring
     final_refit: bool
@@ -78,6 +80,7 @@ class DegeneracyOptions:
     pure_rotation_share: float
     planar_share: float
     significance_sigmas: float
+    hopeless_iterations: int
     def __init__(self) -> None: ...
     def validate(self) -> None: ...
 

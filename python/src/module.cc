@@ -172,6 +172,8 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("confidence", &RansacOptions::confidence)
       .def_readwrite("min_iterations", &RansacOptions::min_iterations)
       .def_readwrite("max_iterations", &RansacOptions::max_iterations)
+      .def_readwrite("give_up_iterations", &RansacOptions::give_up_iterations)
+      .def_readwrite("give_up_inlier_ratio", &RansacOptions::give_up_inlier_ratio)
       .def_readwrite("seed", &RansacOptions::seed)
       .def_readwrite("scoring", &RansacOptions::scoring)
       .def_readwrite("final_refit", &RansacOptions::final_refit)
@@ -200,7 +202,8 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("model_selection", &DegeneracyOptions::model_selection)
       .def_readwrite("pure_rotation_share", &DegeneracyOptions::pure_rotation_share)
       .def_readwrite("planar_share", &DegeneracyOptions::planar_share)
-      .def_readwrite("significance_sigmas", &DegeneracyOptions::significance_sigmas);
+      .def_readwrite("significance_sigmas", &DegeneracyOptions::significance_sigmas)
+      .def_readwrite("hopeless_iterations", &DegeneracyOptions::hopeless_iterations);
   add_validate(degeneracy);
 
   py::class_<EssentialOptions> essential(m, "EssentialOptions", "Stage 3: cheirality.");

@@ -26,6 +26,10 @@ Status check_pair(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d&
 // maximum that RANSAC takes over many random models.
 bool significant_support(const Points2& x_b, int support, const Options& options);
 
+// The largest support that is not significant, as a share of the matches (for
+// RansacOptions::give_up_inlier_ratio).
+double insignificant_inlier_ratio(const Points2& x_b, const Options& options);
+
 }  // namespace internal
 }  // namespace mvfilter
 

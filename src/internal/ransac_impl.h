@@ -350,8 +350,15 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
     else
       draw_sample(n, kSample, rng, out);
   };
+  // A problem is hopeless when, after give_up_iterations samples, no model explains more than
+  // chance does.
+  const double give_up_support = options.give_up_inlier_ratio * static_cast<double>(n);
+  const auto hopeless = [&](int iterations) {
+    return options.give_up_iterations > 0 && iterations >= options.give_up_iterations &&
+           static_cast<double>(best_inliers) <= give_up_support;
+  };
   int it = 0;
-  for (; it < needed && it < options.max_iterations; ++it) {
+  for (; it < needed && it < options.max_iterations && !hopeless(it); ++it) {
     draw(sample);
     models.clear();
     est.solve_minimal(sample, &models);
