@@ -41,6 +41,7 @@ find_package(Ceres REQUIRED)
 add_library(mvfilter
   src/internal/checks.cc
   src/internal/estimators.cc
+  src/internal/calibration.cc
   src/internal/gates.cc
   src/internal/model_selection.cc
   src/internal/real_eigenvalues.cc

@@ -41,6 +41,7 @@ Options Options::paper() {
   o.epipolar.prosac = false;  // uniform samples even when distances are given
   o.use_noise_scales = false;
   o.adaptive_epsilon = false;
+  o.check_calibration = false;
   o.epipolar.ransac.final_refit = true;
   o.epipolar.ransac.local_optimization_points = 0;
   o.epipolar.ransac.local_optimization_rounds = o.epipolar.ransac.refit_rounds;

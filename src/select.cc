@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 
+#include "internal/calibration.h"
 #include "internal/checks.h"
 #include "internal/gates.h"
 #include "internal/model_selection.h"
@@ -173,6 +174,38 @@ void judge_pure_rotation(const Points2& x_a, const Points2& x_b, const Eigen::Ma
   s->counts.rejected_epipolar = s->counts.matches - s->counts.kept;
 }
 
+// K does not fit: the uncalibrated F judges the matches by the epipolar test (Eq. 1) alone, with
+// the pair's epsilon; R, t decompose K^T F K with the given K, an approximation.
+void judge_uncalibrated(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
+                        const internal::CalibrationCheck& check, const Options& options,
+                        const std::vector<double>& scales, Selection* s) {
+  s->calibration = Calibration::kUncalibrated;
+  s->F = check.uncalibrated.F;
+  const PairNoise noise = pair_noise(check.uncalibrated.sampson_px, options, scales);
+  s->epsilon_px = noise.epsilon_px;
+  s->sigma_px = noise.sigma_px;
+  s->sampson_px = check.uncalibrated.sampson_px;
+  Mask gate(x_a.size(), 0);
+  for (std::size_t i = 0; i < x_a.size(); ++i) {
+    gate[i] = s->sampson_px[i] < noise.epsilon_px * internal::noise_scale(scales, i);
+    s->inlier_mask[i] = gate[i];
+    s->verdicts[i] = gate[i] ? Verdict::kKept : Verdict::kEpipolarOutlier;
+    s->counts.kept += gate[i];
+  }
+  s->counts.final_epipolar = s->counts.kept;
+  s->counts.rejected_epipolar = s->counts.matches - s->counts.kept;
+  s->counts.undetermined = 0;
+  const EssentialResult pose =
+      internal::recover_pose_core(s->F, K, x_a, x_b, gate, options.essential);
+  s->E = K.transpose() * s->F * K;
+  s->E /= s->E.norm();
+  s->R = pose.b_from_a.R;
+  s->t = pose.b_from_a.t;
+  // The epipole in B: the left null vector of F (F^T e = 0).
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(s->F, Eigen::ComputeFullU);
+  s->epipole = svd.matrixU().col(2);
+}
+
 }  // namespace
 
 Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
@@ -217,6 +250,16 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
   else if (s.status != Status::kOk)
     s.counts.undetermined = s.counts.matches;  // no geometry: every verdict is undetermined
   if (s.status != Status::kOk) return finish();
+
+  // A K that does not fit the matches gives the uncalibrated F and no motion-vector test.
+  if (options.check_calibration) {
+    const internal::CalibrationCheck check =
+        internal::check_calibration(x_a, x_b, pass.epipolar, options.epipolar, priors.distances);
+    if (!check.k_fits) {
+      judge_uncalibrated(x_a, x_b, K, check, options, scales, &s);
+      return finish();
+    }
+  }
 
   // Stages 4 and 5 under the RANSAC pose (Eqs. 2 and 3).
   Pose pose = pass.essential.b_from_a;

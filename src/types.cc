@@ -20,6 +20,16 @@ const char* to_string(Status status) {
   return "unknown";
 }
 
+const char* to_string(Calibration calibration) {
+  switch (calibration) {
+    case Calibration::kGiven:
+      return "given";
+    case Calibration::kUncalibrated:
+      return "uncalibrated";
+  }
+  return "unknown";
+}
+
 const char* to_string(Verdict verdict) {
   switch (verdict) {
     case Verdict::kKept:

@@ -453,6 +453,54 @@ TEST(Options, PaperModeIsValidAndFaithful) {
   EXPECT_NE(why.find("epsilon_sigmas"), std::string::npos) << why;
 }
 
+// A K whose focal length is half the true one: no F = K^-T [t]x R K^-1 fits the rigid matches,
+// so the calibrated pipeline loses a large share of them. The check falls back to the F fitted
+// without K and judges by the epipolar test alone.
+constexpr double kWrongKMinRigidKept = 0.97;
+constexpr double kWrongKMaxRigidKeptWithoutCheck = 0.9;
+constexpr double kWrongKFAgreement = 0.05;  // Frobenius distance of the unit-norm Fs
+TEST(Select, AWrongKFallsBackToTheUncalibratedF) {
+  for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+    SceneOptions o;
+    o.noise_px = 0.5;
+    o.outlier_ratio = 0.3;
+    o.rotation = Eigen::Vector3d(0.05, -0.08, 0.03);
+    o.seed = seed;
+    const Scene scene = make_scene(o);
+    Eigen::Matrix3d K = scene.K;
+    K(0, 0) *= 0.5;
+    K(1, 1) *= 0.5;
+    Options unchecked;
+    unchecked.check_calibration = false;
+    const Selection s = select(scene.x_a, scene.x_b, K);
+    const Selection u = select(scene.x_a, scene.x_b, K, unchecked);
+    ASSERT_EQ(s.status, Status::kOk) << "seed " << seed;
+    EXPECT_EQ(s.calibration, Calibration::kUncalibrated) << "seed " << seed;
+    EXPECT_EQ(u.calibration, Calibration::kGiven);
+    EXPECT_EQ(s.counts.rejected_motion_vector, 0);  // a wrong K never rejects by motion
+    int rigid = 0, kept = 0, kept_unchecked = 0, outliers = 0, caught = 0;
+    for (std::size_t i = 0; i < scene.x_a.size(); ++i) {
+      if (scene.is_outlier[i]) {
+        ++outliers;
+        caught += !s.inlier_mask[i];
+      } else {
+        ++rigid;
+        kept += s.inlier_mask[i];
+        kept_unchecked += u.inlier_mask[i];
+      }
+    }
+    EXPECT_GE(kept, kWrongKMinRigidKept * rigid) << "seed " << seed;
+    EXPECT_LE(kept_unchecked, kWrongKMaxRigidKeptWithoutCheck * rigid) << "seed " << seed;
+    EXPECT_GE(caught, kMinOutlierRecall * outliers) << "seed " << seed;
+    // The uncalibrated F is the true one, up to scale and sign.
+    const double agree = std::min((s.F - scene.F).norm(), (s.F + scene.F).norm());
+    EXPECT_LT(agree, kWrongKFAgreement) << "seed " << seed;
+    // With the true K the check keeps the calibrated pipeline.
+    EXPECT_EQ(select(scene.x_a, scene.x_b, scene.K).calibration, Calibration::kGiven);
+  }
+  EXPECT_FALSE(Options::paper().check_calibration);
+}
+
 // Real keypoints at full resolution carry 1-2 px of noise, three times the renderer's. The
 // default mode's gate follows the noise measured on the pair; a fixed 1.5 px gate rejects a
 // large share of the rigid matches there.

@@ -432,8 +432,9 @@ TEST_F(ToolsTest, SelectFlagsTheMismatchesOfAnUnlabelledCsv) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   std::ifstream in(json);
   const nlohmann::json j = nlohmann::json::parse(in);
-  for (const char* field : {"schema_version", "tool", "mode", "seed", "K", "status", "R", "t", "F",
-                            "E", "epipole", "sigma_px", "counts", "time_ms", "outlier", "verdict"})
+  for (const char* field :
+       {"schema_version", "tool", "mode", "seed", "K", "status", "R", "t", "F", "E", "epipole",
+        "calibration", "gate_px", "sigma_px", "counts", "time_ms", "outlier", "verdict"})
     EXPECT_TRUE(j.contains(field)) << field;
   EXPECT_EQ(j.at("status"), "ok");
   const std::vector<int> outlier = j.at("outlier").get<std::vector<int>>();

@@ -44,7 +44,8 @@ Json selection_json(const Selection& s, const Eigen::Matrix3d& K) {
   j["F"] = row_major(s.F);
   j["E"] = row_major(s.E);
   j["epipole"] = row_major(s.epipole);
-  j["epsilon_px"] = s.epsilon_px;
+  j["calibration"] = to_string(s.calibration);
+  j["gate_px"] = s.epsilon_px;
   j["sigma_px"] = s.sigma_px;
   j["lambda"] = s.lambda;
   const StageCounts& c = s.counts;

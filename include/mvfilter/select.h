@@ -74,6 +74,12 @@ struct Options {
   // pass keep epipolar.epsilon_px. false: a fixed gate (paper(), and select() without refine).
   bool adaptive_epsilon = true;
   double epsilon_sigmas = 3.0;
+  // Check that K fits the matches (COLMAP's rule, with the share of internal/calibration.h: the
+  // calibrated model must hold at least 75 % of the inliers of an F fitted without K); when it
+  // does not, return the uncalibrated F and judge the matches by the epipolar test alone, since
+  // rotation compensation and the motion-vector test need the right K
+  // (Selection::calibration; paper(): false).
+  bool check_calibration = true;
   // Use MatchPriors::noise_scales when given: match i's keypoint noise is sigma * s_i, so its
   // epsilon gate is epsilon * s_i and its motion-vector bound k sigma s_i (paper(): false, the
   // paper treats every keypoint alike).
@@ -118,6 +124,7 @@ struct Selection {
   std::vector<double> lambda_i;  // size N, per-match |cos| threshold; NaN where untested
   double lambda = 0.0;  // the motion-vector threshold applied (noise-calibrated: median lambda_i)
   double epsilon_px = 0.0;  // the epsilon gate applied (Options::adaptive_epsilon may widen it)
+  Calibration calibration = Calibration::kGiven;  // kUncalibrated: K did not fit the matches
   // Keypoint noise sigma estimated from the final Sampson distances; with noise scales, the
   // sigma of a keypoint of scale 1 (match i's is sigma_px * s_i).
   double sigma_px = 0.0;

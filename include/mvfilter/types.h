@@ -37,6 +37,16 @@ enum class Status {
 
 const char* to_string(Status status);
 
+// Which camera model the returned geometry uses.
+enum class Calibration {
+  kGiven = 0,     // the caller's K: F = K^-T [t]x R K^-1, all stages ran
+  kUncalibrated,  // K does not fit the matches (a nominal or wrong K): F is fitted without K,
+                  // the matches are judged by the epipolar test alone, and R, t are only the
+                  // decomposition of K^T F K
+};
+
+const char* to_string(Calibration calibration);
+
 // Why a match was kept or dropped.
 enum class Verdict : std::uint8_t {
   kKept = 0,             // Passed the epipolar and the motion-vector test.

@@ -10,6 +10,7 @@ Contract violations raise mvfilter.InvalidInput (a ValueError); unlucky data giv
 """
 
 from ._core import (  # noqa: F401
+    Calibration,
     DegeneracyOptions,
     EpipolarOptions,
     EssentialOptions,
@@ -33,7 +34,7 @@ from ._core import (  # noqa: F401
 )
 
 __all__ = [
-    "DegeneracyOptions", "EpipolarOptions", "EssentialOptions", "InvalidInput", "LambdaPolicy",
+    "Calibration", "DegeneracyOptions", "EpipolarOptions", "EssentialOptions", "InvalidInput", "LambdaPolicy",
     "MatchingOptions", "MatchResult", "MinimalSolver", "MotionVectorOptions", "Options",
     "RansacOptions", "RansacScoring", "RefineMethod", "RefineOptions", "Selection",
     "StageCounts", "Status", "Verdict", "match_orb", "select",
@@ -59,7 +60,8 @@ def _enum_repr(value):
 for _cls in (Options, DegeneracyOptions, EpipolarOptions, RansacOptions, EssentialOptions,
              MotionVectorOptions, RefineOptions, MatchingOptions, StageCounts):
     _cls.__repr__ = _repr
-for _cls in (Status, Verdict, MinimalSolver, RansacScoring, LambdaPolicy, RefineMethod):
+for _cls in (Status, Calibration, Verdict, MinimalSolver, RansacScoring, LambdaPolicy,
+             RefineMethod):
     _cls.__repr__ = _enum_repr
     _cls.__str__ = lambda value: value.name  # the C++ name: str(Status.ok) == "ok"
 

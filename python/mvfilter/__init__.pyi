@@ -8,6 +8,12 @@ ArrayLike = Union[npt.ArrayLike, Sequence[Sequence[float]]]
 
 class InvalidInput(ValueError): ...
 
+class Calibration:
+    given: Calibration
+    uncalibrated: Calibration
+    name: str
+    value: int
+
 class Status:
     ok: Status
     too_few_matches: Status
@@ -123,6 +129,7 @@ class Options:
     use_noise_scales: bool
     adaptive_epsilon: bool
     epsilon_sigmas: float
+    check_calibration: bool
     def __init__(self) -> None: ...
     @staticmethod
     def paper() -> Options: ...

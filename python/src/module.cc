@@ -145,6 +145,9 @@ PYBIND11_MODULE(_core, m) {
       .value("no_motion", Status::kNoMotion)
       .value("estimation_failed", Status::kEstimationFailed)
       .value("pure_rotation", Status::kPureRotation);
+  py::enum_<Calibration>(m, "Calibration", "Which camera model the returned geometry uses.")
+      .value("given", Calibration::kGiven)
+      .value("uncalibrated", Calibration::kUncalibrated);
   py::enum_<Verdict>(m, "Verdict", "Why a match was kept or dropped.")
       .value("kept", Verdict::kKept)
       .value("epipolar_outlier", Verdict::kEpipolarOutlier)
@@ -247,6 +250,7 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("use_noise_scales", &Options::use_noise_scales)
       .def_readwrite("adaptive_epsilon", &Options::adaptive_epsilon)
       .def_readwrite("epsilon_sigmas", &Options::epsilon_sigmas)
+      .def_readwrite("check_calibration", &Options::check_calibration)
       .def_static("paper", &Options::paper, "The paper's pipeline as published.");
   add_validate(options);
 
@@ -277,6 +281,8 @@ PYBIND11_MODULE(_core, m) {
 
   py::class_<Selection>(m, "Selection", "The result of select(); per-match fields have length N.")
       .def_readonly("status", &Selection::status)
+      .def_readonly("calibration", &Selection::calibration,
+                    "given, or uncalibrated when K did not fit the matches")
       .def_property_readonly(
           "inlier_mask",
           [](const Selection& s) {

@@ -95,6 +95,8 @@ def test_bit_identical_to_the_cpp_select(paper, priors):
     assert np.array_equal(s.inlier_mask, r["inlier_mask"])
     codes = {"kept": 0, "epipolar_outlier": 1, "motion_vector_outlier": 2, "undetermined": 3}
     assert [codes[v] for v in s.verdicts] == list(r["verdict"])
+    assert s.calibration == mvfilter.Calibration.given and str(s.calibration) == "given"
+    assert s.epsilon_px >= options.epipolar.epsilon_px
 
 
 def test_contract_violations_raise_invalid_input(scene):

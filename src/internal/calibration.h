@@ -1,0 +1,40 @@
+// Whether the given K fits the matches. The calibrated pipeline can only return an F of the form
+// K^-T [t]x R K^-1; with a wrong K (a nominal focal length, a K made for another resolution) no
+// such F fits the true geometry, and rigid matches fall off their epipolar lines. COLMAP's rule
+// decides: K does not fit when the calibrated model holds fewer than kCalibratedShare of the
+// inliers of an F estimated without K (7 degrees of freedom instead of 5). COLMAP uses 0.95; on
+// deforming tissue the two extra degrees of freedom absorb part of the deformation, and on the
+// rendered pairs (tuning seed 777, true K) E holds 0.80-1.02 of F's inliers, so the share here
+// is 0.75.
+#ifndef MVFILTER_INTERNAL_CALIBRATION_H_
+#define MVFILTER_INTERNAL_CALIBRATION_H_
+
+#include <Eigen/Core>
+#include <vector>
+
+#include "mvfilter/epipolar.h"
+#include "mvfilter/types.h"
+
+namespace mvfilter {
+namespace internal {
+
+constexpr double kCalibratedShare = 0.75;
+
+struct CalibrationCheck {
+  bool k_fits = true;
+  EpipolarResult uncalibrated;  // the F estimated without K, when it was estimated
+};
+
+// `calibrated` is the RANSAC result with K under `options`. The uncalibrated F is estimated (an
+// eight-point RANSAC with the same options and seed) only when the calibrated model leaves a
+// band of near misses (Sampson distances in [epsilon, kNearMissBand epsilon)) of at least
+// kNearMissShare of its inliers, which rigid matches under a wrong K fill. Under a fitting K the
+// band holds the noise's tail and a few outliers, and the check costs a pass over the distances.
+CalibrationCheck check_calibration(const Points2& x_a, const Points2& x_b,
+                                   const EpipolarResult& calibrated, const EpipolarOptions& options,
+                                   const std::vector<double>& distances);
+
+}  // namespace internal
+}  // namespace mvfilter
+
+#endif  // MVFILTER_INTERNAL_CALIBRATION_H_
