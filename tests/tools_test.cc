@@ -508,6 +508,24 @@ TEST(Drawing, RejectionsOnTopFlowViewAndLabelClasses) {
   EXPECT_THROW(parse_draw_view("zigzag"), std::exception);
 }
 
+// The histogram fits the data near a noise-calibrated lambda instead of spanning 0-1, and keeps
+// lambda inside the range.
+TEST(Drawing, CosHistogramRangeFitsTheDataAndLambda) {
+  std::vector<double> cos(1000);
+  for (std::size_t i = 0; i < cos.size(); ++i) cos[i] = 0.999 + 0.001 * (i % 10) / 10.0;
+  cos[0] = 0.2;  // a stray motion-vector outlier falls in the first bin, not into the range
+  cos.push_back(std::nan(""));
+  const HistogramRange tight = cos_histogram_range(cos, 0.998);
+  EXPECT_LT(tight.lo, 0.998);  // lambda is inside
+  EXPECT_GE(tight.lo, 0.98);   // and the range is not 0-1
+  EXPECT_LE((1.0 - tight.lo) / tight.tick, 6.0 + 1e-9);
+  // Without lambda the range follows the data's 2nd percentile.
+  const HistogramRange spread = cos_histogram_range({0.1, 0.5, 0.9, 0.95}, 0.0);
+  EXPECT_LE(spread.lo, 0.1);
+  const cv::Mat image = draw_cos_histogram(cos, {}, 0.998, "pair_7");
+  EXPECT_FALSE(image.empty());
+}
+
 TEST_F(ToolsTest, MatchBadImagesExitTwoBlankImagesGiveAStatus) {
   write(dir_ / "K.txt", "500 0 320 0 500 240 0 0 1");
   write(dir_ / "empty.png", "");

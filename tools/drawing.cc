@@ -170,11 +170,9 @@ cv::Mat draw_matches(const cv::Mat& image_a, const cv::Mat& image_b, const Point
   return canvas;
 }
 
-cv::Mat draw_cos_histogram(const std::vector<double>& abs_cos, const std::vector<std::string>& kind,
-                           double lambda, const std::string& title) {
-  constexpr int kBins = 50, kW = 640, kH = 380, kLeft = 50, kBottom = 40, kTop = 56;
-  // The range: from the 2nd percentile of the data to 1, but no lower than six times lambda's
-  // distance from 1 (the noise-calibrated lambda lies close to 1), and below lambda.
+HistogramRange cos_histogram_range(const std::vector<double>& abs_cos, double lambda) {
+  // From the 2nd percentile of the data to 1, but no lower than six times lambda's distance
+  // from 1 (the noise-calibrated lambda lies close to 1), and below lambda.
   std::vector<double> values;
   for (double v : abs_cos)
     if (!std::isnan(v)) values.push_back(v);
@@ -184,12 +182,28 @@ cv::Mat draw_cos_histogram(const std::vector<double>& abs_cos, const std::vector
     std::nth_element(values.begin(), values.begin() + k, values.end());
     lo = values[k];
   }
-  const bool has_lambda = lambda > 0 && lambda < 1;
-  if (has_lambda)
+  if (lambda > 0 && lambda < 1)
     lo = std::min(std::max(lo, 1.0 - 6.0 * (1.0 - lambda)), 1.0 - 1.5 * (1.0 - lambda));
   // Down to a round number: the largest power-of-ten step of at most a fifth of the span.
   const double step = std::pow(10.0, std::floor(std::log10(std::max(1e-4, (1.0 - lo) / 5.0))));
-  lo = std::clamp(std::floor(lo / step) * step, 0.0, 1.0 - step);
+  HistogramRange range;
+  range.lo = std::clamp(std::floor(lo / step) * step, 0.0, 1.0 - step);
+  // Ticks on round values: 1, 2 or 5 times a power of ten, at most six of them.
+  range.tick = step;
+  for (double m : {1.0, 2.0, 5.0, 10.0, 20.0, 50.0})
+    if ((1.0 - range.lo) / (step * m) <= 6.0) {
+      range.tick = step * m;
+      break;
+    }
+  return range;
+}
+
+cv::Mat draw_cos_histogram(const std::vector<double>& abs_cos, const std::vector<std::string>& kind,
+                           double lambda, const std::string& title) {
+  constexpr int kBins = 50, kW = 640, kH = 380, kLeft = 50, kBottom = 40, kTop = 56;
+  const HistogramRange range = cos_histogram_range(abs_cos, lambda);
+  const double lo = range.lo;
+  const bool has_lambda = lambda > 0 && lambda < 1;
   const double span = 1.0 - lo;
 
   std::map<std::string, std::vector<int>> counts;
@@ -230,13 +244,7 @@ cv::Mat draw_cos_histogram(const std::vector<double>& abs_cos, const std::vector
   }
   cv::line(img, cv::Point(kLeft, kH - kBottom), cv::Point(kW - 10, kH - kBottom),
            cv::Scalar(0, 0, 0));
-  // Ticks on round values: 1, 2 or 5 times a power of ten, at most six of them.
-  double tick = step;
-  for (double m : {1.0, 2.0, 5.0, 10.0, 20.0, 50.0})
-    if (span / (step * m) <= 6.0) {
-      tick = step * m;
-      break;
-    }
+  const double tick = range.tick;
   const int digits = std::max(1, static_cast<int>(std::ceil(-std::log10(tick) - 1e-9)));
   for (double v = std::ceil(lo / tick - 1e-9) * tick; v <= 1.0 + 1e-9; v += tick)
     cv::putText(img, cv::format("%.*f", digits, v), cv::Point(x_of(v) - 14, kH - kBottom + 18),

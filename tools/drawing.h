@@ -48,9 +48,17 @@ cv::Mat draw_matches(const cv::Mat& image_a, const cv::Mat& image_b, const Point
                      const Points2& x_b, const Colouring& colouring, const std::string& title,
                      DrawView view = DrawView::kAuto);
 
-// Histogram of |cos alpha|, one colour per kind (all "match" when kinds are empty). The range
-// spans the data from its 2nd percentile (anything lower falls in the first bin) to 1, and
-// includes lambda, which is marked.
+// The histogram's x range [lo, 1] and its tick step: lo is the 2nd percentile of the values
+// (NaN ignored), with a lambda in (0, 1) kept within [1 - 6 (1 - lambda), 1 - 1.5 (1 - lambda)],
+// rounded down to a power-of-ten step; ticks are 1, 2 or 5 times a power of ten.
+struct HistogramRange {
+  double lo = 0.0;
+  double tick = 0.1;
+};
+HistogramRange cos_histogram_range(const std::vector<double>& abs_cos, double lambda);
+
+// Histogram of |cos alpha|, one colour per kind (all "match" when kinds are empty), over
+// cos_histogram_range (anything lower falls in the first bin), with lambda marked.
 cv::Mat draw_cos_histogram(const std::vector<double>& abs_cos, const std::vector<std::string>& kind,
                            double lambda, const std::string& title);
 
