@@ -120,7 +120,7 @@ struct Selection {
   Eigen::Matrix3d E = Eigen::Matrix3d::Zero();        // final, [t]x R
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();    // b_from_a rotation, after refinement
   Eigen::Vector3d t = Eigen::Vector3d::Zero();        // b_from_a unit translation
-  Eigen::Vector3d epipole = Eigen::Vector3d::Zero();  // K t, homogeneous, in image B
+  Eigen::Vector3d epipole = Eigen::Vector3d::Zero();  // K t (kUncalibrated: F^T e = 0), in B
   std::vector<double> lambda_i;  // size N, per-match |cos| threshold; NaN where untested
   double lambda = 0.0;  // the motion-vector threshold applied (noise-calibrated: median lambda_i)
   double epsilon_px = 0.0;  // the epsilon gate applied (Options::adaptive_epsilon may widen it)
