@@ -17,7 +17,7 @@ namespace {
 
 // The pair's epsilon gate and keypoint noise sigma from its Sampson distances. sigma is measured
 // on the distances below kNoiseWindow epsilons: wide enough that the gate does not truncate the
-// noise, narrow enough to leave outliers out. With Options::adaptive_epsilon the gate widens to
+// noise, narrow enough to leave outliers out. With `adapt` the gate widens to
 // epsilon_sigmas sigmas when the pair is noisier than epsilon assumes (real keypoints at full
 // resolution have 1-2 px of noise), and sigma is measured again in the wider window, up to
 // kEpsilonRounds times and kMaxEpsilonGrowth times the given epsilon, until the gate grows by
@@ -31,11 +31,11 @@ struct PairNoise {
   double sigma_px = 0;
 };
 PairNoise pair_noise(const std::vector<double>& sampson_px, const Options& options,
-                     const std::vector<double>& scales) {
+                     const std::vector<double>& scales, bool adapt) {
   const double given = options.epipolar.epsilon_px;
   const double floor = options.motion_vector.noise_floor_px;
   PairNoise noise{given, estimate_noise_sigma(sampson_px, kNoiseWindow * given, floor, scales)};
-  for (int round = 0; options.adaptive_epsilon && round < kEpsilonRounds; ++round) {
+  for (int round = 0; adapt && round < kEpsilonRounds; ++round) {
     const double wider =
         std::min(kMaxEpsilonGrowth * given, options.epsilon_sigmas * noise.sigma_px);
     if (!(wider > noise.epsilon_px)) break;
@@ -46,6 +46,15 @@ PairNoise pair_noise(const std::vector<double>& sampson_px, const Options& optio
     noise.sigma_px = estimate_noise_sigma(sampson_px, kNoiseWindow * wider, floor, scales);
   }
   return noise;
+}
+
+// The epsilon test (Eq. 1): Sampson distance below epsilon times the match's noise scale.
+Mask epsilon_gate(const std::vector<double>& sampson_px, double epsilon_px,
+                  const std::vector<double>& scales) {
+  Mask gate(sampson_px.size(), 0);
+  for (std::size_t i = 0; i < gate.size(); ++i)
+    gate[i] = sampson_px[i] < epsilon_px * internal::noise_scale(scales, i);
+  return gate;
 }
 
 // Stages 2 and 3 with the RANSAC F, behind the gates and with model selection. The input is
@@ -68,9 +77,13 @@ FirstPass first_pass(const Points2& x_a, const Points2& x_b, const Eigen::Matrix
   // Without stage 6, RANSAC's own final refit is the only polish the geometry gets.
   EpipolarOptions epipolar = options.epipolar;
   if (!options.refine.enabled) epipolar.ransac.final_refit = true;
-  if (options.degeneracy.significance_sigmas > 0.0 && options.degeneracy.hopeless_iterations > 0) {
+  // The most support that random matches give: RANSAC gives up when no model beats it after
+  // hopeless_iterations samples, and a model that does not beat it is no geometry.
+  const bool significance = options.degeneracy.significance_sigmas > 0.0;
+  const double chance = significance ? internal::chance_support(x_b, options) : 0.0;
+  if (significance && options.degeneracy.hopeless_iterations > 0) {
     epipolar.ransac.give_up_iterations = options.degeneracy.hopeless_iterations;
-    epipolar.ransac.give_up_inlier_ratio = internal::insignificant_inlier_ratio(x_b, options);
+    epipolar.ransac.give_up_inlier_ratio = std::min(1.0, chance / static_cast<double>(x_b.size()));
   }
   pass.epipolar = internal::estimate_epipolar_core(x_a, x_b, &K, epipolar, distances);  // Eq. 1
   pass.status = pass.epipolar.status;
@@ -78,11 +91,8 @@ FirstPass first_pass(const Points2& x_a, const Points2& x_b, const Eigen::Matrix
   // The first pass keeps the given epsilon: under the unrefined RANSAC F the residuals hold
   // model error besides the noise, and a gate widened on them admits matches that pull the pose.
   // The final passes measure the gate under the refined pose (score_pose).
-  Options fixed = options;
-  fixed.adaptive_epsilon = false;
-  pass.sigma_px = pair_noise(pass.epipolar.sampson_px, fixed, scales).sigma_px;
-  if (options.degeneracy.significance_sigmas > 0.0 &&
-      !internal::significant_support(x_b, pass.epipolar.num_inliers, options)) {
+  pass.sigma_px = pair_noise(pass.epipolar.sampson_px, options, scales, false).sigma_px;
+  if (significance && !(pass.epipolar.num_inliers > chance)) {
     pass.status = Status::kEstimationFailed;  // random matches: no geometry to speak of
     return pass;
   }
@@ -126,8 +136,7 @@ struct PosePass {
 };
 
 PosePass score_pose(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
-                    const Pose& pose, const Options& caller_options,
-                    const std::vector<double>& scales) {
+                    const Pose& pose, const Options& options, const std::vector<double>& scales) {
   PosePass p;
   const std::size_t n = x_a.size();
   p.E = essential_from_pose(pose);
@@ -135,13 +144,10 @@ PosePass score_pose(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3
   p.sampson_px.resize(n);
   internal::sampson_distances(p.F, x_a, x_b, p.sampson_px.data());
   // The pair's epsilon and sigma, measured again under the refined pose.
-  const PairNoise noise = pair_noise(p.sampson_px, caller_options, scales);
-  Options options = caller_options;
-  options.epipolar.epsilon_px = p.epsilon_px = noise.epsilon_px;
+  const PairNoise noise = pair_noise(p.sampson_px, options, scales, options.adaptive_epsilon);
+  p.epsilon_px = noise.epsilon_px;
   p.sigma_px = noise.sigma_px;
-  Mask gate(n, 0);
-  for (std::size_t i = 0; i < n; ++i)
-    gate[i] = p.sampson_px[i] < options.epipolar.epsilon_px * internal::noise_scale(scales, i);
+  const Mask gate = epsilon_gate(p.sampson_px, p.epsilon_px, scales);
   p.motion_vector = test_motion_vectors(x_a, x_b, K, pose, gate, p.sigma_px, options, scales);
   return p;
 }
@@ -181,13 +187,13 @@ void judge_uncalibrated(const Points2& x_a, const Points2& x_b, const Eigen::Mat
                         const std::vector<double>& scales, Selection* s) {
   s->calibration = Calibration::kUncalibrated;
   s->F = check.uncalibrated.F;
-  const PairNoise noise = pair_noise(check.uncalibrated.sampson_px, options, scales);
+  const PairNoise noise =
+      pair_noise(check.uncalibrated.sampson_px, options, scales, options.adaptive_epsilon);
   s->epsilon_px = noise.epsilon_px;
   s->sigma_px = noise.sigma_px;
   s->sampson_px = check.uncalibrated.sampson_px;
-  Mask gate(x_a.size(), 0);
+  const Mask gate = epsilon_gate(s->sampson_px, noise.epsilon_px, scales);
   for (std::size_t i = 0; i < x_a.size(); ++i) {
-    gate[i] = s->sampson_px[i] < noise.epsilon_px * internal::noise_scale(scales, i);
     s->inlier_mask[i] = gate[i];
     s->verdicts[i] = gate[i] ? Verdict::kKept : Verdict::kEpipolarOutlier;
     s->counts.kept += gate[i];

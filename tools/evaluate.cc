@@ -406,7 +406,7 @@ int run(int argc, char** argv) {
       rows.push_back(std::move(m));
     }
     j["summary"]["methods"] = std::move(rows);
-    write_file_atomic(json_path, j.dump(2) + "\n");
+    write_json_atomic(json_path, j);
   }
   return kExitOk;
 }

@@ -140,20 +140,8 @@ int run(int argc, char** argv) {
       s.counts.kept, s.counts.rejected_epipolar, s.counts.rejected_motion_vector,
       s.counts.undetermined, s.lambda, s.time_ms);
 
-  if (!out_path.empty()) {
-    AnnotatedPair out;
-    out.x_a = m.x_a;
-    out.x_b = m.x_b;
-    out.outlier.resize(m.x_a.size());
-    out.kind.resize(m.x_a.size());
-    for (std::size_t i = 0; i < m.x_a.size(); ++i) {
-      out.outlier[i] = s.inlier_mask[i] ? 0 : 1;
-      out.kind[i] = to_string(s.verdicts[i]);  // a starting label for hand correction
-    }
-    out.distance = priors.distances;
-    out.noise_scale = priors.noise_scales;
-    write_file_atomic(out_path, format_matches_csv(out));
-  }
+  if (!out_path.empty())
+    write_file_atomic(out_path, format_matches_csv(verdicts_as_pair(m.x_a, m.x_b, s, priors)));
   if (!json_path.empty()) {
     Json j = document_head("mvfilter_match", flags.mode, options);
     j["image_a"] = path_a;
@@ -162,7 +150,7 @@ int run(int argc, char** argv) {
     j["keypoints_b"] = m.num_keypoints_b;
     j["matching_ms"] = matching_ms;
     j.update(selection_json(s, K));
-    write_file_atomic(json_path, j.dump(2) + "\n");
+    write_json_atomic(json_path, j);
   }
   if (!draw_path.empty()) {
     const cv::Mat colour_a = cv::imread(path_a), colour_b = cv::imread(path_b);

@@ -69,6 +69,26 @@ Json selection_json(const Selection& s, const Eigen::Matrix3d& K) {
   return j;
 }
 
+void write_json_atomic(const std::string& path, const Json& document) {
+  write_file_atomic(path, document.dump(2) + "\n");
+}
+
+AnnotatedPair verdicts_as_pair(const Points2& x_a, const Points2& x_b, const Selection& s,
+                               const MatchPriors& priors) {
+  AnnotatedPair out;
+  out.x_a = x_a;
+  out.x_b = x_b;
+  out.outlier.resize(x_a.size());
+  out.kind.resize(x_a.size());
+  for (std::size_t i = 0; i < x_a.size(); ++i) {
+    out.outlier[i] = s.inlier_mask[i] ? 0 : 1;
+    out.kind[i] = to_string(s.verdicts[i]);
+  }
+  out.distance = priors.distances;
+  out.noise_scale = priors.noise_scales;
+  return out;
+}
+
 void check_output_path(const std::string& path, const std::string& what) {
   const fs::path p(path);
   if (path.empty()) throw FormatError(what, 0, "empty path");

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "annotated_pair.h"
 #include "mvfilter/select.h"
 
 namespace mvfilter {
@@ -23,6 +24,14 @@ Json document_head(const std::string& tool, const std::string& mode, const Optio
 // One pair's result: K, status, R, t, F, E, epipole, sigma_px, lambda, counts, time_ms, and per
 // match `outlier` (0/1) and `verdict` (to_string(Verdict)).
 Json selection_json(const Selection& s, const Eigen::Matrix3d& K);
+
+// Writes the document pretty-printed through write_file_atomic.
+void write_json_atomic(const std::string& path, const Json& document);
+
+// The matches with their verdicts in the annotated-pair format (--out): outlier = rejected,
+// kind = the verdict's name (a starting label for hand correction), and the priors.
+AnnotatedPair verdicts_as_pair(const Points2& x_a, const Points2& x_b, const Selection& s,
+                               const MatchPriors& priors);
 
 // Throws FormatError (exit 2) unless a file can be created at `path`: its folder exists and is
 // writable, and `path` is not a folder. `what` names the option, e.g. "--json".

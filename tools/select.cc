@@ -53,25 +53,14 @@ int run(int argc, char** argv) {
       s.counts.rejected_epipolar, s.counts.rejected_motion_vector, s.counts.undetermined,
       s.sigma_px, s.lambda, s.time_ms);
 
-  if (!out_path.empty()) {
-    AnnotatedPair out;
-    out.x_a = pair.x_a;
-    out.x_b = pair.x_b;
-    out.outlier.resize(pair.x_a.size());
-    out.kind.resize(pair.x_a.size());
-    for (std::size_t i = 0; i < pair.x_a.size(); ++i) {
-      out.outlier[i] = s.inlier_mask[i] ? 0 : 1;
-      out.kind[i] = to_string(s.verdicts[i]);
-    }
-    out.distance = pair.distance;
-    out.noise_scale = pair.noise_scale;
-    write_file_atomic(out_path, format_matches_csv(out));
-  }
+  if (!out_path.empty())
+    write_file_atomic(out_path,
+                      format_matches_csv(verdicts_as_pair(pair.x_a, pair.x_b, s, priors)));
   if (!json_path.empty()) {
     Json j = document_head("mvfilter_select", flags.mode, options);
     j["input"] = csv_path;
     j.update(selection_json(s, K));
-    write_file_atomic(json_path, j.dump(2) + "\n");
+    write_json_atomic(json_path, j);
   }
   return kExitOk;
 }

@@ -96,10 +96,8 @@ Status check_pair(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d&
   return Status::kOk;
 }
 
-namespace {
-
-// The support bound of significant_support: support - s must exceed it.
-double support_bound(const Points2& x_b, const Options& options, int* sample_size) {
+double chance_support(const Points2& x_b, const Options& options) {
+  if (x_b.empty()) return 0.0;
   Eigen::Vector2d lo = x_b[0], hi = x_b[0];
   for (const Point2& p : x_b) {
     lo = lo.cwiseMin(p);
@@ -114,23 +112,9 @@ double support_bound(const Points2& x_b, const Options& options, int* sample_siz
                     ? SevenPointEssentialEstimator::kSampleSize
                     : FundamentalEstimator::kSampleSize;
   const double others = static_cast<double>(x_b.size()) - s;
-  *sample_size = s;
-  return others * p + options.degeneracy.significance_sigmas * std::sqrt(others * p * (1 - p)) + s;
-}
-
-}  // namespace
-
-bool significant_support(const Points2& x_b, int support, const Options& options) {
-  int s = 0;
-  const double bound = support_bound(x_b, options, &s);
-  return support - s > bound;
-}
-
-double insignificant_inlier_ratio(const Points2& x_b, const Options& options) {
-  if (x_b.empty()) return 0.0;
-  int s = 0;
-  const double bound = support_bound(x_b, options, &s);
-  return std::min(1.0, (bound + s) / static_cast<double>(x_b.size()));
+  // The minimal sample, the binomial bound on the others, and the sample size again.
+  return s + others * p + options.degeneracy.significance_sigmas * std::sqrt(others * p * (1 - p)) +
+         s;
 }
 
 }  // namespace internal

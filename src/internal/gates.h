@@ -18,17 +18,14 @@ namespace internal {
 Status check_pair(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
                   const DegeneracyOptions& options);
 
-// Whether an epipolar model's support could come from random matches. A random x_b falls within
-// epsilon of a given epipolar line with probability p ~ 2 epsilon L / A, with A the area of the
-// B points' bounding box and L its diagonal (the longest line through it). Beyond the minimal
-// sample (which a model always fits), the support must exceed the binomial mean of the other
-// n - s matches by significance_sigmas standard deviations, plus the sample size again for the
-// maximum that RANSAC takes over many random models.
-bool significant_support(const Points2& x_b, int support, const Options& options);
-
-// The largest support that is not significant, as a share of the matches (for
-// RansacOptions::give_up_inlier_ratio).
-double insignificant_inlier_ratio(const Points2& x_b, const Options& options);
+// The most support an epipolar model of random matches has; a model's support is significant
+// when it exceeds this. A random x_b falls within epsilon of a given epipolar line with
+// probability p ~ 2 epsilon L / A, with A the area of the B points' bounding box and L its
+// diagonal (the longest line through it). Beyond the minimal sample of s matches (which a model
+// always fits), the support must exceed the binomial mean of the other n - s matches by
+// significance_sigmas standard deviations, plus s again for the maximum that RANSAC takes over
+// many random models.
+double chance_support(const Points2& x_b, const Options& options);
 
 }  // namespace internal
 }  // namespace mvfilter
