@@ -43,6 +43,7 @@ add_library(mvfilter
   src/internal/estimators.cc
   src/internal/calibration.cc
   src/internal/gates.cc
+  src/internal/descriptor_search.cc
   src/internal/model_selection.cc
   src/internal/real_eigenvalues.cc
   src/internal/sampson_fit.cc

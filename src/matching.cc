@@ -8,113 +8,12 @@
 #include <opencv2/imgproc.hpp>
 
 #include "internal/checks.h"
+#include "internal/descriptor_search.h"
 
 namespace mvfilter {
 namespace {
 
-// The two nearest descriptors per query: index and distance of the best, distance of the second
-// (INT_MAX when there is none).
-struct Nearest {
-  int best = -1;
-  int best_distance = std::numeric_limits<int>::max();
-  int second_distance = std::numeric_limits<int>::max();
-  void offer(int index, int distance) {
-    if (distance < best_distance) {
-      second_distance = best_distance;
-      best_distance = distance;
-      best = index;
-    } else if (distance < second_distance) {
-      second_distance = distance;
-    }
-  }
-};
-
-int hamming(const std::uint8_t* a, const std::uint8_t* b, int bytes) {
-  int d = 0;
-  int k = 0;
-  for (; k + 8 <= bytes; k += 8) {
-    std::uint64_t x, y;
-    std::memcpy(&x, a + k, 8);
-    std::memcpy(&y, b + k, 8);
-    d += __builtin_popcountll(x ^ y);
-  }
-  for (; k < bytes; ++k) d += __builtin_popcount(static_cast<unsigned>(a[k] ^ b[k]));
-  return d;
-}
-
-// Candidates come from within the radius; rivals for the ratio test from within this many radii.
-// Without them, a window holds too few rivals and the ratio test passes more duplicate detections
-// of one corner (other pyramid levels, a few pixels off); with 2 radii its precision matched the
-// brute-force search's on the test textures.
-constexpr double kRivalReach = 2.0;
-
-// For each query keypoint, the two nearest train descriptors among the train keypoints within
-// `radius` pixels (the second also among rivals up to kRivalReach radii), found through a grid of
-// radius-sized cells over the train keypoints.
-std::vector<Nearest> windowed_nearest(const OrbFeatures& query, const OrbFeatures& train,
-                                      double radius) {
-  const auto& tk = train.keypoints;
-  float min_x = tk[0].pt.x, min_y = tk[0].pt.y, max_x = min_x, max_y = min_y;
-  for (const cv::KeyPoint& k : tk) {
-    min_x = std::min(min_x, k.pt.x);
-    min_y = std::min(min_y, k.pt.y);
-    max_x = std::max(max_x, k.pt.x);
-    max_y = std::max(max_y, k.pt.y);
-  }
-  const double cell = radius;
-  const int cols = static_cast<int>(std::min(4096.0, (max_x - min_x) / cell)) + 1;
-  const int rows = static_cast<int>(std::min(4096.0, (max_y - min_y) / cell)) + 1;
-  auto cell_of = [&](double v, double lo, int count) {
-    return std::clamp(static_cast<int>(std::floor((v - lo) / cell)), 0, count - 1);
-  };
-  // Counting sort of the train keypoints into cells: start[c] .. start[c + 1] in `order`.
-  std::vector<int> start(static_cast<std::size_t>(rows * cols) + 1, 0), order(tk.size());
-  std::vector<int> cell_index(tk.size());
-  for (std::size_t j = 0; j < tk.size(); ++j) {
-    cell_index[j] = cell_of(tk[j].pt.y, min_y, rows) * cols + cell_of(tk[j].pt.x, min_x, cols);
-    ++start[static_cast<std::size_t>(cell_index[j]) + 1];
-  }
-  for (std::size_t c = 1; c < start.size(); ++c) start[c] += start[c - 1];
-  std::vector<int> fill(start.begin(), start.end() - 1);
-  for (std::size_t j = 0; j < tk.size(); ++j)
-    order[static_cast<std::size_t>(fill[static_cast<std::size_t>(cell_index[j])]++)] =
-        static_cast<int>(j);
-
-  const int bytes = query.descriptors.cols;
-  const double r2 = radius * radius;
-  const double reach = kRivalReach * radius, rival_r2 = reach * reach;
-  std::vector<Nearest> nearest(query.keypoints.size());
-  for (std::size_t i = 0; i < query.keypoints.size(); ++i) {
-    const cv::Point2f& p = query.keypoints[i].pt;
-    if (p.x + radius < min_x || p.x - radius > max_x || p.y + radius < min_y ||
-        p.y - radius > max_y)
-      continue;
-    const int c0 = cell_of(p.x - reach, min_x, cols), c1 = cell_of(p.x + reach, min_x, cols);
-    const int r0 = cell_of(p.y - reach, min_y, rows), r1 = cell_of(p.y + reach, min_y, rows);
-    Nearest rival;  // the best candidate between radius and reach
-    const std::uint8_t* d = query.descriptors.ptr<std::uint8_t>(static_cast<int>(i));
-    for (int r = r0; r <= r1; ++r)
-      for (int c = c0; c <= c1; ++c) {
-        const std::size_t cell_id = static_cast<std::size_t>(r * cols + c);
-        for (int k = start[cell_id]; k < start[cell_id + 1]; ++k) {
-          const int j = order[static_cast<std::size_t>(k)];
-          const float dx = tk[static_cast<std::size_t>(j)].pt.x - p.x;
-          const float dy = tk[static_cast<std::size_t>(j)].pt.y - p.y;
-          const float d2 = dx * dx + dy * dy;
-          if (d2 > rival_r2) continue;
-          const int distance = hamming(d, train.descriptors.ptr<std::uint8_t>(j), bytes);
-          if (d2 <= r2)
-            nearest[i].offer(j, distance);
-          else
-            rival.offer(j, distance);
-        }
-      }
-    // A rival beyond the window still counts for the ratio test, as in the brute-force search.
-    if (rival.best >= 0 && rival.best_distance < nearest[i].second_distance)
-      nearest[i].second_distance = rival.best_distance;
-  }
-  return nearest;
-}
+using internal::Nearest;
 
 // A match's keypoint noise relative to two level-0 keypoints (MatchResult::noise_scales).
 double noise_scale(double step_a, int octave_a, double step_b, int octave_b) {
@@ -192,8 +91,8 @@ MatchResult match_features(const OrbFeatures& a, const OrbFeatures& b,
   // B feature.
   std::vector<Nearest> forward, backward;
   if (options.search_radius_px > 0.0) {
-    forward = windowed_nearest(a, b, options.search_radius_px);
-    if (options.cross_check) backward = windowed_nearest(b, a, options.search_radius_px);
+    forward = internal::windowed_nearest(a, b, options.search_radius_px);
+    if (options.cross_check) backward = internal::windowed_nearest(b, a, options.search_radius_px);
   } else {
     cv::BFMatcher matcher(cv::NORM_HAMMING, false);
     std::vector<std::vector<cv::DMatch>> knn;

@@ -1,0 +1,42 @@
+// The descriptor search of match_features() within a window: for each feature of one image, the
+// two nearest descriptors among the other image's features near its position. The loop is built
+// twice, with and without the CPU's population-count instruction (x86-64 before x86-64-v2 lacks
+// it, and the compiler's portable fallback is a library call per 64 bits), and the loader picks
+// one for the CPU.
+#ifndef MVFILTER_INTERNAL_DESCRIPTOR_SEARCH_H_
+#define MVFILTER_INTERNAL_DESCRIPTOR_SEARCH_H_
+
+#include <limits>
+#include <vector>
+
+#include "mvfilter/matching.h"
+
+namespace mvfilter {
+namespace internal {
+
+// The two nearest descriptors per query: index and distance of the best, distance of the second
+// (INT_MAX when there is none).
+struct Nearest {
+  int best = -1;
+  int best_distance = std::numeric_limits<int>::max();
+  int second_distance = std::numeric_limits<int>::max();
+  void offer(int index, int distance) {
+    if (distance < best_distance) {
+      second_distance = best_distance;
+      best_distance = distance;
+      best = index;
+    } else if (distance < second_distance) {
+      second_distance = distance;
+    }
+  }
+};
+
+// For each query keypoint, the two nearest train descriptors among the train keypoints within
+// `radius` pixels; the second also among rivals up to kRivalReach radii (see the .cc).
+std::vector<Nearest> windowed_nearest(const OrbFeatures& query, const OrbFeatures& train,
+                                      double radius);
+
+}  // namespace internal
+}  // namespace mvfilter
+
+#endif  // MVFILTER_INTERNAL_DESCRIPTOR_SEARCH_H_
