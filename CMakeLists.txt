@@ -60,6 +60,7 @@ add_library(mvfilter
   src/refine.cc
   src/options.cc
   src/select.cc
+  src/sequence.cc
   src/types.cc
 )
 add_library(mvfilter::mvfilter ALIAS mvfilter)
@@ -76,11 +77,12 @@ target_link_libraries(mvfilter
   PRIVATE Ceres::ceres)
 target_compile_options(mvfilter PRIVATE -Wall -Wextra -Wpedantic -fno-math-errno)
 
-# Synthetic two-view scenes with known truth, for the tests, the demo and the benchmarks.
+# Synthetic two-view scenes and videos with known truth, for the tests, the demo and the
+# benchmarks.
 if(MVFILTER_BUILD_TESTS OR MVFILTER_BUILD_EXAMPLES OR MVFILTER_BUILD_BENCHMARKS)
-  add_library(mvfilter_synthetic STATIC tests/support/synthetic.cc)
+  add_library(mvfilter_synthetic STATIC tests/support/synthetic.cc tests/support/video.cc)
   target_include_directories(mvfilter_synthetic PUBLIC ${PROJECT_SOURCE_DIR}/tests/support)
-  target_link_libraries(mvfilter_synthetic PUBLIC mvfilter::mvfilter)
+  target_link_libraries(mvfilter_synthetic PUBLIC mvfilter::mvfilter PRIVATE opencv_imgproc)
 endif()
 
 if(MVFILTER_BUILD_TESTS)

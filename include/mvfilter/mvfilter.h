@@ -13,6 +13,7 @@
 #include "mvfilter/refine.h"
 #include "mvfilter/rotation_compensation.h"
 #include "mvfilter/select.h"
+#include "mvfilter/sequence.h"
 #include "mvfilter/solvers.h"
 #include "mvfilter/types.h"
 

@@ -1,0 +1,201 @@
+// The sequence front end on synthetic video with known truth.
+#include "mvfilter/sequence.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "synthetic.h"
+#include "video.h"
+
+namespace mvfilter {
+namespace {
+
+using synthetic::relative_pose;
+using synthetic::SyntheticVideo;
+
+// A camera whose centre moved by (tx, ty, 0) and which turned by `pitch_deg` about its x axis.
+// (Sideways motion with a turn about the y axis would be nearly the bas-relief ambiguity: both
+// move the image sideways, and two views cannot tell them apart well.)
+Pose camera(double tx, double ty, double pitch_deg) {
+  Pose p;
+  p.R = Eigen::AngleAxisd(pitch_deg * M_PI / 180.0, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  p.t = p.R * Eigen::Vector3d(-tx, -ty, 0.0);  // the camera centre moves by (tx, ty, 0)
+  return p;
+}
+
+// A pose estimate's rotation within this many degrees of the truth, its translation direction
+// within this many.
+constexpr double kMaxRotationErrorDeg = 0.2;
+constexpr double kMaxDirectionErrorDeg = 5.0;
+
+TEST(Sequence, ComparesWithAnOlderFrameWhenThePreviousOneHasNoParallax) {
+  const SyntheticVideo video;
+  // Frame 1 moves sideways; frame 2 only turns, so its pair with frame 1 is a pure rotation.
+  const std::vector<Pose> poses = {camera(0, 0, 0), camera(0.08, 0, 0), camera(0.08, 0, 0.4)};
+  std::vector<cv::Mat> frames;
+  for (const Pose& p : poses) frames.push_back(video.render(p));
+
+  Sequence with_window(video.K());
+  SequenceOptions previous_only_options;
+  previous_only_options.max_reference_age = 1;
+  Sequence previous_only(video.K(), previous_only_options);
+  std::vector<FrameResult> window_results, previous_results;
+  for (const cv::Mat& f : frames) {
+    window_results.push_back(with_window.add(f));
+    previous_results.push_back(previous_only.add(f));
+  }
+
+  EXPECT_EQ(window_results[0].reference, -1);
+  EXPECT_EQ(window_results[1].reference, 0);
+  EXPECT_TRUE(window_results[1].motion_vector_tested);
+
+  // The previous frame alone: a pure rotation, judged by homography transfer.
+  EXPECT_EQ(previous_results[2].reference, 1);
+  EXPECT_EQ(previous_results[2].selection.status, Status::kPureRotation);
+  EXPECT_FALSE(previous_results[2].motion_vector_tested);
+
+  // With the window: frame 0, which has the baseline, and the true pose from frame 0 to 2.
+  const FrameResult& r = window_results[2];
+  EXPECT_EQ(r.reference, 0);
+  EXPECT_EQ(r.references_tried, 2);
+  ASSERT_EQ(r.selection.status, Status::kOk);
+  EXPECT_TRUE(r.motion_vector_tested);
+  const Pose truth = relative_pose(poses[0], poses[2]);
+  EXPECT_LT(synthetic::rotation_error_deg(r.selection.R, truth.R), kMaxRotationErrorDeg);
+  EXPECT_LT(synthetic::direction_error_deg(r.selection.t, truth.t), kMaxDirectionErrorDeg);
+
+  EXPECT_EQ(with_window.stats().frames, 3);
+  EXPECT_EQ(with_window.stats().pairs, 2);
+  EXPECT_EQ(with_window.stats().motion_vector_pairs, 2);
+  EXPECT_EQ(previous_only.stats().motion_vector_pairs, 1);
+}
+
+// On a rigid scene under smooth motion nearly every tracked keypoint keeps its verdict (2.9 % flip
+// here: ORB mismatches on the random texture, which a pair rejects and the next may not see).
+constexpr double kMaxRigidFlicker = 0.05;
+
+TEST(Sequence, RigidVideoKeepsItsVerdicts) {
+  const SyntheticVideo video;
+  Sequence sequence(video.K());
+  for (int k = 0; k < 5; ++k) {
+    const FrameResult r = sequence.add(video.render(camera(0.06 * k, 0.01 * k, 0.2 * k)));
+    EXPECT_EQ(r.reference, k - 1);
+    if (k == 0) continue;
+    EXPECT_TRUE(r.motion_vector_tested) << "frame " << k;
+    EXPECT_GT(r.matches.x_a.size(), 500u) << "frame " << k;
+    EXPECT_LE(r.flipped, r.tracked);
+    EXPECT_LE(r.tracked, static_cast<int>(r.matches.x_a.size()));
+    if (k >= 2) {
+      EXPECT_GT(r.tracked, 300) << "frame " << k;
+    }
+  }
+  EXPECT_LT(sequence.stats().flicker(), kMaxRigidFlicker);
+}
+
+// Features of a point cloud seen from three poses, one random descriptor per 3D point, so that
+// every keypoint matches its own point and the verdicts follow the geometry alone.
+OrbFeatures project(const std::vector<Eigen::Vector3d>& X, const Pose& pose, const cv::Mat& desc,
+                    const Eigen::Matrix3d& K, const std::vector<Eigen::Vector2d>& offset) {
+  OrbFeatures f;
+  for (std::size_t i = 0; i < X.size(); ++i) {
+    const Eigen::Vector2d x = (K * (pose.R * X[i] + pose.t)).hnormalized() + offset[i];
+    f.keypoints.emplace_back(static_cast<float>(x.x()), static_cast<float>(x.y()), 31.0f);
+  }
+  f.descriptors = desc.clone();
+  return f;
+}
+
+TEST(Sequence, FlickerCountsTheTrackedKeypointsWhoseVerdictFlips) {
+  const Eigen::Matrix3d K = synthetic::default_K();
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0), depth(4.0, 8.0);
+  constexpr int kPoints = 300, kMoved = 20;
+  std::vector<Eigen::Vector3d> X;
+  for (int i = 0; i < kPoints; ++i) {
+    const double z = depth(rng);
+    X.emplace_back(0.6 * z * u(rng), 0.45 * z * u(rng), z);
+  }
+  cv::Mat desc(kPoints, 32, CV_8U);
+  cv::RNG(3).fill(desc, cv::RNG::UNIFORM, 0, 256);
+  const std::vector<Eigen::Vector2d> none(kPoints, Eigen::Vector2d::Zero());
+  std::vector<Eigen::Vector2d> moved = none;  // in frame 2, kMoved points jump 12 px
+  for (int i = 0; i < kMoved; ++i) moved[static_cast<std::size_t>(i)] = Eigen::Vector2d(9, -8);
+
+  SequenceOptions options;
+  options.matching.search_radius_px = 0.0;  // every feature of the reference is a candidate
+  Sequence sequence(K, options);
+  const Pose p0 = camera(0, 0, 0), p1 = camera(0.3, 0.05, 1.0), p2 = camera(0.6, 0.1, 2.0);
+  sequence.add(project(X, p0, desc, K, none));
+  const FrameResult r1 = sequence.add(project(X, p1, desc, K, none));
+  const FrameResult r2 = sequence.add(project(X, p2, desc, K, moved));
+
+  ASSERT_EQ(r1.selection.status, Status::kOk);
+  ASSERT_EQ(r2.selection.status, Status::kOk);
+  EXPECT_EQ(r1.tracked, 0);  // frame 0 has no verdicts of its own
+  ASSERT_EQ(static_cast<int>(r2.matches.x_a.size()), kPoints);
+  EXPECT_EQ(r2.tracked, kPoints);
+  // Kept in pair (0, 1), dropped in pair (1, 2): the moved points flip, the others do not.
+  int moved_dropped = 0;
+  for (std::size_t i = 0; i < r2.matches.index_b.size(); ++i)
+    if (r2.matches.index_b[i] < kMoved) moved_dropped += !r2.selection.inlier_mask[i];
+  EXPECT_EQ(moved_dropped, kMoved);
+  EXPECT_EQ(r1.selection.counts.kept, kPoints);
+  EXPECT_EQ(r2.selection.counts.kept, kPoints - kMoved);
+  EXPECT_EQ(r2.flipped, kMoved);
+  EXPECT_DOUBLE_EQ(sequence.stats().flicker(), static_cast<double>(kMoved) / kPoints);
+}
+
+TEST(Sequence, WindowedMatchingFallsBackToAllFeaturesOnAFastMotion) {
+  const SyntheticVideo video;
+  Sequence sequence(video.K());
+  sequence.add(video.render(camera(0, 0, 0)));
+  // 0.4 units sideways move the surface 30-60 px, beyond the 16 px window.
+  const FrameResult r = sequence.add(video.render(camera(0.4, 0, 0)));
+  EXPECT_GT(r.matches.x_a.size(), 300u);
+  EXPECT_EQ(r.selection.status, Status::kOk);
+}
+
+TEST(Sequence, FirstFrameHasNoReference) {
+  const SyntheticVideo video;
+  Sequence sequence(video.K());
+  const FrameResult r = sequence.add(video.render(camera(0, 0, 0)));
+  EXPECT_EQ(r.frame, 0);
+  EXPECT_EQ(r.reference, -1);
+  EXPECT_EQ(r.references_tried, 0);
+  EXPECT_GT(r.num_keypoints, 1000);
+  EXPECT_TRUE(r.matches.x_a.empty());
+  EXPECT_EQ(sequence.stats().pairs, 0);
+  EXPECT_TRUE(std::isnan(sequence.stats().flicker()));
+}
+
+TEST(Sequence, BadInputThrowsAndNamesTheProblem) {
+  const Eigen::Matrix3d K = synthetic::default_K();
+  Eigen::Matrix3d singular = K;
+  singular(0, 0) = 0.0;
+  EXPECT_THROW(Sequence s(singular), InvalidInput);
+  SequenceOptions bad;
+  bad.max_reference_age = 0;
+  try {
+    Sequence s(K, bad);
+    ADD_FAILURE() << "no exception";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("max_reference_age"), std::string::npos) << e.what();
+  }
+  Sequence with_mask(K, SequenceOptions{}, cv::Mat(480, 640, CV_8U, cv::Scalar(255)));
+  try {
+    with_mask.add(cv::Mat(240, 320, CV_8U, cv::Scalar(0)));
+    ADD_FAILURE() << "no exception";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("320x240"), std::string::npos) << e.what();
+  }
+  Sequence plain(K);
+  EXPECT_THROW(plain.add(cv::Mat()), InvalidInput);
+  EXPECT_EQ(plain.stats().frames, 0);  // a refused frame is not counted
+}
+
+}  // namespace
+}  // namespace mvfilter
