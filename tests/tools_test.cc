@@ -1,14 +1,17 @@
 // The annotated-pair format and the command-line tools, run as a user would run them.
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <iterator>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
 #include <sstream>
 #include <string>
 
@@ -16,6 +19,7 @@
 #include "drawing.h"
 #include "evaluation.h"
 #include "synthetic.h"
+#include "video.h"
 
 namespace mvfilter {
 namespace tools {
@@ -633,6 +637,179 @@ TEST(TwoViewLimit, TakesTheSmallestThresholdWithinTheFpRate) {
   pairs[0].has_labels = true;
   pairs[1].epi_offset.clear();
   EXPECT_TRUE(two_view_limit(pairs, 0.01, "limit").empty());
+}
+
+// ---- mvfilter_track ----------------------------------------------------------------------------
+
+Pose sideways(double tx, double pitch_deg) {
+  Pose p;
+  p.R = Eigen::AngleAxisd(pitch_deg * M_PI / 180.0, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  p.t = p.R * Eigen::Vector3d(-tx, 0.0, 0.0);
+  return p;
+}
+
+// `n` frames of the synthetic video, the camera moving sideways, and their K.
+std::vector<cv::Mat> render_video(int n, const fs::path& k_path) {
+  const synthetic::SyntheticVideo video;
+  std::vector<cv::Mat> frames;
+  for (int k = 0; k < n; ++k) frames.push_back(video.render(sideways(0.05 * k, 0.1 * k)));
+  std::ofstream k_file(k_path);
+  k_file << std::setprecision(17) << video.K()(0, 0) << " 0 " << video.K()(0, 2) << "\n0 "
+         << video.K()(1, 1) << " " << video.K()(1, 2) << "\n0 0 1\n";
+  return frames;
+}
+
+std::vector<nlohmann::json> read_lines(const fs::path& p) {
+  std::vector<nlohmann::json> lines;
+  std::ifstream in(p);
+  std::string line;
+  while (std::getline(in, line)) lines.push_back(nlohmann::json::parse(line));
+  return lines;
+}
+
+TEST_F(ToolsTest, TrackWritesARecordPerFrameAndAVideo) {
+  const fs::path frames = dir_ / "frames";
+  fs::create_directories(frames);
+  const std::vector<cv::Mat> video = render_video(6, dir_ / "K.txt");
+  for (std::size_t k = 0; k < video.size(); ++k)
+    cv::imwrite((frames / ("frame_" + std::to_string(k) + ".png")).string(), video[k]);
+  const Ran r = run(std::string(MVFILTER_TRACK) + " " + q(frames) + " --K " + q(dir_ / "K.txt") +
+                    " --out " + q(dir_ / "f.jsonl") + " --video " + q(dir_ / "v.avi"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("6 frames (0 skipped), 5 pairs, 5 with the motion-vector test"),
+            std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("flicker"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("6/6 frames"), std::string::npos) << r.output;  // the progress line
+
+  const std::vector<nlohmann::json> lines = read_lines(dir_ / "f.jsonl");
+  ASSERT_EQ(lines.size(), 6u);
+  EXPECT_TRUE(lines[0]["reference"].is_null());
+  EXPECT_GT(lines[0]["keypoints"].get<int>(), 1000);
+  for (int k = 1; k < 6; ++k) {
+    const nlohmann::json& j = lines[static_cast<std::size_t>(k)];
+    EXPECT_EQ(j["frame"], k);
+    EXPECT_EQ(j["reference"], k - 1);
+    EXPECT_EQ(j["status"], "ok");
+    EXPECT_EQ(j["calibration"], "given");
+    EXPECT_EQ(j["motion_vector_test"], true);
+    const int n = j["N"], kept = j["kept"];
+    EXPECT_GT(n, 500);
+    EXPECT_EQ(
+        kept + j["rejected"]["epipolar"].get<int>() + j["rejected"]["motion_vector"].get<int>(), n);
+    EXPECT_GT(kept, 0.9 * n);  // a rigid scene
+    EXPECT_EQ(j["R"].size(), 9u);
+    EXPECT_EQ(j["t"].size(), 3u);
+    EXPECT_GT(j["sigma_px"].get<double>(), 0.0);
+    for (const char* stage : {"read", "detect", "match", "select", "write"})
+      EXPECT_TRUE(j["ms"].contains(stage)) << stage;
+    if (k >= 2) EXPECT_GT(j["tracked"].get<int>(), 300);
+  }
+
+  cv::VideoCapture written((dir_ / "v.avi").string());
+  ASSERT_TRUE(written.isOpened());
+  EXPECT_EQ(static_cast<int>(written.get(cv::CAP_PROP_FRAME_COUNT)), 6);
+  cv::Mat first;
+  ASSERT_TRUE(written.read(first));
+  EXPECT_EQ(first.cols, 640);  // the frame, with the legend below it
+  EXPECT_GT(first.rows, 480);
+}
+
+TEST_F(ToolsTest, TrackSkipsACorruptFrameAndReportsIt) {
+  const fs::path frames = dir_ / "frames";
+  fs::create_directories(frames);
+  const std::vector<cv::Mat> video = render_video(4, dir_ / "K.txt");
+  for (std::size_t k = 0; k < video.size(); ++k)
+    cv::imwrite((frames / ("f" + std::to_string(k) + ".png")).string(), video[k]);
+  write(frames / "f2.png", "\x89PNG\r\n\x1a\n this frame was cut short");
+  write(frames / "notes.txt", "not a frame");
+  const Ran r = run(std::string(MVFILTER_TRACK) + " " + q(frames) + " --K " + q(dir_ / "K.txt") +
+                    " --out " + q(dir_ / "f.jsonl") + " --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("skipped: f2.png cannot be decoded"), std::string::npos) << r.output;
+  const std::vector<nlohmann::json> lines = read_lines(dir_ / "f.jsonl");
+  ASSERT_EQ(lines.size(), 4u);
+  EXPECT_EQ(lines[2]["frame"], 2);
+  EXPECT_TRUE(lines[2].contains("skipped"));
+  EXPECT_EQ(lines[3]["frame"], 3);
+  EXPECT_EQ(lines[3]["reference"], 1);  // the frame before the corrupt one
+}
+
+TEST_F(ToolsTest, TrackTruncatedVideoExitsTwoNamingTheFileAndTheFrame) {
+  const std::vector<cv::Mat> video = render_video(8, dir_ / "K.txt");
+  const fs::path avi = dir_ / "clip.avi";
+  {
+    cv::VideoWriter writer(avi.string(), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 25.0,
+                           video[0].size(), false);
+    ASSERT_TRUE(writer.isOpened());
+    for (const cv::Mat& f : video) writer.write(f);
+  }
+  // The whole clip first: every frame read.
+  Ran r =
+      run(std::string(MVFILTER_TRACK) + " " + q(avi) + " --K " + q(dir_ / "K.txt") + " --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("8 frames (0 skipped), 7 pairs"), std::string::npos) << r.output;
+
+  // Cut at 60 %: the frames before the cut come out as records, then exit 2.
+  std::ifstream in(avi, std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const fs::path cut = dir_ / "cut.avi";
+  write(cut, bytes.substr(0, bytes.size() * 6 / 10));
+  r = run(std::string(MVFILTER_TRACK) + " " + q(cut) + " --K " + q(dir_ / "K.txt") + " --out " +
+          q(dir_ / "f.jsonl") + " --quiet");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  const std::size_t at = r.output.find("cut.avi: truncated: frame ");
+  ASSERT_NE(at, std::string::npos) << r.output;
+  const int frame =
+      std::stoi(r.output.substr(at + std::string("cut.avi: truncated: frame ").size()));
+  EXPECT_GT(frame, 0);
+  EXPECT_LT(frame, 8);
+  EXPECT_EQ(read_lines(dir_ / "f.jsonl").size(), static_cast<std::size_t>(frame));
+}
+
+TEST_F(ToolsTest, TrackRefusesBadInputWithExitTwoNamingIt) {
+  const fs::path frames = dir_ / "frames";
+  fs::create_directories(frames);
+  const std::vector<cv::Mat> video = render_video(2, dir_ / "K.txt");
+  cv::imwrite((frames / "a.png").string(), video[0]);
+  cv::imwrite((frames / "b.png").string(), video[1]);
+  const std::string head = std::string(MVFILTER_TRACK) + " ";
+  const std::string k = " --K " + q(dir_ / "K.txt");
+  struct Case {
+    std::string args, expected;
+  };
+  write(dir_ / "garbage.mp4", "not a video at all");
+  cv::imwrite((dir_ / "small_mask.png").string(), cv::Mat(10, 10, CV_8U, cv::Scalar(255)));
+  const std::vector<Case> cases = {
+      {q(dir_ / "missing.mp4") + k, "missing.mp4: no such file or folder"},
+      {q(dir_ / "garbage.mp4") + k, "garbage.mp4: cannot open the video at frame 0"},
+      {q(frames) + k + " --video " + q(dir_ / "out.gif"), "the extension names no video format"},
+      {q(frames) + k + " --out " + q(dir_ / "no" / "such" / "f.jsonl"), "--out"},
+      {q(frames) + k + " --mask " + q(dir_ / "small_mask.png"), "the mask is 10x10"},
+      {q(frames) + k + " --max-age 0", "--max-age"},
+  };
+  for (const Case& c : cases) {
+    const Ran r = run(head + c.args + " --quiet");
+    EXPECT_EQ(r.exit_code, 2) << c.args << "\n" << r.output;
+    EXPECT_NE(r.output.find(c.expected), std::string::npos) << c.args << "\n" << r.output;
+  }
+  fs::create_directories(dir_ / "no_images");
+  write(dir_ / "no_images" / "readme.txt", "x");
+  const Ran r = run(head + q(dir_ / "no_images") + k);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("the folder holds no image"), std::string::npos) << r.output;
+}
+
+TEST_F(ToolsTest, TrackDetectOnlyReportsTheDetectionFrameRate) {
+  const fs::path frames = dir_ / "frames";
+  fs::create_directories(frames);
+  const std::vector<cv::Mat> video = render_video(3, dir_ / "K.txt");
+  for (std::size_t k = 0; k < video.size(); ++k)
+    cv::imwrite((frames / ("f" + std::to_string(k) + ".png")).string(), video[k]);
+  const Ran r = run(std::string(MVFILTER_TRACK) + " " + q(frames) + " --K " + q(dir_ / "K.txt") +
+                    " --detect-only --quiet --scale 0.5");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("3 frames read, scaled and detected in"), std::string::npos) << r.output;
 }
 
 }  // namespace

@@ -1,17 +1,19 @@
-# Command-line tools: pair evaluation, two-image matching, select() on a CSV of matches, and the
-# renderer of annotated pairs.
+# Command-line tools: pair evaluation, two-image matching, select() on a CSV of matches, the
+# sequence front end on a video, and the renderer of annotated pairs.
 # JSON through nlohmann-json and argument parsing through CLI11 (Debian: nlohmann-json3-dev,
 # libcli11-dev), both header-only.
 find_package(nlohmann_json 3.9 REQUIRED)
 find_package(CLI11 2.1 REQUIRED)
-add_library(mvfilter_tools STATIC annotated_pair.cc evaluation.cc drawing.cc cli.cc report.cc)
+find_package(OpenCV REQUIRED COMPONENTS videoio)
+add_library(mvfilter_tools STATIC annotated_pair.cc evaluation.cc drawing.cc cli.cc report.cc
+                                  frames.cc)
 target_include_directories(mvfilter_tools PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mvfilter_tools PUBLIC mvfilter::mvfilter opencv_imgproc opencv_imgcodecs
-                                            opencv_calib3d nlohmann_json::nlohmann_json
+                                            opencv_calib3d opencv_videoio nlohmann_json::nlohmann_json
                                             CLI11::CLI11)
 target_compile_options(mvfilter_tools PRIVATE -Wall -Wextra)
 
-foreach(tool evaluate match render select)
+foreach(tool evaluate match render select track)
   set(src ${tool}.cc)
   if(tool STREQUAL "render")
     set(src render_pairs.cc)
@@ -23,4 +25,4 @@ endforeach()
 
 # The tools go with the library: cmake --install puts them in bin/.
 install(TARGETS mvfilter_evaluate mvfilter_match mvfilter_render mvfilter_select
-        RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+        mvfilter_track RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -1,0 +1,390 @@
+// mvfilter_track VIDEO|FRAME_FOLDER --K K.txt [--mask M.png] [--scale S] [--out frames.jsonl]
+//                [--video out.mp4] [--features N] [...]; --help
+//
+// The sequence front end (sequence.h) on a video or a folder of frames: each frame is detected
+// once, on a second thread while the previous frame is matched and selected, compared with a
+// reference frame, and written as one JSON line.
+#include <algorithm>
+#include <cctype>
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <cstdio>
+#include <cstring>
+#include <deque>
+#include <exception>
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+#include <thread>
+#include <vector>
+
+#include "annotated_pair.h"
+#include "cli.h"
+#include "drawing.h"
+#include "frames.h"
+#include "mvfilter/sequence.h"
+#include "report.h"
+
+namespace mvfilter {
+namespace tools {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+// One frame read, scaled and detected by the reader thread.
+struct Item {
+  FrameReader::Outcome outcome = FrameReader::Outcome::kEnd;
+  int index = 0;
+  std::string why;  // kSkipped: the reason
+  cv::Mat image;    // the scaled frame (for --video)
+  OrbFeatures features;
+  double read_ms = 0, detect_ms = 0;
+  std::exception_ptr error;  // the reader failed; rethrown in order
+};
+
+// A queue of at most `capacity` items between the reader thread and the main thread.
+class ItemQueue {
+ public:
+  explicit ItemQueue(std::size_t capacity) : capacity_(capacity) {}
+  void push(Item item) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    not_full_.wait(lock, [&] { return items_.size() < capacity_ || closed_; });
+    if (closed_) return;
+    items_.push_back(std::move(item));
+    not_empty_.notify_one();
+  }
+  Item pop() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    not_empty_.wait(lock, [&] { return !items_.empty(); });
+    Item item = std::move(items_.front());
+    items_.pop_front();
+    not_full_.notify_one();
+    return item;
+  }
+  void close() {  // the consumer stops early: the reader's pushes return at once
+    std::lock_guard<std::mutex> lock(mutex_);
+    closed_ = true;
+    not_full_.notify_all();
+  }
+
+ private:
+  std::size_t capacity_;
+  std::mutex mutex_;
+  std::condition_variable not_full_, not_empty_;
+  std::deque<Item> items_;
+  bool closed_ = false;
+};
+
+struct ReaderSettings {
+  double scale = 1.0;
+  int max_frames = 0;  // 0 = all
+  MatchingOptions matching;
+  cv::Mat mask;  // at the original size; scaled here
+};
+
+// The reader thread: frames in order, grey, scaled, detected; an item per frame, then kEnd.
+void read_frames(FrameReader* reader, const ReaderSettings& settings, bool keep_images,
+                 ItemQueue* queue) {
+  cv::Mat mask;
+  try {
+    for (int n = 0; settings.max_frames == 0 || n < settings.max_frames; ++n) {
+      Item item;
+      cv::Mat frame;
+      auto start = Clock::now();
+      item.outcome = reader->next(&frame, &item.why);
+      item.index = reader->index();
+      if (item.outcome == FrameReader::Outcome::kFrame) {
+        cv::Mat grey;
+        if (frame.channels() == 3)
+          cv::cvtColor(frame, grey, cv::COLOR_BGR2GRAY);
+        else
+          grey = frame;
+        if (settings.scale < 1.0)
+          cv::resize(grey, grey, cv::Size(), settings.scale, settings.scale, cv::INTER_AREA);
+        if (!settings.mask.empty() && mask.empty()) {
+          if (settings.mask.size() != frame.size())
+            throw FormatError("--mask", 0,
+                              "the mask is " + std::to_string(settings.mask.cols) + "x" +
+                                  std::to_string(settings.mask.rows) + ", the frames " +
+                                  std::to_string(frame.cols) + "x" + std::to_string(frame.rows));
+          cv::resize(settings.mask, mask, grey.size(), 0, 0, cv::INTER_NEAREST);
+        }
+        item.read_ms = ms_since(start);
+        start = Clock::now();
+        item.features = detect_orb(grey, settings.matching, mask);
+        item.detect_ms = ms_since(start);
+        if (keep_images) {  // the frame in colour, at the detection scale
+          if (settings.scale < 1.0)
+            cv::resize(frame, item.image, grey.size(), 0, 0, cv::INTER_AREA);
+          else
+            item.image = frame;
+        }
+      }
+      const bool end = item.outcome == FrameReader::Outcome::kEnd;
+      queue->push(std::move(item));
+      if (end) return;
+    }
+    queue->push(Item{});  // --frames reached
+  } catch (...) {
+    Item item;
+    item.error = std::current_exception();
+    queue->push(std::move(item));
+  }
+}
+
+Json frame_json(const FrameResult& r, const Item& item, double write_ms) {
+  Json j;
+  j["frame"] = r.frame;
+  if (r.reference < 0) {
+    j["reference"] = nullptr;
+    j["keypoints"] = r.num_keypoints;
+  } else {
+    const Selection& s = r.selection;
+    j["reference"] = r.reference;
+    j["references_tried"] = r.references_tried;
+    j["status"] = to_string(s.status);
+    j["calibration"] = to_string(s.calibration);
+    j["motion_vector_test"] = r.motion_vector_tested;
+    j["keypoints"] = r.num_keypoints;
+    j["N"] = s.counts.matches;
+    j["kept"] = s.counts.kept;
+    j["rejected"] = {{"epipolar", s.counts.rejected_epipolar},
+                     {"motion_vector", s.counts.rejected_motion_vector},
+                     {"undetermined", s.counts.undetermined}};
+    j["R"] = Json::array();
+    for (int row = 0; row < 3; ++row)
+      for (int col = 0; col < 3; ++col) j["R"].push_back(s.R(row, col));
+    j["t"] = {s.t.x(), s.t.y(), s.t.z()};
+    j["sigma_px"] = s.sigma_px;
+    j["gate_px"] = s.epsilon_px;
+    j["lambda"] = s.lambda;
+    j["tracked"] = r.tracked;
+    j["flipped"] = r.flipped;
+  }
+  j["ms"] = {{"read", item.read_ms},
+             {"detect", item.detect_ms},
+             {"match", r.match_ms},
+             {"select", r.select_ms},
+             {"write", write_ms}};
+  return j;
+}
+
+// The drawing of one frame: motion vectors from the reference on this frame, by verdict, padded
+// or cropped to the video's size.
+cv::Mat draw_frame(const cv::Mat& image, const FrameResult& r, const std::string& title,
+                   cv::Size* size) {
+  cv::Mat picture;
+  if (r.reference < 0) {
+    picture = draw_matches(cv::Mat(), image, {}, {}, by_verdict({}, {}), title, DrawView::kFlow);
+  } else {
+    const Selection& s = r.selection;
+    picture = draw_matches(cv::Mat(), image, r.matches.x_a, r.matches.x_b,
+                           by_verdict(s.verdicts, s.inlier_mask), title, DrawView::kFlow);
+  }
+  if (size->empty()) *size = picture.size();
+  cv::Mat canvas(*size, CV_8UC3, cv::Scalar(0, 0, 0));
+  const cv::Rect roi(0, 0, std::min(size->width, picture.cols),
+                     std::min(size->height, picture.rows));
+  picture(roi).copyTo(canvas(roi));
+  return canvas;
+}
+
+int fourcc_for(const std::string& path) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (ext == ".mp4" || ext == ".m4v" || ext == ".mov")
+    return cv::VideoWriter::fourcc('m', 'p', '4', 'v');
+  if (ext == ".avi" || ext == ".mkv") return cv::VideoWriter::fourcc('M', 'J', 'P', 'G');
+  throw UsageError("--video: " + path + ": the extension names no video format (.mp4, .avi, .mkv)");
+}
+
+int run(int argc, char** argv) {
+  CLI::App app(
+      "The sequence front end on a video or a folder of frames (name order): each frame is\n"
+      "detected once, compared with the newest earlier frame (within --max-age) whose pair can\n"
+      "run the motion-vector test, and written as one JSON line, flushed at once.\n"
+      "Exit codes: 0 done, 2 bad input or argument (an unreadable or truncated video names the\n"
+      "file and the frame), 1 an internal error.",
+      "mvfilter_track");
+  std::string input, k_path, mask_path, out_path, video_path;
+  SelectFlags flags;
+  SequenceOptions sequence;
+  ReaderSettings reader_settings;
+  bool quiet = false, detect_only = false;
+  app.add_option("INPUT", input, "a video file, or a folder of frames in name order")->required();
+  app.add_option("--K", k_path, "the intrinsics at the frames' full size, 3 rows of 3 numbers")
+      ->required();
+  app.add_option("--mask", mask_path,
+                 "detect features only where MASK (grey, the frames' size) is > 127, eroded by "
+                 "15 px so that the rim of an endoscope's field of view gives no corners");
+  app.add_option("--scale", reader_settings.scale,
+                 "detect, match and select on the frames resized by S in (0, 1]; K is scaled "
+                 "with them, and sigma_px and gate_px are in the scaled pixels")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  app.add_option("--out", out_path, "one JSON line per frame (docs/json.md), flushed as written");
+  app.add_option("--video", video_path,
+                 "the frames with each match's motion vector from the reference drawn by verdict "
+                 "(.mp4, .avi)");
+  app.add_option("--features", sequence.matching.num_features, "ORB features per frame")
+      ->capture_default_str();
+  app.add_option("--radius", sequence.matching.search_radius_px,
+                 "match within PX pixels of each feature's position in the reference (scaled "
+                 "pixels; 0 = all features)")
+      ->capture_default_str();
+  app.add_option("--max-age", sequence.max_reference_age,
+                 "the oldest reference, in frames back (1 = the previous frame only)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--frames", reader_settings.max_frames, "stop after N frames (0 = all)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  add_select_flags(&app, &flags);
+  app.add_flag("--quiet", quiet, "no progress line on stderr");
+  app.add_flag("--detect-only", detect_only,
+               "read, scale and detect only, and print the frame rate: the floor that matching, "
+               "selection and output add to");
+  parse(app, argc, argv);
+
+  sequence.select = options_from_flags(flags);
+  std::string why;
+  if (!sequence.validate(&why)) throw UsageError(why);
+  if (!(reader_settings.scale > 0.0)) throw UsageError("--scale must be in (0, 1]");
+  if (!out_path.empty()) check_output_path(out_path, "--out");
+  const int fourcc = video_path.empty() ? 0 : fourcc_for(video_path);
+  if (!video_path.empty()) check_output_path(video_path, "--video");
+
+  Eigen::Matrix3d K = read_intrinsics(k_path);
+  const double s = reader_settings.scale;
+  // Pixel centres: x_scaled = s (x + 0.5) - 0.5.
+  Eigen::Matrix3d scaled_K = K;
+  scaled_K.row(0) *= s;
+  scaled_K.row(1) *= s;
+  scaled_K(0, 2) = s * (K(0, 2) + 0.5) - 0.5;
+  scaled_K(1, 2) = s * (K(1, 2) + 0.5) - 0.5;
+  if (!mask_path.empty()) {
+    cv::Mat mask = cv::imread(mask_path, cv::IMREAD_GRAYSCALE);
+    if (mask.empty()) throw FormatError(mask_path, 0, "cannot read the mask image");
+    cv::threshold(mask, mask, 127, 255, cv::THRESH_BINARY);
+    cv::erode(mask, mask, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(31, 31)));
+    reader_settings.mask = mask;
+  }
+  reader_settings.matching = sequence.matching;
+
+  FrameReader reader(input);
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> out(nullptr, &std::fclose);
+  if (!out_path.empty()) {
+    out.reset(std::fopen(out_path.c_str(), "w"));
+    if (!out) throw FormatError(out_path, 0, std::string("cannot write: ") + std::strerror(errno));
+  }
+  cv::VideoWriter writer;
+  cv::Size video_size;
+
+  Sequence track(scaled_K, sequence);
+  ItemQueue queue(3);
+  std::thread reading(read_frames, &reader, std::cref(reader_settings), !video_path.empty(),
+                      &queue);
+  struct Join {  // the reader thread ends before anything it uses goes away
+    std::thread* t;
+    ItemQueue* q;
+    ~Join() {
+      q->close();
+      if (t->joinable()) t->join();
+    }
+  } join{&reading, &queue};
+
+  const auto start = Clock::now();
+  auto last_progress = start;
+  int done = 0, skipped = 0;
+  std::vector<int> reader_index;  // per frame fed to the sequence: its index in the input
+  const int expected = reader_settings.max_frames > 0
+                           ? std::min(reader_settings.max_frames, reader.count())
+                           : reader.count();
+  const auto progress = [&](bool final) {
+    if (quiet) return;
+    const double seconds = ms_since(start) / 1000.0;
+    const double fps = seconds > 0 ? done / seconds : 0.0;
+    const double eta = fps > 0 && expected > done ? (expected - done) / fps : 0.0;
+    std::fprintf(stderr, "\rmvfilter_track: %d/%d frames, %.1f fps, ETA %.0f s   ", done, expected,
+                 fps, eta);
+    if (final) std::fprintf(stderr, "\n");
+  };
+  for (;;) {
+    Item item = queue.pop();
+    if (item.error) std::rethrow_exception(item.error);
+    if (item.outcome == FrameReader::Outcome::kEnd) break;
+    ++done;
+    if (item.outcome == FrameReader::Outcome::kSkipped) {
+      ++skipped;
+      std::fprintf(stderr, "%smvfilter_track: %s: skipped: %s\n", quiet ? "" : "\n", input.c_str(),
+                   item.why.c_str());
+      if (out) {
+        const Json j = {{"frame", item.index}, {"skipped", item.why}};
+        std::fprintf(out.get(), "%s\n", j.dump().c_str());
+        std::fflush(out.get());
+      }
+      continue;
+    }
+    if (detect_only) {
+      if (ms_since(last_progress) > 500) progress(false), last_progress = Clock::now();
+      continue;
+    }
+    FrameResult r = track.add(std::move(item.features));
+    // The sequence counts the frames it was fed; the records count every frame read.
+    reader_index.push_back(item.index);
+    r.frame = item.index;
+    if (r.reference >= 0) r.reference = reader_index[static_cast<std::size_t>(r.reference)];
+    const auto write_start = Clock::now();
+    if (!video_path.empty()) {
+      const std::string title =
+          reader.name(item.index) +
+          (r.reference < 0 ? std::string() : " <- " + reader.name(r.reference)) + ", " +
+          to_string(r.selection.status);
+      const cv::Mat picture = draw_frame(item.image, r, title, &video_size);
+      if (!writer.isOpened() &&
+          !writer.open(video_path, cv::CAP_FFMPEG, fourcc, reader.fps(), video_size, true))
+        throw FormatError(video_path, 0, "cannot write the video (no encoder for its format)");
+      writer.write(picture);
+    }
+    if (out) {
+      const std::string line = frame_json(r, item, ms_since(write_start)).dump();
+      std::fprintf(out.get(), "%s\n", line.c_str());
+      if (std::fflush(out.get()) != 0)
+        throw FormatError(out_path, 0, std::string("write failed: ") + std::strerror(errno));
+    }
+    if (ms_since(last_progress) > 500) progress(false), last_progress = Clock::now();
+  }
+  progress(true);
+  const double seconds = ms_since(start) / 1000.0;
+  if (detect_only) {
+    std::printf("%d frames read, scaled and detected in %.2f s: %.1f fps\n", done, seconds,
+                done / seconds);
+    return kExitOk;
+  }
+  const SequenceStats& st = track.stats();
+  std::printf(
+      "%d frames (%d skipped), %d pairs, %d with the motion-vector test (%.1f %%); flicker %.4f "
+      "(%lld of %lld tracked keypoints flipped); %.2f s, %.1f fps\n",
+      done, skipped, st.pairs, st.motion_vector_pairs,
+      st.pairs > 0 ? 100.0 * st.motion_vector_pairs / st.pairs : 0.0, st.flicker(),
+      static_cast<long long>(st.flipped), static_cast<long long>(st.tracked), seconds,
+      done / seconds);
+  return kExitOk;
+}
+
+}  // namespace
+}  // namespace tools
+}  // namespace mvfilter
+
+int main(int argc, char** argv) {
+  return mvfilter::tools::run_tool("mvfilter_track", mvfilter::tools::run, argc, argv);
+}
