@@ -123,6 +123,34 @@ TEST(FivePoint, RecoversTheTrueEssentialMatrix) {
   }
 }
 
+// Noise-free points under a pure translation along a camera axis: E = [t]x has two non-zero
+// entries, which the polynomial system can represent only with its null-space basis mixed
+// (five_point.cc). A camera sliding sideways over a rendered or static scene gives such pairs.
+TEST(FivePoint, SolvesAPureTranslationAlongEachCameraAxis) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int axis = 0; axis < 3; ++axis)
+    for (double sign : {1.0, -1.0})
+      for (int trial = 0; trial < 20; ++trial) {
+        Eigen::Vector3d t = Eigen::Vector3d::Zero();
+        t(axis) = sign;
+        Eigen::Vector3d a[5], b[5];
+        for (int k = 0; k < 5; ++k) {
+          const Eigen::Vector3d X(2.0 * u(rng), 1.5 * u(rng), 5.0 + 2.0 * u(rng));
+          const Eigen::Vector3d Y = X + 0.2 * t;
+          a[k] = X / X.z();
+          b[k] = Y / Y.z();
+        }
+        std::vector<Eigen::Matrix3d> sols;
+        five_point(a, b, &sols);
+        const Eigen::Matrix3d E_true = essential_from_pose(Pose{Eigen::Matrix3d::Identity(), t});
+        double best = std::numeric_limits<double>::infinity();
+        for (const Eigen::Matrix3d& E : sols)
+          best = std::min(best, aligned_difference(E.normalized(), E_true.normalized()));
+        EXPECT_LT(best, kExactE) << "axis " << axis << " sign " << sign << " trial " << trial;
+      }
+}
+
 // On a general scene (depth 3-8, 0.5 px noise, 350 inliers) the five-point pose is within this
 // of the truth; measured mean 0.12 deg over 10 seeds.
 constexpr double kFivePointRotDeg = 0.4;

@@ -182,6 +182,24 @@ bool gauss_jordan(Cubic rows[10], Eigen::Matrix<double, 10, 10>* C) {
   return C->allFinite();
 }
 
+// The polynomial system fixes the coefficient of the fourth basis vector at 1, so it cannot
+// represent an E orthogonal to that vector. Householder's basis is aligned with the coordinate
+// axes of vec(E), and sparse essential matrices fall exactly in such a gap: with noise-free
+// points and a translation along a camera axis, E = [t]x has two non-zero entries and no sample
+// has a solution. An orthogonal mix of the four vectors, a Householder reflection along a
+// generic direction, keeps the basis orthonormal and moves the gap off every coordinate-aligned
+// E; five_point() uses it for the samples that the unmixed basis cannot solve.
+void mix_null_space(double Q[4][9]) {
+  constexpr double v[4] = {0.3, 0.5, 0.7, 1.1};
+  constexpr double v_sq = v[0] * v[0] + v[1] * v[1] + v[2] * v[2] + v[3] * v[3];
+  for (int i = 0; i < 9; ++i) {
+    double d = 0.0;
+    for (int k = 0; k < 4; ++k) d += v[k] * Q[k][i];
+    d *= 2.0 / v_sq;
+    for (int k = 0; k < 4; ++k) Q[k][i] -= d * v[k];
+  }
+}
+
 // One five-point problem up to its eigenvalues: the rows of Q hold the null space of the design
 // matrix (E = x Q0 + y Q1 + z Q2 + Q3, row-major), M is the action matrix of x.
 struct ActionMatrix {
@@ -191,11 +209,13 @@ struct ActionMatrix {
 
 // The null-space basis and the action matrix of one five-point problem; false when the sample
 // admits no solution (a singular elimination).
-bool action_matrix(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5], ActionMatrix* p) {
+bool action_matrix(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5], bool mixed,
+                   ActionMatrix* p) {
   // Null space of the 5x9 design matrix: the last four columns of Q in A^T = QR, orthonormal,
   // which keeps the action matrix well conditioned on noisy samples.
   double(&Q)[4][9] = p->Q;
   null_space_5x9(n_a, n_b, Q);
+  if (mixed) mix_null_space(Q);
   // E(r, c) as a polynomial x E1 + y E2 + z E3 + E4.
   Linear E[3][3];
   for (int r = 0; r < 3; ++r)
@@ -280,11 +300,18 @@ void solutions_from_roots(const ActionMatrix& p, const double* real_roots, int n
 
 void five_point(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5],
                 std::vector<Eigen::Matrix3d>* solutions) {
-  ActionMatrix p;
-  if (!action_matrix(n_a, n_b, &p)) return;
-  double roots[10];
-  const int num_real = internal::real_eigenvalues(p.M, roots);
-  solutions_from_roots(p, roots, num_real, solutions);
+  const std::size_t before = solutions->size();
+  // Householder's basis first: on general samples it gives the best-conditioned system. A sample
+  // that yields nothing with it is solved again with the mixed basis (mix_null_space).
+  for (bool mixed : {false, true}) {
+    ActionMatrix p;
+    if (action_matrix(n_a, n_b, mixed, &p)) {
+      double roots[10];
+      const int num_real = internal::real_eigenvalues(p.M, roots);
+      solutions_from_roots(p, roots, num_real, solutions);
+    }
+    if (solutions->size() > before) return;
+  }
 }
 
 }  // namespace mvfilter
