@@ -7,6 +7,7 @@
 #include <mvfilter/mvfilter.h>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <map>
 #include <memory>
 #include <opencv2/calib3d.hpp>
@@ -18,6 +19,7 @@
 #include "internal/estimators.h"
 #include "internal/ransac_impl.h"
 #include "synthetic.h"
+#include "video.h"
 
 namespace {
 
@@ -326,6 +328,70 @@ void BM_Pipeline640(benchmark::State& state) {
   state.counters["kept"] = kept;
 }
 BENCHMARK(BM_Pipeline640)->Unit(benchmark::kMillisecond);
+
+// ---- video: the sequence front end against ORB detection on the same frames -----------------
+
+// 16 frames of the synthetic video (640x480, a textured surface with relief), the camera moving
+// sideways and turning a little, rendered once.
+const std::vector<cv::Mat>& video_frames() {
+  static const std::vector<cv::Mat> frames = [] {
+    const mvfilter::synthetic::SyntheticVideo video;
+    std::vector<cv::Mat> f;
+    for (int k = 0; k < 16; ++k) {
+      mvfilter::Pose p;
+      p.R = Eigen::AngleAxisd(0.1 * k * M_PI / 180.0, Eigen::Vector3d::UnitX()).toRotationMatrix();
+      p.t = p.R * Eigen::Vector3d(-0.03 * k, -0.005 * k, 0.0);
+      f.push_back(video.render(p));
+    }
+    return f;
+  }();
+  return frames;
+}
+
+// ORB alone per frame: the floor for BM_Sequence640.
+void BM_OrbDetect640(benchmark::State& state) {
+  cv::setNumThreads(1);
+  const std::vector<cv::Mat>& frames = video_frames();
+  const mvfilter::SequenceOptions options;  // the sequence's ORB settings
+  std::size_t k = 0, keypoints = 0;
+  for (auto _ : state) {
+    const mvfilter::OrbFeatures f =
+        mvfilter::detect_orb(frames[k++ % frames.size()], options.matching);
+    keypoints = f.keypoints.size();
+    benchmark::DoNotOptimize(f.keypoints.data());
+  }
+  state.counters["keypoints"] = static_cast<double>(keypoints);
+}
+BENCHMARK(BM_OrbDetect640)->Unit(benchmark::kMillisecond);
+
+// Sequence::add per frame: ORB, windowed matching against the reference, select(). The 16
+// frames are fed in order; a new sequence starts (untimed) when they run out.
+void BM_Sequence640(benchmark::State& state) {
+  cv::setNumThreads(1);
+  const std::vector<cv::Mat>& frames = video_frames();
+  const Eigen::Matrix3d K = mvfilter::synthetic::SyntheticVideo().K();
+  auto sequence = std::make_unique<mvfilter::Sequence>(K);
+  std::size_t k = 0;
+  double kept = 0, pairs = 0, tested = 0;
+  for (auto _ : state) {
+    if (k == frames.size()) {
+      state.PauseTiming();
+      sequence = std::make_unique<mvfilter::Sequence>(K);
+      k = 0;
+      state.ResumeTiming();
+    }
+    const mvfilter::FrameResult r = sequence->add(frames[k++]);
+    if (r.reference >= 0) {
+      kept += r.selection.counts.kept;
+      pairs += 1;
+      tested += r.motion_vector_tested;
+    }
+    benchmark::DoNotOptimize(r.selection.inlier_mask.data());
+  }
+  state.counters["kept"] = pairs > 0 ? kept / pairs : 0.0;
+  state.counters["mv_tested"] = pairs > 0 ? tested / pairs : 0.0;
+}
+BENCHMARK(BM_Sequence640)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
