@@ -26,6 +26,10 @@ from ._core import (  # noqa: F401
     RefineMethod,
     RefineOptions,
     Selection,
+    Sequence,
+    SequenceOptions,
+    SequenceStats,
+    FrameResult,
     StageCounts,
     Status,
     Verdict,
@@ -37,7 +41,7 @@ __all__ = [
     "Calibration", "DegeneracyOptions", "EpipolarOptions", "EssentialOptions", "InvalidInput", "LambdaPolicy",
     "MatchingOptions", "MatchResult", "MinimalSolver", "MotionVectorOptions", "Options",
     "RansacOptions", "RansacScoring", "RefineMethod", "RefineOptions", "Selection",
-    "StageCounts", "Status", "Verdict", "match_orb", "select",
+    "Sequence", "SequenceOptions", "SequenceStats", "FrameResult", "StageCounts", "Status", "Verdict", "match_orb", "select",
 ]
 
 
@@ -58,7 +62,8 @@ def _enum_repr(value):
 
 
 for _cls in (Options, DegeneracyOptions, EpipolarOptions, RansacOptions, EssentialOptions,
-             MotionVectorOptions, RefineOptions, MatchingOptions, StageCounts):
+             MotionVectorOptions, RefineOptions, MatchingOptions, SequenceOptions, StageCounts,
+             SequenceStats):
     _cls.__repr__ = _repr
 for _cls in (Status, Calibration, Verdict, MinimalSolver, RansacScoring, LambdaPolicy,
              RefineMethod):
@@ -72,4 +77,13 @@ def _selection_repr(s):
 
 
 Selection.__repr__ = _selection_repr
+
+
+def _frame_repr(r):
+    return (f"FrameResult(frame={r.frame}, reference={r.reference}, status={r.selection.status}, "
+            f"matches={r.selection.counts.matches}, kept={r.selection.counts.kept}, "
+            f"motion_vector_tested={r.motion_vector_tested})")
+
+
+FrameResult.__repr__ = _frame_repr
 del _cls

@@ -1,10 +1,11 @@
 # Type stub of the mvfilter module (the compiled _core and its Python wrapper).
-from typing import Optional, Sequence, Union
+import typing
+from typing import Optional, Union
 
 import numpy as np
 import numpy.typing as npt
 
-ArrayLike = Union[npt.ArrayLike, Sequence[Sequence[float]]]
+ArrayLike = Union[npt.ArrayLike, typing.Sequence[typing.Sequence[float]]]
 
 class InvalidInput(ValueError): ...
 
@@ -187,6 +188,45 @@ class MatchResult:
     octave_b: npt.NDArray[np.int32]
     num_keypoints_a: int
     num_keypoints_b: int
+
+class SequenceOptions:
+    matching: MatchingOptions
+    select: Options
+    max_reference_age: int
+    min_windowed_matches: int
+    calibration_confirmations: int
+    calibration_recheck_interval: int
+    def __init__(self) -> None: ...
+    def validate(self) -> None: ...
+
+class FrameResult:
+    frame: int
+    reference: int
+    references_tried: int
+    num_keypoints: int
+    matches: MatchResult
+    selection: Selection
+    motion_vector_tested: bool
+    tracked: int
+    flipped: int
+    detect_ms: float
+    match_ms: float
+    select_ms: float
+
+class SequenceStats:
+    frames: int
+    pairs: int
+    motion_vector_pairs: int
+    tracked: int
+    flipped: int
+    def flicker(self) -> float: ...
+
+class Sequence:
+    def __init__(self, K: ArrayLike, options: Optional[SequenceOptions] = None,
+                 mask: Optional[npt.NDArray[np.uint8]] = None) -> None: ...
+    def add(self, frame: npt.NDArray[np.uint8]) -> FrameResult: ...
+    @property
+    def stats(self) -> SequenceStats: ...
 
 def select(x_a: ArrayLike, x_b: ArrayLike, K: ArrayLike, options: Optional[Options] = None, *,
            distances: Optional[npt.ArrayLike] = None,

@@ -12,6 +12,7 @@
 
 #include "mvfilter/matching.h"
 #include "mvfilter/select.h"
+#include "mvfilter/sequence.h"
 
 namespace py = pybind11;
 
@@ -112,6 +113,13 @@ MatchResult run_match_orb(const py::handle& image_a, const py::handle& image_b,
   const MatchingOptions o = options.is_none() ? MatchingOptions() : options.cast<MatchingOptions>();
   py::gil_scoped_release release;
   return match_orb(a, b, o, ma, mb);
+}
+
+FrameResult run_sequence_add(Sequence& sequence, const py::handle& frame) {
+  const cv::Mat image = to_image(frame, "frame");
+  if (image.empty()) throw InvalidInput("Sequence.add: the frame must not be empty");
+  py::gil_scoped_release release;
+  return sequence.add(image);
 }
 
 // Every option struct is validated by its own validate(); Python reads the reason.
@@ -351,6 +359,60 @@ PYBIND11_MODULE(_core, m) {
           "int (N,): pyramid level of the B keypoint")
       .def_readonly("num_keypoints_a", &MatchResult::num_keypoints_a)
       .def_readonly("num_keypoints_b", &MatchResult::num_keypoints_b);
+
+  py::class_<SequenceOptions> sequence_options(
+      m, "SequenceOptions", "The sequence front end: matching, select()'s options, the window.");
+  sequence_options.def(py::init<>())
+      .def_readwrite("matching", &SequenceOptions::matching)
+      .def_readwrite("select", &SequenceOptions::select)
+      .def_readwrite("max_reference_age", &SequenceOptions::max_reference_age)
+      .def_readwrite("min_windowed_matches", &SequenceOptions::min_windowed_matches)
+      .def_readwrite("calibration_confirmations", &SequenceOptions::calibration_confirmations)
+      .def_readwrite("calibration_recheck_interval",
+                     &SequenceOptions::calibration_recheck_interval);
+  add_validate(sequence_options);
+
+  py::class_<FrameResult>(m, "FrameResult", "One frame's result from Sequence.add().")
+      .def_readonly("frame", &FrameResult::frame, "index of this frame, from 0")
+      .def_readonly("reference", &FrameResult::reference,
+                    "index of the frame it was compared with; -1 for the first frame")
+      .def_readonly("references_tried", &FrameResult::references_tried)
+      .def_readonly("num_keypoints", &FrameResult::num_keypoints)
+      .def_readonly("matches", &FrameResult::matches, "A = the reference frame, B = this frame")
+      .def_readonly("selection", &FrameResult::selection)
+      .def_readonly("motion_vector_tested", &FrameResult::motion_vector_tested)
+      .def_readonly("tracked", &FrameResult::tracked)
+      .def_readonly("flipped", &FrameResult::flipped)
+      .def_readonly("detect_ms", &FrameResult::detect_ms)
+      .def_readonly("match_ms", &FrameResult::match_ms)
+      .def_readonly("select_ms", &FrameResult::select_ms);
+
+  py::class_<SequenceStats>(m, "SequenceStats", "Totals over the frames fed so far.")
+      .def_readonly("frames", &SequenceStats::frames)
+      .def_readonly("pairs", &SequenceStats::pairs)
+      .def_readonly("motion_vector_pairs", &SequenceStats::motion_vector_pairs)
+      .def_readonly("tracked", &SequenceStats::tracked)
+      .def_readonly("flipped", &SequenceStats::flipped)
+      .def("flicker", &SequenceStats::flicker,
+           "flipped / tracked: the share of keypoints tracked over three frames whose verdict\n"
+           "flips; NaN when nothing was tracked");
+
+  py::class_<Sequence>(m, "Sequence",
+                       "Frames fed one at a time, each detected once and compared with the\n"
+                       "newest frame in a window whose pair runs the motion-vector test. Not\n"
+                       "thread-safe: one Sequence per video.")
+      .def(py::init([](const py::handle& K, const py::object& options, const py::object& mask) {
+             const SequenceOptions o =
+                 options.is_none() ? SequenceOptions() : options.cast<SequenceOptions>();
+             return Sequence(to_intrinsics(K), o, to_image(mask, "mask"));
+           }),
+           py::arg("K"), py::arg("options") = py::none(), py::arg("mask") = py::none(),
+           "Sequence(K, options=None, mask=None): K in the pixels of the frames fed; mask\n"
+           "(uint8, the frames' size) limits detection to its non-zero pixels.")
+      .def("add", &run_sequence_add, py::arg("frame"),
+           "add(frame) -> FrameResult: a uint8 frame, grey (H, W) or BGR (H, W, 3). Releases\n"
+           "the GIL while it runs.")
+      .def_property_readonly("stats", &Sequence::stats);
 
   m.def("select", &run_select, py::arg("x_a"), py::arg("x_b"), py::arg("K"),
         py::arg("options") = py::none(), py::kw_only(), py::arg("distances") = py::none(),

@@ -200,3 +200,59 @@ def test_match_orb_on_images_as_cv2_reads_them():
     assert s.counts.kept > 0.5 * len(m.x_a)
     with pytest.raises(ValueError, match="uint8"):
         mvfilter.match_orb(grey_a.astype(np.float32), colour_b)
+
+
+def layered_frames(n):
+    """n frames of two textured layers at depths 4 and 10 (the near one on the left half), the
+    camera moving sideways: 12 and 5 px of parallax per frame, a rigid scene."""
+    rng = np.random.default_rng(5)
+    import cv2
+    layers = []
+    for _ in range(2):
+        t = rng.uniform(0, 255, (480, 800)).astype(np.float32)
+        t = cv2.GaussianBlur(t, (0, 0), 2.0)
+        layers.append(cv2.normalize(t, None, 30, 220, cv2.NORM_MINMAX).astype(np.uint8))
+    frames = []
+    for k in range(n):
+        near = layers[0][:, 12 * k:12 * k + 640]
+        far = layers[1][:, 5 * k:5 * k + 640].copy()
+        far[:, :320] = near[:, :320]
+        frames.append(far)
+    return frames
+
+
+def test_sequence_feeds_frames_and_reports_references():
+    frames = layered_frames(4)
+    seq = mvfilter.Sequence(K)
+    results = [seq.add(f) for f in frames]
+    assert results[0].reference == -1 and results[0].num_keypoints > 1000
+    for k in range(1, 4):
+        r = results[k]
+        assert r.frame == k and r.reference == k - 1
+        assert r.matches.x_a.shape[0] > 300
+        assert r.selection.inlier_mask.shape == (r.matches.x_a.shape[0],)
+        assert r.selection.status == mvfilter.Status.ok
+        assert r.motion_vector_tested
+        assert r.selection.counts.kept > 0.9 * r.selection.counts.matches  # a rigid scene
+    assert results[2].tracked > 300 and 0 <= results[2].flipped <= results[2].tracked
+    stats = seq.stats
+    assert (stats.frames, stats.pairs, stats.motion_vector_pairs) == (4, 3, 3)
+    assert stats.flicker() == stats.flipped / stats.tracked
+    assert "FrameResult(frame=1, reference=0" in repr(results[1])
+
+
+def test_sequence_contract_errors():
+    with pytest.raises(mvfilter.InvalidInput, match="3x3"):
+        mvfilter.Sequence(np.eye(2))
+    options = mvfilter.SequenceOptions()
+    options.max_reference_age = 0
+    with pytest.raises(mvfilter.InvalidInput, match="max_reference_age"):
+        options.validate()
+    with pytest.raises(mvfilter.InvalidInput, match="max_reference_age"):
+        mvfilter.Sequence(K, options)
+    seq = mvfilter.Sequence(K)
+    with pytest.raises(mvfilter.InvalidInput, match="uint8"):
+        seq.add(np.zeros((480, 640), np.float32))
+    with pytest.raises(mvfilter.InvalidInput, match="empty"):
+        seq.add(np.zeros((0, 640), np.uint8))
+    assert seq.stats.frames == 0
