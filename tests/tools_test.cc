@@ -12,12 +12,14 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
+#include <random>
 #include <sstream>
 #include <string>
 
 #include "annotated_pair.h"
 #include "drawing.h"
 #include "evaluation.h"
+#include "gms.h"
 #include "synthetic.h"
 #include "video.h"
 
@@ -218,6 +220,76 @@ TEST_F(ToolsTest, EvaluateWritesOneVerdictPerRowAndTheTable) {
       run(std::string(MVFILTER_EVALUATE) + " " + q(dir_ / "data" / "p1" / "matches.csv"));
   EXPECT_EQ(one.exit_code, 0) << one.output;
   EXPECT_NE(one.output.find("| p1 "), std::string::npos) << one.output;
+}
+
+TEST_F(ToolsTest, EvaluateReportsRecallByKindAndTrueOffset) {
+  // The pair of make_pair with an epi_offset column: its two mismatches put in the 1-2 px and
+  // the >= 5 px bins (the offsets are labels here; both are flagged either way).
+  const fs::path d = make_pair("p1");
+  std::ifstream in(d / "matches.csv");
+  std::ostringstream csv;
+  std::string line;
+  std::getline(in, line);
+  csv << line << ",epi_offset\n";
+  int row = 0;
+  while (std::getline(in, line))
+    csv << line << "," << (row++ < 60 ? "0.1" : row == 61 ? "1.5" : "6") << "\n";
+  in.close();
+  write(d / "matches.csv", csv.str());
+  const fs::path json = dir_ / "out.json";
+  const Ran r = run(std::string(MVFILTER_EVALUATE) + " " + q(dir_ / "data") +
+                    " --quiet --compare default,gms --json " + q(json));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("Recall by kind and true epipolar offset"), std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("| mvfilter default         | mismatch  |"), std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("| GMS "), std::string::npos) << r.output;
+  std::ifstream json_in(json);
+  const nlohmann::json j = nlohmann::json::parse(json_in);
+  const nlohmann::json& m = j.at("summary").at("methods").at(0);
+  ASSERT_EQ(m.at("method"), "mvfilter default");
+  EXPECT_EQ(m.at("outliers_by_offset").at("mismatch"), (std::vector<int>{0, 1, 0, 0, 1}));
+  const nlohmann::json& recall = m.at("recall_by_offset").at("mismatch");
+  EXPECT_TRUE(recall[0].is_null());  // an empty bin
+  EXPECT_EQ(recall[1], 1.0);
+  EXPECT_EQ(recall[4], 1.0);
+  EXPECT_FALSE(m.at("recall_by_offset").contains("rigid"));  // outlier kinds only
+}
+
+// 1500 matches under a smooth motion (the image moves 12 px right, 5 px down and turns by
+// 2 deg) plus 500 matches between random points of a 640x480 pair: GMS keeps most of the
+// coherent ones (measured 1361, 91 %: a cell's matches that cross into a second cell of B are
+// dropped unless a shifted grid keeps them) and none of the scattered ones (measured 0).
+constexpr double kMinCoherentKept = 0.85, kMaxScatteredKept = 0.02;
+
+TEST(Gms, KeepsCoherentMotionAndRejectsScatteredMatches) {
+  std::mt19937_64 rng(4);
+  std::uniform_real_distribution<double> ux(0, 640), uy(0, 480), noise(-0.5, 0.5);
+  const double c = std::cos(2.0 * M_PI / 180), s = std::sin(2.0 * M_PI / 180);
+  Points2 a, b;
+  Mask coherent;
+  for (int i = 0; i < 2000; ++i) {
+    const Point2 p(ux(rng), uy(rng));
+    a.push_back(p);
+    if (i < 1500) {
+      const Point2 q(c * (p.x() - 320) - s * (p.y() - 240) + 332,
+                     s * (p.x() - 320) + c * (p.y() - 240) + 245);
+      b.push_back(q + Point2(noise(rng), noise(rng)));
+      coherent.push_back(1);
+    } else {
+      b.emplace_back(ux(rng), uy(rng));
+      coherent.push_back(0);
+    }
+  }
+  const Mask kept = gms_inliers(a, b, cv::Size(640, 480), cv::Size(640, 480));
+  ASSERT_EQ(kept.size(), a.size());
+  int kept_coherent = 0, kept_scattered = 0;
+  for (std::size_t i = 0; i < kept.size(); ++i)
+    (coherent[i] ? kept_coherent : kept_scattered) += kept[i];
+  EXPECT_GE(kept_coherent, kMinCoherentKept * 1500);
+  EXPECT_LE(kept_scattered, kMaxScatteredKept * 500);
+  EXPECT_TRUE(gms_inliers({}, {}, cv::Size(640, 480), cv::Size(640, 480)).empty());
 }
 
 // Matches without labels, with annotated correspondences (gt_matches.csv): scored by the mean

@@ -6,7 +6,7 @@ find_package(nlohmann_json 3.9 REQUIRED)
 find_package(CLI11 2.1 REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS videoio)
 add_library(mvfilter_tools STATIC annotated_pair.cc evaluation.cc drawing.cc cli.cc report.cc
-                                  frames.cc)
+                                  frames.cc gms.cc)
 target_include_directories(mvfilter_tools PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mvfilter_tools PUBLIC mvfilter::mvfilter opencv_imgproc opencv_imgcodecs
                                             opencv_calib3d opencv_videoio nlohmann_json::nlohmann_json

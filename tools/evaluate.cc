@@ -49,7 +49,7 @@ struct Method {
   std::function<MethodRun(const AnnotatedPair&)> run;
 };
 
-const char* const kMethodKeys = "default, paper, epipolar, magsac, fm_ransac, one_sigma";
+const char* const kMethodKeys = "default, paper, epipolar, magsac, fm_ransac, gms, one_sigma";
 
 Method make_method(const std::string& key, const SelectFlags& flags) {
   const Options mode_options = options_from_flags(flags, key == "paper" ? "paper" : "default");
@@ -79,6 +79,7 @@ Method make_method(const std::string& key, const SelectFlags& flags) {
     return {key, "OpenCV FM_RANSAC", [=](const AnnotatedPair& p) {
               return run_opencv_fundamental(p, cv::FM_RANSAC, eps, "OpenCV FM_RANSAC");
             }};
+  if (key == "gms") return {key, "GMS", [](const AnnotatedPair& p) { return run_gms(p); }};
   throw UsageError("--compare: unknown method '" + key + "' (known: " + kMethodKeys + ", all)");
 }
 
@@ -114,6 +115,41 @@ int share_below(const std::vector<double>& v, double bound) {
   int n = 0;
   for (double x : v) n += x < bound;
   return n;
+}
+
+// Recall per outlier kind and bin of the true epipolar offset, one row per method and kind: the
+// share of a bin's outliers that the method rejects, and how many the bin holds.
+void print_recall_by_offset(const std::vector<MethodSummary>& summaries) {
+  std::printf(
+      "\nRecall by kind and true epipolar offset, percent (n: outliers of the kind in the bin):\n\n"
+      "| %-24s | %-9s |",
+      "method", "kind");
+  for (int b = 0; b < kOffsetBins; ++b) {
+    char label[32];
+    if (b + 1 < kOffsetBins)
+      std::snprintf(label, sizeof label, "%g-%g px", kOffsetBinEdgesPx[b],
+                    kOffsetBinEdgesPx[b + 1]);
+    else
+      std::snprintf(label, sizeof label, ">= %g px", kOffsetBinEdgesPx[b]);
+    std::printf(" %14s |", label);
+  }
+  std::printf("\n|--------------------------|-----------|");
+  for (int b = 0; b < kOffsetBins; ++b) std::printf("----------------|");
+  std::printf("\n");
+  for (const MethodSummary& s : summaries)
+    for (const auto& kv : s.per_kind_offset) {
+      std::printf("| %-24s | %-9s |", s.method.c_str(), kv.first.c_str());
+      for (const Confusion& c : kv.second) {
+        const long n = c.tp + c.fn;
+        char cell[32];
+        if (n == 0)
+          std::snprintf(cell, sizeof cell, "- (n 0)");
+        else
+          std::snprintf(cell, sizeof cell, "%.1f (n %ld)", 100.0 * c.recall(), n);
+        std::printf(" %14s |", cell);
+      }
+      std::printf("\n");
+    }
 }
 
 int run(int argc, char** argv) {
@@ -162,7 +198,8 @@ int run(int argc, char** argv) {
   std::vector<std::string> keys = {mode};
   for (const std::string& k : compare) {
     if (k == "all") {
-      for (const char* a : {"default", "paper", "epipolar", "magsac", "fm_ransac", "one_sigma"})
+      for (const char* a :
+           {"default", "paper", "epipolar", "magsac", "fm_ransac", "gms", "one_sigma"})
         if (std::find(keys.begin(), keys.end(), a) == keys.end()) keys.emplace_back(a);
     } else if (std::find(keys.begin(), keys.end(), k) == keys.end()) {
       keys.push_back(k);
@@ -338,6 +375,8 @@ int run(int argc, char** argv) {
         "along the epipolar line.\n",
         limit_c, 100 * kTargetFpRate);
 
+  if (any_offset) print_recall_by_offset(summaries);
+
   if (targets) {
     // summaries[0] is the --mode method; the rotation target needs OpenCV USAC_MAGSAC's row.
     const MethodSummary& m = summaries[0];
@@ -395,6 +434,19 @@ int run(int argc, char** argv) {
         m["recall_detectable"] = s.detectable.recall();
         m["recall_per_kind"] = Json::object();
         for (const auto& kv : s.per_kind) m["recall_per_kind"][kv.first] = kv.second.recall();
+        if (any_offset) {
+          m["recall_by_offset"] = Json::object();
+          m["outliers_by_offset"] = Json::object();
+          for (const auto& kv : s.per_kind_offset) {
+            Json r = Json::array(), n = Json::array();
+            for (const Confusion& c : kv.second) {
+              r.push_back(c.recall());
+              n.push_back(c.tp + c.fn);
+            }
+            m["recall_by_offset"][kv.first] = std::move(r);
+            m["outliers_by_offset"][kv.first] = std::move(n);
+          }
+        }
       }
       if (any_pose) m["median_rotation_error_deg"] = median(s.rotation_errors_deg);
       if (any_annotated) {

@@ -7,7 +7,9 @@
 #include <limits>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
+#include <opencv2/imgcodecs.hpp>
 
+#include "gms.h"
 #include "mvfilter/epipolar.h"
 
 namespace mvfilter {
@@ -158,6 +160,39 @@ double annotated_sampson_px(const AnnotatedPair& pair, const MethodRun& run) {
   return sum / static_cast<double>(pair.gt_a.size());
 }
 
+int offset_bin(double offset_px) {
+  int bin = 0;
+  while (bin + 1 < kOffsetBins && offset_px >= kOffsetBinEdgesPx[bin + 1]) ++bin;
+  return bin;
+}
+
+MethodRun run_gms(const AnnotatedPair& pair) {
+  MethodRun run;
+  run.method = "GMS";
+  run.flagged.assign(pair.x_a.size(), 1);
+  if (pair.x_a.empty()) {
+    run.status = "too_few_matches";
+    return run;
+  }
+  // The images' sizes, or the extent of the points without images.
+  auto size_of = [](const std::string& path, const Points2& x) {
+    const cv::Mat img = path.empty() ? cv::Mat() : cv::imread(path, cv::IMREAD_GRAYSCALE);
+    if (!img.empty()) return img.size();
+    cv::Size s(1, 1);
+    for (const Point2& p : x) {
+      s.width = std::max(s.width, static_cast<int>(p.x()) + 1);
+      s.height = std::max(s.height, static_cast<int>(p.y()) + 1);
+    }
+    return s;
+  };
+  const cv::Size size_a = size_of(pair.image_a, pair.x_a), size_b = size_of(pair.image_b, pair.x_b);
+  const Clock::time_point start = Clock::now();
+  const Mask kept = gms_inliers(pair.x_a, pair.x_b, size_a, size_b);
+  run.ms = ms_since(start);
+  for (std::size_t i = 0; i < kept.size(); ++i) run.flagged[i] = kept[i] ? 0 : 1;
+  return run;
+}
+
 void MethodSummary::add(const AnnotatedPair& pair, const MethodRun& run) {
   total_ms += run.ms;
   if (run.status != "ok") ++failures;
@@ -178,6 +213,14 @@ void MethodSummary::add(const AnnotatedPair& pair, const MethodRun& run) {
     k.fn += t && !f;
   }
   if (pair.epi_offset.size() == pair.x_a.size()) {
+    for (std::size_t i = 0; i < pair.x_a.size(); ++i) {
+      if (!pair.outlier[i]) continue;
+      std::vector<Confusion>& bins = per_kind_offset[pair.kind[i]];
+      bins.resize(kOffsetBins);
+      Confusion& bin = bins[static_cast<std::size_t>(offset_bin(pair.epi_offset[i]))];
+      bin.tp += run.flagged[i];
+      bin.fn += !run.flagged[i];
+    }
     for (std::size_t i = 0; i < pair.x_a.size(); ++i) {
       if (pair.outlier[i] && pair.epi_offset[i] < kDetectableOffsetPx) continue;
       const bool t = pair.outlier[i], f = run.flagged[i];

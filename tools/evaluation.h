@@ -46,6 +46,11 @@ MethodRun run_epipolar_stage(const AnnotatedPair& pair, const Options& options);
 MethodRun run_opencv_fundamental(const AnnotatedPair& pair, int method, double epsilon_px,
                                  const std::string& name);
 
+// GMS (grid-based motion statistics, gms.h): a match is kept when enough matches around it move
+// to the same place in the other image. A spatial-coherence filter with no geometry: no F, no
+// pose. The image sizes come from the pair's images when it has them, else from the points.
+MethodRun run_gms(const AnnotatedPair& pair);
+
 double rotation_error_deg(const Eigen::Matrix3d& R1, const Eigen::Matrix3d& R2);
 
 // The mean Sampson distance, pixels, of the pair's annotated correspondences (gt_a, gt_b) under
@@ -59,6 +64,8 @@ struct MethodSummary {
   std::vector<Confusion> per_pair;
   std::map<std::string, Confusion> per_kind;  // recall per kind (kind "rigid": FP rate)
   Confusion detectable;                       // outliers with epi_offset >= 2 px, and all inliers
+  // Per outlier kind, per bin of the true epipolar offset (kOffsetBinEdgesPx), with epi_offset.
+  std::map<std::string, std::vector<Confusion>> per_kind_offset;
   std::vector<double> rotation_errors_deg;
   std::vector<double> annotated_sampson_px;  // per pair with annotated correspondences
   int failures = 0;                          // pairs without a geometry
@@ -68,6 +75,12 @@ struct MethodSummary {
 
 // Outliers whose true epipolar offset is at least this are "detectable" by any two-view test.
 constexpr double kDetectableOffsetPx = 2.0;
+
+// The bins of the true epipolar offset for recall by offset: [0, 1), [1, 2), [2, 3), [3, 5),
+// [5, inf) pixels.
+constexpr double kOffsetBinEdgesPx[] = {0.0, 1.0, 2.0, 3.0, 5.0};
+constexpr int kOffsetBins = 5;
+int offset_bin(double offset_px);
 
 // The two-view limit: a reference that knows the true geometry and flags match i when its true
 // epipolar offset (the epi_offset column) exceeds c s_i (s_i its noise_scale, 1 without the
