@@ -35,9 +35,10 @@ namespace mvfilter {
 
 struct SequenceOptions {
   // ORB and the matcher. Features move little between video frames, so the match search is a
-  // window around each feature's position in the reference frame (detection pixels; 16 px holds
-  // the motion between consecutive frames of a 25 fps laparoscopic video at 640x360). A reference
-  // `age` frames back is searched within search_radius_px * min(age, 4).
+  // window around each feature's position in the reference frame, in detection pixels (in the
+  // 25 fps endo.mp4 at 640x360, of the kept matches between consecutive frames found in a 40 px
+  // window, 99 % move less than 12.1 px and 99.9 % less than 17.7 px). A reference `age` frames
+  // back is searched within search_radius_px * min(age, 4).
   MatchingOptions matching = [] {
     MatchingOptions m;
     m.search_radius_px = 16.0;
