@@ -30,14 +30,11 @@ inline int hamming(const std::uint8_t* a, const std::uint8_t* b, int bytes) {
 // brute-force search's on the test textures.
 constexpr double kRivalReach = 2.0;
 
-}  // namespace
-
-// The search goes through a grid of radius-sized cells over the train keypoints.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-__attribute__((target_clones("popcnt", "default")))
-#endif
-std::vector<Nearest>
-windowed_nearest(const OrbFeatures& query, const OrbFeatures& train, double radius) {
+// The search goes through a grid of radius-sized cells over the train keypoints. Always inlined
+// into the two builds below, so that each compiles it for its own target.
+__attribute__((always_inline)) inline std::vector<Nearest> search(const OrbFeatures& query,
+                                                                  const OrbFeatures& train,
+                                                                  double radius) {
   const auto& tk = train.keypoints;
   float min_x = tk[0].pt.x, min_y = tk[0].pt.y, max_x = min_x, max_y = min_y;
   for (const cv::KeyPoint& k : tk) {
@@ -115,6 +112,36 @@ windowed_nearest(const OrbFeatures& query, const OrbFeatures& train, double radi
     nearest[i] = in_window;
   }
   return nearest;
+}
+
+std::vector<Nearest> search_portable(const OrbFeatures& query, const OrbFeatures& train,
+                                     double radius) {
+  return search(query, train, radius);
+}
+
+#if defined(__x86_64__) && defined(__GNUC__)
+#define MVFILTER_HAVE_POPCNT_BUILD 1
+__attribute__((target("popcnt"))) std::vector<Nearest> search_popcnt(const OrbFeatures& query,
+                                                                     const OrbFeatures& train,
+                                                                     double radius) {
+  return search(query, train, radius);
+}
+#endif
+
+}  // namespace
+
+// The build for the CPU, chosen once at the first call (not by an ifunc resolver, which runs
+// before a sanitizer's runtime is up and crashes an instrumented executable).
+std::vector<Nearest> windowed_nearest(const OrbFeatures& query, const OrbFeatures& train,
+                                      double radius) {
+#ifdef MVFILTER_HAVE_POPCNT_BUILD
+  static const bool popcnt = [] {
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("popcnt") != 0;
+  }();
+  if (popcnt) return search_popcnt(query, train, radius);
+#endif
+  return search_portable(query, train, radius);
 }
 
 }  // namespace internal

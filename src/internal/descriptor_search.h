@@ -1,8 +1,8 @@
 // The descriptor search of match_features() within a window: for each feature of one image, the
 // two nearest descriptors among the other image's features near its position. The loop is built
 // twice, with and without the CPU's population-count instruction (x86-64 before x86-64-v2 lacks
-// it, and the compiler's portable fallback is a library call per 64 bits), and the loader picks
-// one for the CPU.
+// it, and the compiler's portable fallback is a library call per 64 bits), and the first call
+// picks one for the CPU.
 #ifndef MVFILTER_INTERNAL_DESCRIPTOR_SEARCH_H_
 #define MVFILTER_INTERNAL_DESCRIPTOR_SEARCH_H_
 
