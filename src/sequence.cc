@@ -110,7 +110,6 @@ Sequence::Candidate Sequence::try_reference(const Frame& reference, int age,
   c.selection = select(c.matches.x_a, c.matches.x_b, K_, options, c.matches.priors());
   result->select_ms += ms_since(start);
   ++result->references_tried;
-  c.tested = ran_motion_vector_test(c.selection);
   return c;
 }
 
@@ -141,19 +140,19 @@ FrameResult Sequence::add(OrbFeatures features) {
                                   options, &result);
       // A K that does not fit is no matter of parallax: an older frame does not help.
       const bool wrong_k = c.selection.calibration == Calibration::kUncalibrated;
-      const bool first = chosen_age == 0;
-      if (first || c.tested) {
+      const bool tested = ran_motion_vector_test(c.selection);
+      if (chosen_age == 0 || tested) {  // the previous frame's pair, unless an older one tests
         chosen = std::move(c);
         chosen_age = age;
       }
-      if (chosen.tested || wrong_k) break;
+      if (tested || wrong_k) break;
     }
     const Frame& reference = window_[static_cast<std::size_t>(available - chosen_age)];
     last_reference_age_ = chosen_age;
     result.reference = reference.index;
     result.matches = std::move(chosen.matches);
     result.selection = std::move(chosen.selection);
-    result.motion_vector_tested = chosen.tested;
+    result.motion_vector_tested = ran_motion_vector_test(result.selection);
     if (check) {
       pairs_since_check_ = 0;
       const Selection& cs = result.selection;

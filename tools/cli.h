@@ -4,6 +4,7 @@
 #define MVFILTER_TOOLS_CLI_H_
 
 #include <CLI/CLI.hpp>
+#include <chrono>
 #include <cstdint>
 #include <limits>
 #include <stdexcept>
@@ -48,6 +49,12 @@ void parse(CLI::App& app, int argc, char** argv);
 // The main() of every tool: runs `run`, and maps exceptions to exit codes with one line on
 // stderr ("NAME: message"): UsageError, FormatError and InvalidInput give 2, anything else 1.
 int run_tool(const char* name, int (*run)(int, char**), int argc, char** argv);
+
+// Milliseconds of wall time since `start`.
+inline double ms_since(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+      .count();
+}
 
 }  // namespace tools
 }  // namespace mvfilter

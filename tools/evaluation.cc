@@ -9,6 +9,7 @@
 #include <opencv2/core/eigen.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "cli.h"
 #include "gms.h"
 #include "mvfilter/epipolar.h"
 
@@ -21,9 +22,6 @@ double ratio(long a, long b) {
 }
 
 using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
-}
 
 std::vector<cv::Point2d> to_cv(const Points2& p) {
   std::vector<cv::Point2d> out;

@@ -13,9 +13,7 @@ namespace fs = std::filesystem;
 namespace {
 
 bool is_image_file(const fs::path& p) {
-  std::string ext = p.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(),
-                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  const std::string ext = lower_case_extension(p.string());
   static const char* const kImages[] = {".png", ".jpg",  ".jpeg", ".bmp",
                                         ".tif", ".tiff", ".ppm",  ".pgm"};
   return std::find(std::begin(kImages), std::end(kImages), ext) != std::end(kImages);
@@ -26,6 +24,13 @@ std::string size_text(const cv::Size& s) {
 }
 
 }  // namespace
+
+std::string lower_case_extension(const std::string& path) {
+  std::string ext = fs::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return ext;
+}
 
 FrameReader::FrameReader(const std::string& path) : path_(path) {
   std::error_code ec;

@@ -11,6 +11,9 @@
 namespace mvfilter {
 namespace tools {
 
+// The extension of `path` in lower case, with its dot (".png"); empty without one.
+std::string lower_case_extension(const std::string& path);
+
 class FrameReader {
  public:
   // A video file, or a folder whose image files (.png, .jpg, .jpeg, .bmp, .tif, .tiff, .ppm,

@@ -69,6 +69,41 @@ Json selection_json(const Selection& s, const Eigen::Matrix3d& K) {
   return j;
 }
 
+Json frame_json(const FrameResult& r, const FrameTimes& times) {
+  Json j;
+  j["frame"] = r.frame;
+  if (r.reference < 0) {
+    j["reference"] = nullptr;
+    j["keypoints"] = r.num_keypoints;
+  } else {
+    const Selection& s = r.selection;
+    j["reference"] = r.reference;
+    j["references_tried"] = r.references_tried;
+    j["status"] = to_string(s.status);
+    j["calibration"] = to_string(s.calibration);
+    j["motion_vector_test"] = r.motion_vector_tested;
+    j["keypoints"] = r.num_keypoints;
+    j["N"] = s.counts.matches;
+    j["kept"] = s.counts.kept;
+    j["rejected"] = {{"epipolar", s.counts.rejected_epipolar},
+                     {"motion_vector", s.counts.rejected_motion_vector},
+                     {"undetermined", s.counts.undetermined}};
+    j["R"] = row_major(s.R);
+    j["t"] = row_major(s.t);
+    j["sigma_px"] = s.sigma_px;
+    j["gate_px"] = s.epsilon_px;
+    j["lambda"] = s.lambda;
+    j["tracked"] = r.tracked;
+    j["flipped"] = r.flipped;
+  }
+  j["ms"] = {{"read", times.read_ms},
+             {"detect", times.detect_ms},
+             {"match", r.match_ms},
+             {"select", r.select_ms},
+             {"write", times.write_ms}};
+  return j;
+}
+
 void write_json_atomic(const std::string& path, const Json& document) {
   write_file_atomic(path, document.dump(2) + "\n");
 }

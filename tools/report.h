@@ -1,5 +1,6 @@
 // What the tools write: the JSON schema shared by mvfilter_match, mvfilter_select and
-// mvfilter_evaluate (docs/json.md), and the checks on output paths made before any work.
+// mvfilter_evaluate, mvfilter_track's records (docs/json.md), and the checks on output paths
+// made before any work.
 #ifndef MVFILTER_TOOLS_REPORT_H_
 #define MVFILTER_TOOLS_REPORT_H_
 
@@ -9,6 +10,7 @@
 
 #include "annotated_pair.h"
 #include "mvfilter/select.h"
+#include "mvfilter/sequence.h"
 
 namespace mvfilter {
 namespace tools {
@@ -24,6 +26,17 @@ Json document_head(const std::string& tool, const std::string& mode, const Optio
 // One pair's result: K, status, R, t, F, E, epipole, sigma_px, lambda, counts, time_ms, and per
 // match `outlier` (0/1) and `verdict` (to_string(Verdict)).
 Json selection_json(const Selection& s, const Eigen::Matrix3d& K);
+
+// Stage times of one frame that FrameResult does not hold: mvfilter_track's reader thread reads
+// and detects, and its main thread draws and writes.
+struct FrameTimes {
+  double read_ms = 0, detect_ms = 0, write_ms = 0;
+};
+
+// One mvfilter_track record (docs/json.md): frame, reference, and for a frame with a reference
+// its selection's status, calibration, counts, R, t, sigma, gate, lambda, tracked and flipped;
+// then ms per stage.
+Json frame_json(const FrameResult& r, const FrameTimes& times);
 
 // Writes the document pretty-printed through write_file_atomic.
 void write_json_atomic(const std::string& path, const Json& document);

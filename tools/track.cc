@@ -5,7 +5,6 @@
 // once, on a second thread while the previous frame is matched and selected, compared with a
 // reference frame, and written as one JSON line.
 #include <algorithm>
-#include <cctype>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -14,7 +13,6 @@
 #include <cstring>
 #include <deque>
 #include <exception>
-#include <filesystem>
 #include <memory>
 #include <mutex>
 #include <opencv2/imgcodecs.hpp>
@@ -35,10 +33,6 @@ namespace tools {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-double ms_since(Clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-}
 
 // One frame read, scaled and detected by the reader thread.
 struct Item {
@@ -141,43 +135,6 @@ void read_frames(FrameReader* reader, const ReaderSettings& settings, bool keep_
   }
 }
 
-Json frame_json(const FrameResult& r, const Item& item, double write_ms) {
-  Json j;
-  j["frame"] = r.frame;
-  if (r.reference < 0) {
-    j["reference"] = nullptr;
-    j["keypoints"] = r.num_keypoints;
-  } else {
-    const Selection& s = r.selection;
-    j["reference"] = r.reference;
-    j["references_tried"] = r.references_tried;
-    j["status"] = to_string(s.status);
-    j["calibration"] = to_string(s.calibration);
-    j["motion_vector_test"] = r.motion_vector_tested;
-    j["keypoints"] = r.num_keypoints;
-    j["N"] = s.counts.matches;
-    j["kept"] = s.counts.kept;
-    j["rejected"] = {{"epipolar", s.counts.rejected_epipolar},
-                     {"motion_vector", s.counts.rejected_motion_vector},
-                     {"undetermined", s.counts.undetermined}};
-    j["R"] = Json::array();
-    for (int row = 0; row < 3; ++row)
-      for (int col = 0; col < 3; ++col) j["R"].push_back(s.R(row, col));
-    j["t"] = {s.t.x(), s.t.y(), s.t.z()};
-    j["sigma_px"] = s.sigma_px;
-    j["gate_px"] = s.epsilon_px;
-    j["lambda"] = s.lambda;
-    j["tracked"] = r.tracked;
-    j["flipped"] = r.flipped;
-  }
-  j["ms"] = {{"read", item.read_ms},
-             {"detect", item.detect_ms},
-             {"match", r.match_ms},
-             {"select", r.select_ms},
-             {"write", write_ms}};
-  return j;
-}
-
 // The drawing of one frame: motion vectors from the reference on this frame, by verdict, padded
 // or cropped to the video's size.
 cv::Mat draw_frame(const cv::Mat& image, const FrameResult& r, const std::string& title,
@@ -199,8 +156,7 @@ cv::Mat draw_frame(const cv::Mat& image, const FrameResult& r, const std::string
 }
 
 int fourcc_for(const std::string& path) {
-  std::string ext = std::filesystem::path(path).extension().string();
-  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  const std::string ext = lower_case_extension(path);
   if (ext == ".mp4" || ext == ".m4v" || ext == ".mov")
     return cv::VideoWriter::fourcc('m', 'p', '4', 'v');
   if (ext == ".avi" || ext == ".mkv") return cv::VideoWriter::fourcc('M', 'J', 'P', 'G');
@@ -356,7 +312,8 @@ int run(int argc, char** argv) {
       writer.write(picture);
     }
     if (out) {
-      const std::string line = frame_json(r, item, ms_since(write_start)).dump();
+      const std::string line =
+          frame_json(r, FrameTimes{item.read_ms, item.detect_ms, ms_since(write_start)}).dump();
       std::fprintf(out.get(), "%s\n", line.c_str());
       if (std::fflush(out.get()) != 0)
         throw FormatError(out_path, 0, std::string("write failed: ") + std::strerror(errno));

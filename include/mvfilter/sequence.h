@@ -126,7 +126,6 @@ class Sequence {
   struct Candidate {
     MatchResult matches;
     Selection selection;
-    bool tested = false;
   };
   Candidate try_reference(const Frame& reference, int age, const OrbFeatures& current,
                           const Options& options, FrameResult* result) const;
