@@ -46,6 +46,11 @@ Ran run(const std::string& command) {
 
 std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
 
+std::string read_text(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
 class ToolsTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -663,6 +668,52 @@ TEST_F(ToolsTest, RendererWritesPairsThatEvaluate) {
     EXPECT_LT(far, rigid / 50 + 1) << name;
     EXPECT_FALSE(p.image_a.empty());
   }
+}
+
+// The renderer's deformation cases on the pairs of seed 3: "large" moves a share of the matches
+// that a coherent region holding a third to a half of the view gives (measured 0.30 and 0.23),
+// "spread" many small regions that move a few (0.08 and 0.11); "mixed" is the default's output
+// byte for byte.
+constexpr double kLargeMinNonRigidShare = 0.2;
+constexpr double kSpreadMaxNonRigidShare = 0.15;
+constexpr std::size_t kSpreadMinRegions = 8;
+
+TEST_F(ToolsTest, RendererDrawsEachDeformationCase) {
+  auto render = [&](const std::string& flag) {
+    const fs::path out = dir_ / ("rendered" + flag);
+    const Ran r = run(std::string(MVFILTER_RENDER) + " " + q(out) +
+                      " --pairs 2 --seed 3 --texture procedural --images-for 0" + flag);
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    return out;
+  };
+  auto nonrigid_share = [](const AnnotatedPair& p) {
+    std::size_t n = 0;
+    for (const std::string& k : p.kind) n += k == "nonrigid";
+    return static_cast<double>(n) / static_cast<double>(p.kind.size());
+  };
+  auto regions = [](const fs::path& pair) {
+    std::ifstream in(pair / "scene.txt");
+    std::string key;
+    std::size_t value = 0;
+    while (in >> key)
+      if (key == "deformation_regions") in >> value;
+    return value;
+  };
+  const fs::path plain = render(""), mixed = render(" --deformation mixed");
+  const fs::path large = render(" --deformation large"), spread = render(" --deformation spread");
+  for (const char* name : {"pair_000", "pair_001"}) {
+    EXPECT_EQ(read_text(plain / name / "matches.csv"), read_text(mixed / name / "matches.csv"));
+    const AnnotatedPair l = read_pair((large / name).string());
+    EXPECT_EQ(regions(large / name), 1u) << name;
+    EXPECT_GE(nonrigid_share(l), kLargeMinNonRigidShare) << name;
+    const AnnotatedPair s = read_pair((spread / name).string());
+    EXPECT_GE(regions(spread / name), kSpreadMinRegions) << name;
+    EXPECT_LE(nonrigid_share(s), kSpreadMaxNonRigidShare) << name;
+    EXPECT_GT(nonrigid_share(s), 0.0) << name;
+  }
+  const Ran bad = run(std::string(MVFILTER_RENDER) + " " + q(dir_ / "bad") + " --deformation huge");
+  EXPECT_EQ(bad.exit_code, 2) << bad.output;
+  EXPECT_NE(bad.output.find("--deformation"), std::string::npos) << bad.output;
 }
 
 // Pairs with known offsets: 200 rigid matches at offsets 0.01 .. 2.00 px (noise scale 1), and

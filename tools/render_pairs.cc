@@ -1,9 +1,11 @@
 // mvfilter_render OUT_DIR [--pairs N] [--seed S] [--texture auto|procedural|IMAGE]
-//                         [--images-for K] [--jpeg]
+//                         [--deformation mixed|large|spread] [--images-for K] [--jpeg]
 //
 // Renders annotated pairs with known truth: a textured, gently curved organ-like surface seen by
-// two pinhole cameras (lateral, forward or mixed motion, 0.5-4 deg of rotation), one to three
-// non-rigid deformation regions, an independently moving instrument in front of the surface,
+// two pinhole cameras (lateral, forward or mixed motion, 0.5-4 deg of rotation), non-rigid
+// deformation (--deformation: "mixed", the default, one to three regions of 40-90 px moving 2-6
+// px; "large", one region that moves a third to a half of the view; "spread", eight to fourteen
+// small regions moving 1.5-3 px), an independently moving instrument in front of the surface,
 // specular highlights, light falling off with depth, and sensor noise. Then ORB matching
 // (mvfilter::match_orb) and labels from the truth: mismatch, nonrigid, tool or rigid, with each
 // match's true epipolar offset. Output: one pair folder per pair in the annotated-pair format,
@@ -178,7 +180,67 @@ cv::Mat real_texture(std::mt19937_64& rng) {
   return big;
 }
 
-Scene make_scene(std::mt19937_64& rng, int index) {
+// What the deformation of a scene looks like (--deformation).
+enum class DeformationCase {
+  kMixed,   // one to three regions, 40-90 px wide, moving 2-6 px
+  kLarge,   // one region whose displacement of >= 1 px covers a third to a half of the view
+  kSpread,  // eight to fourteen regions, 15-35 px wide, moving 1.5-3 px
+};
+
+// Forward declarations: the large case sizes its region by where it moves the projection.
+Vec2 project_b(const Scene& s, const Vec3& p_a);
+Vec3 deformed_point(const Scene& s, const Vec3& p);
+
+// The share of camera A's view of the surface (a 32 x 24 grid of pixels) whose projection in B
+// the deformation moves by at least kNonRigidPx: the non-rigid share of the surface's matches.
+double nonrigid_share(const Scene& s) {
+  int seen = 0, moved = 0;
+  const Eigen::Matrix3d K_inv = s.K.inverse();
+  for (int gy = 0; gy < 24; ++gy)
+    for (int gx = 0; gx < 32; ++gx) {
+      Vec3 p;
+      if (!intersect(s.surface, Vec3::Zero(),
+                     K_inv * Vec3((gx + 0.5) * kWidth / 32.0, (gy + 0.5) * kHeight / 24.0, 1.0),
+                     &p))
+        continue;
+      const Vec2 rigid = project_b(s, p), truth = project_b(s, deformed_point(s, p));
+      if (!(truth.x() >= 0 && truth.x() < kWidth && truth.y() >= 0 && truth.y() < kHeight))
+        continue;
+      ++seen;
+      moved += (truth - rigid).norm() >= kNonRigidPx;
+    }
+  return seen > 0 ? static_cast<double>(moved) / seen : 0.0;
+}
+
+// The regions of the large and spread cases, drawn from their own stream (`seed`), into s.
+void special_deformation(DeformationCase kind, std::uint64_t seed, Scene* s) {
+  std::mt19937_64 rng(seed ^ 0x9e3779b97f4a7c15ull);
+  std::uniform_real_distribution<double> u(0, 1);
+  auto range = [&](double a, double b) { return a + (b - a) * u(rng); };
+  const double scale = s->surface.z0 / 520.0;  // world units per pixel at depth z0
+  s->deformations.clear();
+  if (kind == DeformationCase::kLarge) {
+    // One region, its radius set by bisection so that it moves the drawn share of the view.
+    const double a = range(0, 2 * M_PI), peak = range(2.0, 6.0), share = range(1.0 / 3.0, 0.5);
+    s->deformations.push_back({Vec2(range(-80, 80) * scale, range(-60, 60) * scale),
+                               Vec2(std::cos(a), std::sin(a)) * peak * scale, 0.0});
+    double lo = 10.0, hi = 600.0;
+    for (int it = 0; it < 30; ++it) {
+      s->deformations[0].radius = 0.5 * (lo + hi) * scale;
+      (nonrigid_share(*s) < share ? lo : hi) = 0.5 * (lo + hi);
+    }
+  } else if (kind == DeformationCase::kSpread) {
+    const int count = 8 + static_cast<int>(u(rng) * 7);
+    for (int k = 0; k < count; ++k) {
+      const double a = range(0, 2 * M_PI);
+      s->deformations.push_back({Vec2(range(-300, 300) * scale, range(-220, 220) * scale),
+                                 Vec2(std::cos(a), std::sin(a)) * range(1.5, 3.0) * scale,
+                                 range(15, 35) * scale});
+    }
+  }
+}
+
+Scene make_scene(std::mt19937_64& rng, int index, DeformationCase deformation, std::uint64_t seed) {
   std::uniform_real_distribution<double> u(0, 1);
   auto range = [&](double a, double b) { return a + (b - a) * u(rng); };
   Scene s;
@@ -225,6 +287,10 @@ Scene make_scene(std::mt19937_64& rng, int index) {
   const double ta = range(0, 2 * M_PI);
   s.tool_b =
       s.tool_a.moved(range(-4, 4) * M_PI / 180.0, Vec2(std::cos(ta), std::sin(ta)) * range(8, 25));
+  // The other cases replace the regions drawn above with their own, drawn from another stream,
+  // so that every other draw of the scene (surface, motion, instrument, texture, noise) is the
+  // mixed case's.
+  if (deformation != DeformationCase::kMixed) special_deformation(deformation, seed, &s);
   return s;
 }
 
@@ -301,6 +367,15 @@ Vec2 project_b(const Scene& s, const Vec3& p_a) {
   return (s.K * (s.b_from_a.R * p_a + s.t_metric)).hnormalized();
 }
 
+// Where the material at surface point p (camera A's frame) sits when B is taken: the point q on
+// the surface with q - d(q) = p in surface coordinates.
+Vec3 deformed_point(const Scene& s, const Vec3& p) {
+  const Vec2 m(p.x(), p.y());
+  Vec2 q = m;
+  for (int it = 0; it < 10; ++it) q = m + deformation_at(s, q);
+  return Vec3(q.x(), q.y(), s.surface.h(q.x(), q.y()));
+}
+
 // Labels one match from the truth; returns the kind and fills the true epipolar offset.
 std::string label(const Scene& s, const Eigen::Matrix3d& F, const Point2& xa, const Point2& xb,
                   double* epi_offset) {
@@ -309,11 +384,7 @@ std::string label(const Scene& s, const Eigen::Matrix3d& F, const Point2& xa, co
   if (s.tool_a.contains(xa)) return "tool";
   Vec3 p;
   if (!intersect(s.surface, Vec3::Zero(), s.K.inverse() * xa.homogeneous(), &p)) return "mismatch";
-  const Vec2 m(p.x(), p.y());
-  Vec2 q = m;  // where the material point m sits in B: q - d(q) = m
-  for (int it = 0; it < 10; ++it) q = m + deformation_at(s, q);
-  const Vec3 p_b(q.x(), q.y(), s.surface.h(q.x(), q.y()));
-  const Vec2 truth = project_b(s, p_b), rigid = project_b(s, p);
+  const Vec2 truth = project_b(s, deformed_point(s, p)), rigid = project_b(s, p);
   const bool visible = truth.x() >= 0 && truth.x() < kWidth && truth.y() >= 0 &&
                        truth.y() < kHeight && !s.tool_b.contains(truth);
   if (!visible || (xb - truth).norm() > kMismatchPx) return "mismatch";
@@ -326,7 +397,7 @@ int run(int argc, char** argv) {
       "Renders annotated pairs with known truth (organ-like surface, deformation, an instrument,\n"
       "highlights), matches them with ORB and labels every match from the truth.",
       "mvfilter_render");
-  std::string out_dir, texture_mode = "procedural";
+  std::string out_dir, texture_mode = "procedural", deformation_name = "mixed";
   int pairs = 8, images_for = -1;
   std::uint64_t seed = 1;
   bool jpeg = false;
@@ -338,18 +409,28 @@ int run(int argc, char** argv) {
                  "procedural (drawn from the seed), auto (a real frame from $MVFILTER_DATA or "
                  "../shared/data, else procedural), or an image file")
       ->capture_default_str();
+  app.add_option("--deformation", deformation_name,
+                 "mixed (one to three regions of 40-90 px moving 2-6 px), large (one region moving "
+                 "a third to a half of the view) or spread (eight to fourteen regions of 15-35 px "
+                 "moving 1.5-3 px)")
+      ->check(CLI::IsMember({"mixed", "large", "spread"}))
+      ->capture_default_str();
   app.add_option("--images-for", images_for, "write a.png/b.png for the first K pairs only")
       ->default_str("all");
   app.add_flag("--jpeg", jpeg, "write the images as JPEG (quality 90) instead of PNG");
   parse(app, argc, argv);
   if (images_for < 0) images_for = pairs;
   if (pairs < 1 || pairs > 10000) throw UsageError("--pairs must be in [1, 10000]");
+  const DeformationCase deformation = deformation_name == "large"    ? DeformationCase::kLarge
+                                      : deformation_name == "spread" ? DeformationCase::kSpread
+                                                                     : DeformationCase::kMixed;
   const fs::path out(out_dir);
   fs::create_directories(out);
   for (int i = 0; i < pairs; ++i) {
-    std::mt19937_64 rng(static_cast<std::uint64_t>(seed) * 1000003ull +
-                        static_cast<std::uint64_t>(i));
-    const Scene s = make_scene(rng, i);
+    const std::uint64_t pair_seed =
+        static_cast<std::uint64_t>(seed) * 1000003ull + static_cast<std::uint64_t>(i);
+    std::mt19937_64 rng(pair_seed);
+    const Scene s = make_scene(rng, i, deformation, pair_seed);
     cv::Mat texture;
     std::string texture_name = "procedural";
     if (texture_mode == "auto") {
@@ -394,12 +475,11 @@ int run(int argc, char** argv) {
                   s.b_from_a.t.x(), s.b_from_a.t.y(), s.b_from_a.t.z());
     write_file_atomic((dir / "pose.txt").string(), pose);
     char info[256];
-    std::snprintf(
-        info, sizeof info,
-        "motion %s\nrotation_deg %.3f\nbaseline %.3f\ndepth %.2f\ndeformation_regions %zu\n"
-        "texture %s\n",
-        s.motion.c_str(), s.rotation_deg, s.t_metric.norm(), s.surface.z0, s.deformations.size(),
-        texture_name.c_str());
+    std::snprintf(info, sizeof info,
+                  "motion %s\nrotation_deg %.3f\nbaseline %.3f\ndepth %.2f\ndeformation %s\n"
+                  "deformation_regions %zu\ntexture %s\n",
+                  s.motion.c_str(), s.rotation_deg, s.t_metric.norm(), s.surface.z0,
+                  deformation_name.c_str(), s.deformations.size(), texture_name.c_str());
     write_file_atomic((dir / "scene.txt").string(), info);
     if (i < images_for) {
       const std::string ext = jpeg ? ".jpg" : ".png";
