@@ -49,10 +49,11 @@ bool has_spread(const Points2& points) {
 template <typename Estimator>
 void run_ransac(const Estimator& est, const Points2& x_a, const Points2& x_b,
                 const EpipolarOptions& options, const std::vector<int>& order,
-                EpipolarResult* result) {
+                const Eigen::Matrix3d* initial, EpipolarResult* result) {
   Eigen::Matrix3d F = Eigen::Matrix3d::Zero();
   // No inlier mask from RANSAC: the model is scored on every match below.
-  result->ransac = internal::ransac(est, options.epsilon_px, options.ransac, &F, nullptr, order);
+  result->ransac =
+      internal::ransac(est, options.epsilon_px, options.ransac, &F, nullptr, order, initial);
   if (!result->ransac.success) {
     result->status = Status::kEstimationFailed;
     return;
@@ -119,7 +120,8 @@ EpipolarResult estimate(const Points2& x_a, const Points2& x_b, const Eigen::Mat
 EpipolarResult internal::estimate_epipolar_core(const Points2& x_a, const Points2& x_b,
                                                 const Eigen::Matrix3d* K,
                                                 const EpipolarOptions& options,
-                                                const std::vector<double>& distances) {
+                                                const std::vector<double>& distances,
+                                                const Eigen::Matrix3d* initial_F) {
   EpipolarResult result;
   result.inlier_mask.assign(x_a.size(), 0);
   result.sampson_px.assign(x_a.size(), std::numeric_limits<double>::infinity());
@@ -147,12 +149,14 @@ EpipolarResult internal::estimate_epipolar_core(const Points2& x_a, const Points
     return result;
   }
   if (K && options.solver == MinimalSolver::kFivePoint)
-    run_ransac(internal::EssentialEstimator(r_a, r_b, *K), x_a, x_b, options, order, &result);
+    run_ransac(internal::EssentialEstimator(r_a, r_b, *K), x_a, x_b, options, order, initial_F,
+               &result);
   else if (K && options.solver == MinimalSolver::kSevenPoint)
     run_ransac(internal::SevenPointEssentialEstimator(r_a, r_b, *K), x_a, x_b, options, order,
-               &result);
+               initial_F, &result);
   else
-    run_ransac(internal::FundamentalEstimator(r_a, r_b), x_a, x_b, options, order, &result);
+    run_ransac(internal::FundamentalEstimator(r_a, r_b), x_a, x_b, options, order, initial_F,
+               &result);
   return result;
 }
 

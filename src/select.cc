@@ -69,7 +69,7 @@ struct FirstPass {
 
 FirstPass first_pass(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
                      const Options& options, const std::vector<double>& distances,
-                     const std::vector<double>& scales) {
+                     const std::vector<double>& scales, const Pose* prior = nullptr) {
   FirstPass pass;
   pass.status = internal::check_pair(x_a, x_b, K, options.degeneracy);
   if (pass.status != Status::kOk) return pass;
@@ -85,7 +85,13 @@ FirstPass first_pass(const Points2& x_a, const Points2& x_b, const Eigen::Matrix
     epipolar.ransac.give_up_iterations = options.degeneracy.hopeless_iterations;
     epipolar.ransac.give_up_inlier_ratio = std::min(1.0, chance / static_cast<double>(x_b.size()));
   }
-  pass.epipolar = internal::estimate_epipolar_core(x_a, x_b, &K, epipolar, distances);  // Eq. 1
+  Eigen::Matrix3d prior_F;
+  if (prior) {
+    prior_F = fundamental_from_essential(essential_from_pose(*prior), K);
+    prior_F /= prior_F.norm();
+  }
+  pass.epipolar = internal::estimate_epipolar_core(x_a, x_b, &K, epipolar, distances,
+                                                   prior ? &prior_F : nullptr);  // Eq. 1
   pass.status = pass.epipolar.status;
   if (pass.status != Status::kOk) return pass;
   // The first pass keeps the given epsilon: under the unrefined RANSAC F the residuals hold
@@ -226,6 +232,7 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
   internal::check_distances(priors.distances, x_a.size(), "select");
   internal::check_noise_scales(priors.noise_scales, x_a.size(), "select");
   internal::check_intrinsics(K);
+  if (priors.pose) internal::check_pose(*priors.pose, "select");
   std::string why;
   internal::check_options(options.validate(&why), why);
   static const std::vector<double> kNoScales;
@@ -245,7 +252,8 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
   };
 
   // Stages 2 and 3: RANSAC F (Eq. 1), E = K^T F K and its pose.
-  FirstPass pass = first_pass(x_a, x_b, K, options, priors.distances, scales);
+  FirstPass pass = first_pass(x_a, x_b, K, options, priors.distances, scales,
+                              priors.pose ? &*priors.pose : nullptr);
   s.epsilon_px = options.epipolar.epsilon_px;
   s.status = pass.status;
   s.ransac = pass.epipolar.ransac;

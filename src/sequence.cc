@@ -107,7 +107,9 @@ Sequence::Candidate Sequence::try_reference(const Frame& reference, int age,
   }
   result->match_ms += ms_since(start);
   start = std::chrono::steady_clock::now();
-  c.selection = select(c.matches.x_a, c.matches.x_b, K_, options, c.matches.priors());
+  MatchPriors priors = c.matches.priors();
+  if (options_.warm_start && age == last_reference_age_) priors.pose = last_pose_;
+  c.selection = select(c.matches.x_a, c.matches.x_b, K_, options, priors);
   result->select_ms += ms_since(start);
   ++result->references_tried;
   return c;
@@ -149,6 +151,11 @@ FrameResult Sequence::add(OrbFeatures features) {
     }
     const Frame& reference = window_[static_cast<std::size_t>(available - chosen_age)];
     last_reference_age_ = chosen_age;
+    const Selection& cs = chosen.selection;
+    if (cs.status == Status::kOk && cs.calibration == Calibration::kGiven)
+      last_pose_ = Pose{cs.R, cs.t};
+    else
+      last_pose_.reset();
     result.reference = reference.index;
     result.matches = std::move(chosen.matches);
     result.selection = std::move(chosen.selection);

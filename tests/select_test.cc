@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -209,14 +210,14 @@ TEST(Select, ContractViolationsThrowWithAMessage) {
   std::vector<double> distances(scene.x_a.size() - 1, 10.0);
   expect_message(
       [&] {
-        select(scene.x_a, scene.x_b, scene.K, Options{}, MatchPriors{distances, {}});
+        select(scene.x_a, scene.x_b, scene.K, Options{}, MatchPriors{distances, {}, {}});
       },
       "distances for");
   distances.assign(scene.x_a.size(), 10.0);
   distances[7] = std::numeric_limits<double>::quiet_NaN();
   expect_message(
       [&] {
-        select(scene.x_a, scene.x_b, scene.K, Options{}, MatchPriors{distances, {}});
+        select(scene.x_a, scene.x_b, scene.K, Options{}, MatchPriors{distances, {}, {}});
       },
       "distance 7 is not finite");
   MatchPriors priors;
@@ -330,6 +331,75 @@ TEST(Select, RandomMatchesGiveNoGeometry) {
   o.num_points = 20;
   const Scene scene = make_scene(o);
   EXPECT_EQ(select(scene.x_a, scene.x_b, scene.K).status, Status::kOk);
+}
+
+// A prior pose (MatchPriors::pose) is scored before RANSAC draws: with the true pose as the prior,
+// a pair with 70 % mismatches comes out right from a single sample (without it, a single sample
+// is all inliers with probability 0.3^5 = 0.24 %); a far prior is never adopted, so the result is
+// the one without it, bit for bit.
+constexpr double kPriorMinInlierKept = 0.97;
+constexpr double kPriorMaxRotErrDeg = 0.15;
+
+TEST(Select, APriorPoseNearTheTruthNeedsNoLuckySample) {
+  for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+    SceneOptions o;
+    o.num_points = 400;
+    o.outlier_ratio = 0.7;
+    o.seed = seed;
+    const Scene scene = make_scene(o);
+    Options one_sample;
+    one_sample.epipolar.ransac.min_iterations = 1;
+    one_sample.epipolar.ransac.max_iterations = 1;
+    MatchPriors priors;
+    priors.pose = scene.b_from_a;
+    const Selection s = select(scene.x_a, scene.x_b, scene.K, one_sample, priors);
+    ASSERT_EQ(s.status, Status::kOk) << "seed " << seed;
+    EXPECT_EQ(s.ransac.iterations, 1);
+    EXPECT_GE(score(scene, s).inlier_kept, kPriorMinInlierKept) << "seed " << seed;
+    EXPECT_GE(score(scene, s).outlier_recall, kMinOutlierRecall) << "seed " << seed;
+    EXPECT_LT(rotation_error_deg(s.R, scene.b_from_a.R), kPriorMaxRotErrDeg) << "seed " << seed;
+  }
+}
+
+TEST(Select, AFarPriorPoseChangesNothing) {
+  SceneOptions o;
+  o.num_points = 400;
+  o.outlier_ratio = 0.3;
+  const Scene scene = make_scene(o);
+  MatchPriors far;  // a quarter turn away, moving the other way
+  far.pose =
+      Pose{Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d(1, 1, 0).normalized()) * scene.b_from_a.R,
+           -scene.b_from_a.t};
+  const Selection without = select(scene.x_a, scene.x_b, scene.K);
+  const Selection with = select(scene.x_a, scene.x_b, scene.K, Options{}, far);
+  ASSERT_EQ(with.status, Status::kOk);
+  EXPECT_EQ(with.inlier_mask, without.inlier_mask);
+  EXPECT_EQ(with.R, without.R);
+  EXPECT_EQ(with.t, without.t);
+  EXPECT_EQ(with.ransac.iterations, without.ransac.iterations);
+}
+
+TEST(Select, RefusesABrokenPriorPose) {
+  SceneOptions o;
+  o.num_points = 50;
+  const Scene scene = make_scene(o);
+  auto refused = [&](const Pose& pose, const char* what) {
+    MatchPriors priors;
+    priors.pose = pose;
+    try {
+      select(scene.x_a, scene.x_b, scene.K, Options{}, priors);
+      ADD_FAILURE() << "accepted a prior pose that " << what;
+    } catch (const InvalidInput& e) {
+      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("prior pose"), std::string::npos) << e.what();
+    }
+  };
+  refused(Pose{2.0 * Eigen::Matrix3d::Identity(), Eigen::Vector3d::UnitX()}, "not a rotation");
+  refused(Pose{-Eigen::Matrix3d::Identity(), Eigen::Vector3d::UnitX()}, "not a rotation");
+  refused(Pose{Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero()}, "t = 0");
+  Pose nan{Eigen::Matrix3d::Identity(), Eigen::Vector3d::UnitX()};
+  nan.t.y() = std::numeric_limits<double>::quiet_NaN();
+  refused(nan, "non-finite");
 }
 
 TEST(CalibrateLambda, RigidPairsGiveTheirMeanAbsCos) {

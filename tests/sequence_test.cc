@@ -149,6 +149,67 @@ TEST(Sequence, FlickerCountsTheTrackedKeypointsWhoseVerdictFlips) {
   EXPECT_DOUBLE_EQ(sequence.stats().flicker(), static_cast<double>(kMoved) / kPoints);
 }
 
+// Warm start: under constant velocity each pair starts from the previous pair's pose. With RANSAC
+// allowed a single sample, pairs in which 70 % (frame 2) and 91 % (frames 3, 4: 70 % of the points
+// are off in each frame) of the matches are wrong come out right all the same; a single sample is
+// all inliers with probability 0.3^5 = 0.24 % and 0.09^5 = 6e-6.
+TEST(Sequence, TheWarmStartCarriesThePoseThroughPairsOfMostlyWrongMatches) {
+  const Eigen::Matrix3d K = synthetic::default_K();
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-1.0, 1.0), depth(4.0, 8.0), jump(30.0, 80.0);
+  constexpr int kPoints = 400;
+  std::vector<Eigen::Vector3d> X;
+  for (int i = 0; i < kPoints; ++i) {
+    const double z = depth(rng);
+    X.emplace_back(0.6 * z * u(rng), 0.45 * z * u(rng), z);
+  }
+  cv::Mat desc(kPoints, 32, CV_8U);
+  cv::RNG(9).fill(desc, cv::RNG::UNIFORM, 0, 256);
+  SequenceOptions options;
+  options.matching.search_radius_px = 0.0;
+  options.select.epipolar.ransac.min_iterations = 1;
+  options.select.epipolar.ransac.max_iterations = 1;
+  ASSERT_TRUE(options.warm_start);
+  Sequence sequence(K, options);
+  std::vector<Pose> poses;
+  std::vector<char> wrong_before(kPoints, 0);
+  for (int k = 0; k < 5; ++k) {
+    poses.push_back(camera(0.3 * k, 0.05 * k, 1.0 * k));
+    // Frames 0 and 1 are clean; from frame 2 on, 70 % of the points land 30-80 px off.
+    std::vector<Eigen::Vector2d> offset(kPoints, Eigen::Vector2d::Zero());
+    std::vector<char> wrong(kPoints, 0);
+    if (k >= 2)
+      for (int i = 0; i < kPoints; ++i)
+        if (std::abs(u(rng)) < 0.7) {
+          const double a = M_PI * u(rng);
+          offset[static_cast<std::size_t>(i)] =
+              jump(rng) * Eigen::Vector2d(std::cos(a), std::sin(a));
+          wrong[static_cast<std::size_t>(i)] = 1;
+        }
+    const FrameResult r = sequence.add(project(X, poses.back(), desc, K, offset));
+    const std::vector<char> wrong_reference = wrong_before;
+    wrong_before = wrong;
+    if (k == 0) continue;
+    ASSERT_EQ(r.selection.status, Status::kOk) << "frame " << k;
+    const Pose truth = relative_pose(poses[static_cast<std::size_t>(k - 1)], poses.back());
+    EXPECT_LT(synthetic::rotation_error_deg(r.selection.R, truth.R), kMaxRotationErrorDeg)
+        << "frame " << k;
+    EXPECT_LT(synthetic::direction_error_deg(r.selection.t, truth.t), kMaxDirectionErrorDeg)
+        << "frame " << k;
+    int right = 0, right_kept = 0, wrong_kept = 0;
+    for (std::size_t i = 0; i < r.matches.index_b.size(); ++i) {
+      const bool bad = wrong_reference[static_cast<std::size_t>(r.matches.index_a[i])] != 0 ||
+                       wrong[static_cast<std::size_t>(r.matches.index_b[i])] != 0;
+      right += !bad;
+      right_kept += !bad && r.selection.inlier_mask[i];
+      wrong_kept += bad && r.selection.inlier_mask[i];
+    }
+    EXPECT_GE(right_kept, 0.97 * right) << "frame " << k;
+    EXPECT_LE(wrong_kept, 0.02 * (static_cast<int>(r.matches.index_b.size()) - right))
+        << "frame " << k;
+  }
+}
+
 TEST(Sequence, WindowedMatchingFallsBackToAllFeaturesOnAFastMotion) {
   const SyntheticVideo video;
   Sequence sequence(video.K());

@@ -204,6 +204,9 @@ int run(int argc, char** argv) {
   app.add_option("--frames", reader_settings.max_frames, "stop after N frames (0 = all)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  bool no_warm_start = false;
+  app.add_flag("--no-warm-start", no_warm_start,
+               "do not start each pair's RANSAC from the previous pair's pose");
   add_select_flags(&app, &flags);
   app.add_flag("--quiet", quiet, "no progress line on stderr");
   app.add_flag("--detect-only", detect_only,
@@ -211,6 +214,7 @@ int run(int argc, char** argv) {
                "selection and output add to");
   parse(app, argc, argv);
 
+  sequence.warm_start = !no_warm_start;
   sequence.select = options_from_flags(flags);
   std::string why;
   if (!sequence.validate(&why)) throw UsageError(why);

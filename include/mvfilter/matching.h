@@ -58,7 +58,12 @@ struct MatchResult {
   int num_keypoints_b = 0;
 
   // The side information select() takes: PROSAC order by distance, noise by pyramid level.
-  MatchPriors priors() const { return MatchPriors{distances, noise_scales}; }
+  MatchPriors priors() const {
+    MatchPriors p;
+    p.distances = distances;
+    p.noise_scales = noise_scales;
+    return p;
+  }
 };
 
 // ORB on one image (grey or BGR, 8-bit). `mask` (optional, 8-bit, same size) limits detection to

@@ -13,6 +13,7 @@
 #define MVFILTER_SELECT_H_
 
 #include <Eigen/Core>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -142,7 +143,8 @@ struct Selection {
 Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
                  const Options& options = {});
 
-// Optional side information per match; each vector is empty or holds one value per match.
+// Optional side information: per match (each vector is empty or holds one value per match), and
+// about the pair.
 struct MatchPriors {
   // Descriptor distances, e.g. MatchResult::distances (smaller = more reliable): RANSAC samples
   // the best-ranked matches first (PROSAC). Finite values.
@@ -151,6 +153,11 @@ struct MatchPriors {
   // (matching.h): a keypoint detected at a level downscaled by f^o is localised f^o times less
   // precisely. Used when Options::use_noise_scales is set. Finite values > 0.
   std::vector<double> noise_scales;
+  // A pose expected to be near the pair's b_from_a, e.g. the previous video pair's (a warm
+  // start): RANSAC scores it before drawing any sample and keeps it only while no sampled model
+  // explains the matches better, so a wrong prior costs one scoring pass. R a rotation, t finite
+  // and non-zero; ignored when K does not fit the matches.
+  std::optional<Pose> pose;
 };
 
 // The same with side information per match. Throws InvalidInput when a vector of `priors` is

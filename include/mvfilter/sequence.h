@@ -4,7 +4,7 @@
 //   r          = the newest frame within max_reference_age whose pair with frame k can run the
 //                motion-vector test (Eq. 3): frame k - 1 first, then older ones
 //   matches    = features_r -> features_k within a search window (MatchingOptions)
-//   selection  = select(matches, K, match priors)
+//   selection  = select(matches, K, match priors, and the last pair's pose as a warm start)
 //
 // A pair can run the motion-vector test when it has an epipole: select() finds a geometry with
 // the given K (Status::kOk, Calibration::kGiven) and at most half of the epipolar inliers have
@@ -25,6 +25,7 @@
 #include <cstdint>
 #include <deque>
 #include <opencv2/core.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -59,6 +60,10 @@ struct SequenceOptions {
   // 0 = check every pair.
   int calibration_confirmations = 3;
   int calibration_recheck_interval = 25;
+  // Warm start (MatchPriors::pose): a pair of the same age as the previous frame's chosen pair
+  // starts RANSAC from that pair's pose, under constant velocity the nearest guess; it is kept
+  // only while no sampled model explains the matches better.
+  bool warm_start = true;
 
   bool validate(std::string* why) const;
 };
@@ -136,7 +141,8 @@ class Sequence {
   std::deque<Frame> window_;  // the newest max_reference_age frames, oldest first
   int next_index_ = 0;
   int last_reference_age_ = 1;
-  int calibration_streak_ = 0;  // consecutive checked pairs on which K fit
+  std::optional<Pose> last_pose_;  // the previous frame's chosen pair's, when it had a geometry
+  int calibration_streak_ = 0;     // consecutive checked pairs on which K fit
   int pairs_since_check_ = 0;
   SequenceStats stats_;
 };

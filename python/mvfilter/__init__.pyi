@@ -1,6 +1,6 @@
 # Type stub of the mvfilter module (the compiled _core and its Python wrapper).
 import typing
-from typing import Optional, Union
+from typing import Optional, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -196,6 +196,7 @@ class SequenceOptions:
     min_windowed_matches: int
     calibration_confirmations: int
     calibration_recheck_interval: int
+    warm_start: bool
     def __init__(self) -> None: ...
     def validate(self) -> None: ...
 
@@ -230,7 +231,8 @@ class Sequence:
 
 def select(x_a: ArrayLike, x_b: ArrayLike, K: ArrayLike, options: Optional[Options] = None, *,
            distances: Optional[npt.ArrayLike] = None,
-           noise_scales: Optional[npt.ArrayLike] = None) -> Selection: ...
+           noise_scales: Optional[npt.ArrayLike] = None,
+           prior_pose: Optional[Tuple[ArrayLike, ArrayLike]] = None) -> Selection: ...
 def match_orb(image_a: npt.NDArray[np.uint8], image_b: npt.NDArray[np.uint8],
               options: Optional[MatchingOptions] = None,
               mask_a: Optional[npt.NDArray[np.uint8]] = None,

@@ -7,6 +7,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <opencv2/core.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -91,15 +92,34 @@ cv::Mat to_image(const py::handle& obj, const char* name) {
       .clone();
 }
 
+// prior_pose: None or a pair (R, t), a 3x3 and a 3-vector of numbers.
+std::optional<Pose> to_pose(const py::object& obj) {
+  if (obj.is_none()) return std::nullopt;
+  const char* contract = "prior_pose must be None or a pair (R, t): a 3x3 array and 3 numbers";
+  if (!py::isinstance<py::sequence>(obj) || py::len(obj) != 2) throw InvalidInput(contract);
+  const py::sequence pair = obj.cast<py::sequence>();
+  const Array R = Array::ensure(pair[0]), t = Array::ensure(pair[1]);
+  if (!R || R.ndim() != 2 || R.shape(0) != 3 || R.shape(1) != 3 || !t || t.ndim() != 1 ||
+      t.shape(0) != 3)
+    throw InvalidInput(contract);
+  Pose pose;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) pose.R(r, c) = R.at(r, c);
+    pose.t(r) = t.at(r);
+  }
+  return pose;
+}
+
 Selection run_select(const py::handle& x_a, const py::handle& x_b, const py::handle& K,
                      const py::object& options, const py::object& distances,
-                     const py::object& noise_scales) {
+                     const py::object& noise_scales, const py::object& prior_pose) {
   const Points2 a = to_points(x_a, "x_a"), b = to_points(x_b, "x_b");
   const Eigen::Matrix3d K_e = to_intrinsics(K);
   const Options o = options.is_none() ? Options() : options.cast<Options>();
   MatchPriors priors;
   priors.distances = to_vector(distances, "distances");
   priors.noise_scales = to_vector(noise_scales, "noise_scales");
+  priors.pose = to_pose(prior_pose);
   py::gil_scoped_release release;
   return select(a, b, K_e, o, priors);
 }
@@ -368,8 +388,8 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("max_reference_age", &SequenceOptions::max_reference_age)
       .def_readwrite("min_windowed_matches", &SequenceOptions::min_windowed_matches)
       .def_readwrite("calibration_confirmations", &SequenceOptions::calibration_confirmations)
-      .def_readwrite("calibration_recheck_interval",
-                     &SequenceOptions::calibration_recheck_interval);
+      .def_readwrite("calibration_recheck_interval", &SequenceOptions::calibration_recheck_interval)
+      .def_readwrite("warm_start", &SequenceOptions::warm_start);
   add_validate(sequence_options);
 
   py::class_<FrameResult>(m, "FrameResult", "One frame's result from Sequence.add().")
@@ -416,13 +436,16 @@ PYBIND11_MODULE(_core, m) {
 
   m.def("select", &run_select, py::arg("x_a"), py::arg("x_b"), py::arg("K"),
         py::arg("options") = py::none(), py::kw_only(), py::arg("distances") = py::none(),
-        py::arg("noise_scales") = py::none(),
-        "select(x_a, x_b, K, options=None, *, distances=None, noise_scales=None) -> Selection\n\n"
+        py::arg("noise_scales") = py::none(), py::arg("prior_pose") = py::none(),
+        "select(x_a, x_b, K, options=None, *, distances=None, noise_scales=None,\n"
+        "       prior_pose=None) -> Selection\n\n"
         "The paper's pipeline on matched pixel coordinates: x_a, x_b are (N, 2) arrays (any real\n"
         "dtype, or lists), K a 3x3 intrinsic matrix. distances (N,) rank the matches for PROSAC\n"
         "(smaller = better); noise_scales (N,) give each match's keypoint noise relative to\n"
-        "full-resolution keypoints (MatchResult.noise_scales). Raises InvalidInput on a broken\n"
-        "contract; unlucky data is a Status. Releases the GIL while it runs.");
+        "full-resolution keypoints (MatchResult.noise_scales); prior_pose (R, t), a pose expected\n"
+        "near the pair's (e.g. the previous video pair's), is scored before RANSAC draws and kept\n"
+        "only while no sampled model explains the matches better. Raises InvalidInput on a\n"
+        "broken contract; unlucky data is a Status. Releases the GIL while it runs.");
   m.def("match_orb", &run_match_orb, py::arg("image_a"), py::arg("image_b"),
         py::arg("options") = py::none(), py::arg("mask_a") = py::none(),
         py::arg("mask_b") = py::none(),

@@ -128,6 +128,23 @@ def test_contract_violations_raise_invalid_input(scene):
         bad.validate()
 
 
+def test_a_prior_pose_stands_in_for_the_lucky_sample():
+    # 70 % mismatches and RANSAC allowed one sample: the true pose as the prior carries the pair.
+    x_a, x_b, outlier, R, t = make_scene(n=400, outlier_ratio=0.7, seed=3)
+    one = mvfilter.Options()
+    one.epipolar.ransac.min_iterations = 1
+    one.epipolar.ransac.max_iterations = 1
+    s = mvfilter.select(x_a, x_b, K, one, prior_pose=(R, t))
+    assert s.status == mvfilter.Status.ok
+    assert s.inlier_mask[~outlier].mean() >= MIN_RIGID_KEPT
+    assert rotation_error_deg(s.R, R) < MAX_ROTATION_ERROR_DEG
+    with pytest.raises(mvfilter.InvalidInput, match="prior pose"):
+        mvfilter.select(x_a, x_b, K, prior_pose=(2 * np.eye(3), t))
+    with pytest.raises(mvfilter.InvalidInput, match="prior_pose"):
+        mvfilter.select(x_a, x_b, K, prior_pose=R)
+    assert mvfilter.SequenceOptions().warm_start
+
+
 def test_too_few_matches_is_a_status(scene):
     x_a, x_b, _, _, _ = scene
     s = mvfilter.select(x_a[:5], x_b[:5], K)

@@ -1,5 +1,6 @@
 #include "internal/checks.h"
 
+#include <Eigen/LU>
 #include <cmath>
 #include <sstream>
 
@@ -51,6 +52,17 @@ void check_distances(const std::vector<double>& distances, std::size_t n, const 
   for (std::size_t i = 0; i < n; ++i)
     if (!std::isfinite(distances[i]))
       throw InvalidInput(std::string(who) + ": distance " + std::to_string(i) + " is not finite");
+}
+
+void check_pose(const Pose& pose, const char* who) {
+  constexpr double kRotationTolerance = 1e-6;
+  const std::string prefix = std::string(who) + ": the prior pose ";
+  if (!pose.R.allFinite() || !pose.t.allFinite())
+    throw InvalidInput(prefix + "has a non-finite entry");
+  if (!((pose.R.transpose() * pose.R - Eigen::Matrix3d::Identity()).norm() <= kRotationTolerance) ||
+      !(pose.R.determinant() > 0.0))
+    throw InvalidInput(prefix + "has an R that is not a rotation");
+  if (!(pose.t.norm() > 0.0)) throw InvalidInput(prefix + "has t = 0");
 }
 
 void check_intrinsics(const Eigen::Matrix3d& K) {

@@ -23,6 +23,9 @@ inline double noise_scale(const std::vector<double>& scales, std::size_t i) {
 // Descriptor distances: empty, or `n` finite values. `who` names the caller in the error.
 void check_distances(const std::vector<double>& distances, std::size_t n, const char* who);
 
+// A prior pose: R a rotation (orthonormal within 1e-6, determinant +1), t finite and non-zero.
+void check_pose(const Pose& pose, const char* who);
+
 // Finite entries, fx > 0, fy > 0, last row (0, 0, 1).
 void check_intrinsics(const Eigen::Matrix3d& K);
 

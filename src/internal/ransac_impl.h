@@ -286,10 +286,14 @@ bool local_optimize(const Estimator& est, double tau_sq, const RansacOptions& op
 // null inlier_mask when the caller scores the model itself.
 // `order`, when not empty, ranks the data best first (a permutation of 0 .. num_data() - 1, e.g.
 // by descriptor distance): samples are then drawn PROSAC-style from a growing top of the ranking.
+// `initial`, when given, is a model expected near the data's (e.g. the previous video pair's):
+// it is scored before any sample is drawn and kept as the best so far when it explains more
+// than chance does, so that it competes with the sampled models on their terms.
 template <typename Estimator>
 RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& options,
                    typename Estimator::Model* model, Mask* inlier_mask,
-                   const std::vector<int>& order_by_quality = {}) {
+                   const std::vector<int>& order_by_quality = {},
+                   const typename Estimator::Model* initial = nullptr) {
   using Model = typename Estimator::Model;
   constexpr int kSample = Estimator::kSampleSize;
   RansacStats stats;
@@ -357,6 +361,37 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
     return options.give_up_iterations > 0 && iterations >= options.give_up_iterations &&
            static_cast<double>(best_inliers) <= give_up_support;
   };
+  // A new best: LO, then the SPRT's inlier ratio and the iteration count follow it.
+  const auto adopt = [&](const Model& m, double cost, int inliers) {
+    best_cost = cost;
+    best_inliers = inliers;
+    best = m;
+    have_best = true;
+    // LO-RANSAC (Chum et al. 2003): polish a new best, so that later samples are judged
+    // against a model near the optimum of its basin; but only one with clearly more inliers
+    // (10 %) than the last polished one, and more than twice what a bad model explains
+    // (delta n): polishing a chance model or one that barely edges out a polished one leads
+    // nowhere, so LO runs a few times per call.
+    if (options.local_optimization && inliers >= kSample && inliers > 2.0 * sprt.delta() * n &&
+        inliers > polished_inliers + polished_inliers / 10) {
+      local_optimize(est, tau_sq, options, options.local_optimization_rounds,
+                     options.local_optimization_points, &best, &best_cost, &best_inliers,
+                     lo_inliers, lo_next, lo_subset, working);
+      polished_inliers = best_inliers;
+    }
+    inliers = best_inliers;
+    if (options.sprt) sprt.set_epsilon(static_cast<double>(inliers) / n);
+    // A good sample is found and survives the SPRT with probability w^k (1 - 1/A).
+    const double w =
+        static_cast<double>(inliers) / n * std::pow(sprt.pass_probability(), 1.0 / kSample);
+    needed = ransac_required_iterations(w, kSample, options.confidence, options.min_iterations,
+                                        options.max_iterations);
+  };
+  if (initial) {
+    int inliers = 0;
+    const double cost = score_model(est, *initial, tau_sq, options.scoring, best_cost, &inliers);
+    if (inliers > 2.0 * sprt.delta() * n) adopt(*initial, cost, inliers);
+  }
   int it = 0;
   for (; it < needed && it < options.max_iterations && !hopeless(it); ++it) {
     draw(sample);
@@ -370,31 +405,7 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
               ? score_model_sprt(est, m, tau_sq, options.scoring, best_cost,
                                  static_cast<double>(best_inliers) / n, order, &sprt, &inliers)
               : score_model(est, m, tau_sq, options.scoring, best_cost, &inliers);
-      if (cost < best_cost) {
-        best_cost = cost;
-        best_inliers = inliers;
-        best = m;
-        have_best = true;
-        // LO-RANSAC (Chum et al. 2003): polish a new best, so that later samples are judged
-        // against a model near the optimum of its basin; but only one with clearly more inliers
-        // (10 %) than the last polished one, and more than twice what a bad model explains
-        // (delta n): polishing a chance model or one that barely edges out a polished one leads
-        // nowhere, so LO runs a few times per call.
-        if (options.local_optimization && inliers >= kSample && inliers > 2.0 * sprt.delta() * n &&
-            inliers > polished_inliers + polished_inliers / 10) {
-          local_optimize(est, tau_sq, options, options.local_optimization_rounds,
-                         options.local_optimization_points, &best, &best_cost, &best_inliers,
-                         lo_inliers, lo_next, lo_subset, working);
-          polished_inliers = best_inliers;
-        }
-        inliers = best_inliers;
-        if (options.sprt) sprt.set_epsilon(static_cast<double>(inliers) / n);
-        // A good sample is found and survives the SPRT with probability w^k (1 - 1/A).
-        const double w =
-            static_cast<double>(inliers) / n * std::pow(sprt.pass_probability(), 1.0 / kSample);
-        needed = ransac_required_iterations(w, kSample, options.confidence, options.min_iterations,
-                                            options.max_iterations);
-      }
+      if (cost < best_cost) adopt(m, cost, inliers);
     }
   }
   stats.iterations = it;

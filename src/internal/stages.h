@@ -19,10 +19,12 @@
 namespace mvfilter {
 namespace internal {
 
-// estimate_epipolar; K may be null (the eight-point path).
+// estimate_epipolar; K may be null (the eight-point path). initial_F, when given, is a model that
+// RANSAC scores before drawing samples (pixels, x_b^T F x_a = 0).
 EpipolarResult estimate_epipolar_core(const Points2& x_a, const Points2& x_b,
                                       const Eigen::Matrix3d* K, const EpipolarOptions& options,
-                                      const std::vector<double>& distances);
+                                      const std::vector<double>& distances,
+                                      const Eigen::Matrix3d* initial_F = nullptr);
 
 EssentialResult recover_pose_core(const Eigen::Matrix3d& F, const Eigen::Matrix3d& K,
                                   const Points2& x_a, const Points2& x_b, const Mask& inliers,
