@@ -3,6 +3,7 @@
 #ifndef MVFILTER_TESTS_FUZZ_FUZZ_INPUTS_H_
 #define MVFILTER_TESTS_FUZZ_FUZZ_INPUTS_H_
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -27,7 +28,9 @@ inline void parse_input(const std::uint8_t* data, std::size_t size) {
   tools::AnnotatedPair pair;
   try {
     tools::parse_matches_csv(csv, "fuzz.csv", &pair);
-    if (pair.x_a.size() != pair.x_b.size() || pair.x_a.size() != pair.outlier.size())
+    // Labels are optional: the outlier column is absent (no labels) or has a value per match.
+    if (pair.x_a.size() != pair.x_b.size() ||
+        pair.outlier.size() != (pair.has_labels ? pair.x_a.size() : 0))
       __builtin_trap();
   } catch (const tools::FormatError&) {
   }
@@ -38,9 +41,9 @@ inline void parse_input(const std::uint8_t* data, std::size_t size) {
 }
 
 // select() on arbitrary floats: the input is read as doubles, 4 per match; K is fixed. Only
-// InvalidInput (non-finite coordinates) may be thrown. The input size picks the mode, and for
-// one size class the default mode also gets per-match noise scales in [1, 5) derived from the
-// coordinates.
+// InvalidInput (non-finite coordinates, a broken prior pose) may be thrown. The input size picks
+// the mode; for one size class the default mode also gets per-match noise scales in [1, 5)
+// derived from the coordinates, for another a prior pose made from the first match's numbers.
 inline void select_input(const std::uint8_t* data, std::size_t size) {
   const std::size_t n = size / (4 * sizeof(double));
   if (n > 4096) return;  // bounded work per input
@@ -57,6 +60,13 @@ inline void select_input(const std::uint8_t* data, std::size_t size) {
   if (size % 4 == 2)
     for (std::size_t i = 0; i < n; ++i)
       priors.noise_scales.push_back(1.0 + std::fabs(std::fmod(a[i].x() + b[i].y(), 4.0)));
+  if (size % 4 == 0 && n > 0) {
+    const Eigen::Vector3d w(std::fmod(a[0].x(), 3.0), std::fmod(a[0].y(), 3.0), 0.5);
+    Pose prior;
+    prior.R = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
+    prior.t = Eigen::Vector3d(b[0].x(), b[0].y(), 1.0);
+    priors.pose = prior;
+  }
   try {
     const Selection s = select(a, b, K, (size % 2) ? Options::paper() : Options{}, priors);
     if (s.inlier_mask.size() != n) __builtin_trap();
