@@ -62,6 +62,9 @@ Mask epsilon_gate(const std::vector<double>& sampson_px, double epsilon_px,
 struct FirstPass {
   Status status = Status::kEstimationFailed;
   double sigma_px = 0;  // the pair's noise under the RANSAC F
+  // What RANSAC ran with: options.epipolar with the pair's give-up (a calibration check's F
+  // RANSAC uses the same).
+  EpipolarOptions epipolar_options;
   EpipolarResult epipolar;
   EssentialResult essential;
   Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();  // kPureRotation: the rotation
@@ -90,6 +93,7 @@ FirstPass first_pass(const Points2& x_a, const Points2& x_b, const Eigen::Matrix
     prior_F = fundamental_from_essential(essential_from_pose(*prior), K);
     prior_F /= prior_F.norm();
   }
+  pass.epipolar_options = epipolar;
   pass.epipolar = internal::estimate_epipolar_core(x_a, x_b, &K, epipolar, distances,
                                                    prior ? &prior_F : nullptr);  // Eq. 1
   pass.status = pass.epipolar.status;
@@ -268,7 +272,8 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
   // A K that does not fit the matches gives the uncalibrated F and no motion-vector test.
   if (options.check_calibration) {
     const internal::CalibrationCheck check =
-        internal::check_calibration(x_a, x_b, pass.epipolar, options.epipolar, priors.distances);
+        internal::check_calibration(x_a, x_b, pass.epipolar, pass.epipolar_options,
+                                    priors.distances);
     if (!check.k_fits) {
       judge_uncalibrated(x_a, x_b, K, check, options, scales, &s);
       return finish();
