@@ -288,7 +288,8 @@ bool local_optimize(const Estimator& est, double tau_sq, const RansacOptions& op
 // by descriptor distance): samples are then drawn PROSAC-style from a growing top of the ranking.
 // `initial`, when given, is a model expected near the data's (e.g. the previous video pair's):
 // it is scored before any sample is drawn and kept as the best so far when it explains more
-// than chance does, so that it competes with the sampled models on their terms.
+// than a bad model (2 delta n, the SPRT's) and than chance (the give-up support) do, so that it
+// competes with the sampled models on their terms and cannot turn a hopeless problem into one.
 template <typename Estimator>
 RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& options,
                    typename Estimator::Model* model, Mask* inlier_mask,
@@ -390,7 +391,8 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
   if (initial) {
     int inliers = 0;
     const double cost = score_model(est, *initial, tau_sq, options.scoring, best_cost, &inliers);
-    if (inliers > 2.0 * sprt.delta() * n) adopt(*initial, cost, inliers);
+    if (inliers > 2.0 * sprt.delta() * n && inliers > give_up_support)
+      adopt(*initial, cost, inliers);
   }
   int it = 0;
   for (; it < needed && it < options.max_iterations && !hopeless(it); ++it) {
