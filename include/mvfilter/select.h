@@ -154,9 +154,10 @@ struct MatchPriors {
   // precisely. Used when Options::use_noise_scales is set. Finite values > 0.
   std::vector<double> noise_scales;
   // A pose expected to be near the pair's b_from_a, e.g. the previous video pair's (a warm
-  // start): RANSAC scores it before drawing any sample and keeps it only while no sampled model
-  // explains the matches better, so a wrong prior costs one scoring pass. R a rotation, t finite
-  // and non-zero; ignored when K does not fit the matches.
+  // start): the calibrated RANSAC scores it before drawing any sample, adopts it only when it
+  // explains more than chance, and keeps it only while no sampled model explains the matches
+  // better, so a wrong prior costs one scoring pass. R a rotation, t finite and non-zero. The
+  // uncalibrated F of a K that does not fit the matches does not start from it.
   std::optional<Pose> pose;
 };
 
