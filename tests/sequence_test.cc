@@ -109,18 +109,31 @@ OrbFeatures project(const std::vector<Eigen::Vector3d>& X, const Pose& pose, con
   return f;
 }
 
+// A cloud of n points at depth 4-8 in front of the first camera, drawn from rng, and one random
+// ORB-sized descriptor per point (cv::RNG seeded with descriptor_seed).
+struct Cloud {
+  std::vector<Eigen::Vector3d> X;
+  cv::Mat descriptors;
+};
+Cloud random_cloud(int n, std::mt19937_64& rng, std::uint64_t descriptor_seed) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0), depth(4.0, 8.0);
+  Cloud c;
+  for (int i = 0; i < n; ++i) {
+    const double z = depth(rng);
+    c.X.emplace_back(0.6 * z * u(rng), 0.45 * z * u(rng), z);
+  }
+  c.descriptors.create(n, 32, CV_8U);
+  cv::RNG(descriptor_seed).fill(c.descriptors, cv::RNG::UNIFORM, 0, 256);
+  return c;
+}
+
 TEST(Sequence, FlickerCountsTheTrackedKeypointsWhoseVerdictFlips) {
   const Eigen::Matrix3d K = synthetic::default_K();
   std::mt19937_64 rng(7);
-  std::uniform_real_distribution<double> u(-1.0, 1.0), depth(4.0, 8.0);
   constexpr int kPoints = 300, kMoved = 20;
-  std::vector<Eigen::Vector3d> X;
-  for (int i = 0; i < kPoints; ++i) {
-    const double z = depth(rng);
-    X.emplace_back(0.6 * z * u(rng), 0.45 * z * u(rng), z);
-  }
-  cv::Mat desc(kPoints, 32, CV_8U);
-  cv::RNG(3).fill(desc, cv::RNG::UNIFORM, 0, 256);
+  const Cloud cloud = random_cloud(kPoints, rng, 3);
+  const std::vector<Eigen::Vector3d>& X = cloud.X;
+  const cv::Mat& desc = cloud.descriptors;
   const std::vector<Eigen::Vector2d> none(kPoints, Eigen::Vector2d::Zero());
   std::vector<Eigen::Vector2d> moved = none;  // in frame 2, kMoved points jump 12 px
   for (int i = 0; i < kMoved; ++i) moved[static_cast<std::size_t>(i)] = Eigen::Vector2d(9, -8);
@@ -156,15 +169,11 @@ TEST(Sequence, FlickerCountsTheTrackedKeypointsWhoseVerdictFlips) {
 TEST(Sequence, TheWarmStartCarriesThePoseThroughPairsOfMostlyWrongMatches) {
   const Eigen::Matrix3d K = synthetic::default_K();
   std::mt19937_64 rng(5);
-  std::uniform_real_distribution<double> u(-1.0, 1.0), depth(4.0, 8.0), jump(30.0, 80.0);
+  std::uniform_real_distribution<double> u(-1.0, 1.0), jump(30.0, 80.0);
   constexpr int kPoints = 400;
-  std::vector<Eigen::Vector3d> X;
-  for (int i = 0; i < kPoints; ++i) {
-    const double z = depth(rng);
-    X.emplace_back(0.6 * z * u(rng), 0.45 * z * u(rng), z);
-  }
-  cv::Mat desc(kPoints, 32, CV_8U);
-  cv::RNG(9).fill(desc, cv::RNG::UNIFORM, 0, 256);
+  const Cloud cloud = random_cloud(kPoints, rng, 9);
+  const std::vector<Eigen::Vector3d>& X = cloud.X;
+  const cv::Mat& desc = cloud.descriptors;
   SequenceOptions options;
   options.matching.search_radius_px = 0.0;
   options.select.epipolar.ransac.min_iterations = 1;

@@ -187,9 +187,18 @@ enum class DeformationCase {
   kSpread,  // eight to fourteen regions, 15-35 px wide, moving 1.5-3 px
 };
 
-// Forward declarations: the large case sizes its region by where it moves the projection.
-Vec2 project_b(const Scene& s, const Vec3& p_a);
-Vec3 deformed_point(const Scene& s, const Vec3& p);
+Vec2 project_b(const Scene& s, const Vec3& p_a) {
+  return (s.K * (s.b_from_a.R * p_a + s.t_metric)).hnormalized();
+}
+
+// Where the material at surface point p (camera A's frame) sits when B is taken: the point q on
+// the surface with q - d(q) = p in surface coordinates.
+Vec3 deformed_point(const Scene& s, const Vec3& p) {
+  const Vec2 m(p.x(), p.y());
+  Vec2 q = m;
+  for (int it = 0; it < 10; ++it) q = m + deformation_at(s, q);
+  return Vec3(q.x(), q.y(), s.surface.h(q.x(), q.y()));
+}
 
 // The share of camera A's view of the surface (a 32 x 24 grid of pixels) whose projection in B
 // the deformation moves by at least kNonRigidPx: the non-rigid share of the surface's matches.
@@ -361,19 +370,6 @@ cv::Mat render(const Scene& s, const cv::Mat& texture, bool image_b, std::mt1993
       for (int k = 0; k < 3; ++k) out[k] = cv::saturate_cast<uchar>(c[k] + noise(rng));
     }
   return img;
-}
-
-Vec2 project_b(const Scene& s, const Vec3& p_a) {
-  return (s.K * (s.b_from_a.R * p_a + s.t_metric)).hnormalized();
-}
-
-// Where the material at surface point p (camera A's frame) sits when B is taken: the point q on
-// the surface with q - d(q) = p in surface coordinates.
-Vec3 deformed_point(const Scene& s, const Vec3& p) {
-  const Vec2 m(p.x(), p.y());
-  Vec2 q = m;
-  for (int it = 0; it < 10; ++it) q = m + deformation_at(s, q);
-  return Vec3(q.x(), q.y(), s.surface.h(q.x(), q.y()));
 }
 
 // Labels one match from the truth; returns the kind and fills the true epipolar offset.
