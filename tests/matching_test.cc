@@ -5,6 +5,8 @@
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 #include <random>
+#include <set>
+#include <utility>
 
 namespace mvfilter {
 namespace {
@@ -128,6 +130,59 @@ TEST(MatchFeatures, WindowedSearchMatchesBruteForceOnSmallMotion) {
   EXPECT_LE(match_features(fa, fb, windowed).x_a.size(), near.x_a.size());
   windowed.search_radius_px = -1.0;
   EXPECT_THROW(match_features(fa, fb, windowed), InvalidInput);
+}
+
+// The windowed search is exact: it keeps the matches of a plain loop over every pair of
+// features, with candidates within the radius and rivals for the ratio test within two radii;
+// with a window wider than the image, those are the brute-force search's matches.
+std::set<std::pair<int, int>> windowed_by_definition(const OrbFeatures& a, const OrbFeatures& b,
+                                                     const MatchingOptions& o) {
+  const float r2 = static_cast<float>(o.search_radius_px * o.search_radius_px);
+  const float reach2 = 4.0f * r2;
+  std::set<std::pair<int, int>> kept;
+  for (int i = 0; i < a.descriptors.rows; ++i) {
+    int best = -1, best_d = 1 << 30, second_d = 1 << 30;
+    for (int j = 0; j < b.descriptors.rows; ++j) {
+      const float dx = b.keypoints[j].pt.x - a.keypoints[i].pt.x;
+      const float dy = b.keypoints[j].pt.y - a.keypoints[i].pt.y;
+      const float d2 = dx * dx + dy * dy;
+      if (d2 > reach2) continue;
+      const int d =
+          static_cast<int>(cv::norm(a.descriptors.row(i), b.descriptors.row(j), cv::NORM_HAMMING));
+      if (d2 <= r2 && d < best_d) {
+        second_d = std::min(second_d, best_d);
+        best_d = d;
+        best = j;
+      } else {
+        second_d = std::min(second_d, d);  // the second in the window, or a rival
+      }
+    }
+    if (best >= 0 && (second_d == 1 << 30 || best_d < o.ratio * second_d)) kept.insert({i, best});
+  }
+  return kept;
+}
+
+TEST(MatchFeatures, WindowedSearchKeepsExactlyTheMatchesOfItsDefinition) {
+  const cv::Mat a = texture(640, 480, 5);
+  const cv::Mat M = (cv::Mat_<double>(2, 3) << 1, 0, -3, 0, 1, 2);
+  cv::Mat b;
+  cv::warpAffine(a, b, M, a.size());
+  const OrbFeatures fa = detect_orb(a), fb = detect_orb(b);
+  auto pairs = [](const MatchResult& m) {
+    std::set<std::pair<int, int>> p;
+    for (std::size_t k = 0; k < m.index_a.size(); ++k) p.insert({m.index_a[k], m.index_b[k]});
+    return p;
+  };
+  for (double radius : {5.0, 16.0, 50.0, 1000.0}) {
+    MatchingOptions o;
+    o.search_radius_px = radius;
+    const std::set<std::pair<int, int>> expected = windowed_by_definition(fa, fb, o);
+    EXPECT_GT(expected.size(), 300u) << "radius " << radius;
+    EXPECT_EQ(pairs(match_features(fa, fb, o)), expected) << "radius " << radius;
+  }
+  MatchingOptions wide, brute;
+  wide.search_radius_px = 1000.0;
+  EXPECT_EQ(pairs(match_features(fa, fb, wide)), pairs(match_features(fa, fb, brute)));
 }
 
 TEST(MatchOrb, BlankImagesGiveNoMatchesAndBadInputThrows) {

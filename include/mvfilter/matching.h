@@ -4,11 +4,12 @@
 // Lowe's ratio test: a match is kept when its best distance is below `ratio` times the second
 // best. The search is brute force over all of B, or, with search_radius_px > 0 (consecutive video
 // frames, where features move little), over the B keypoints within that radius of the A
-// keypoint's position, found through a grid of radius-sized cells: about 2000 x 40 distances for
-// 2000 features instead of 2000 x 2000. The ratio test then compares the two best candidates in
-// the window, as tracking front ends do (ORB-SLAM's search by projection). The Hamming distances
-// come back too; a smaller distance is a more reliable match, so later stages can use them as a
-// quality order.
+// keypoint's position, found through a grid of half-radius cells: a few dozen distances per
+// feature instead of one per feature of B. The ratio test then compares the two best candidates in
+// the window, as tracking front ends do (ORB-SLAM's search by projection), and the best one with
+// the nearest rival up to twice the radius away, so that a window does not pass a feature whose
+// twin lies just outside it. The Hamming distances come back too; a smaller distance is a more
+// reliable match, so later stages can use them as a quality order.
 #ifndef MVFILTER_MATCHING_H_
 #define MVFILTER_MATCHING_H_
 

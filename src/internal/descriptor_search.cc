@@ -4,23 +4,27 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 
 namespace mvfilter {
 namespace internal {
 namespace {
 
-// The number of differing bits in bytes [0, bytes) of a and b; inlined into each version of the
-// search below.
-inline int hamming(const std::uint8_t* a, const std::uint8_t* b, int bytes) {
+// The number of differing bits between two descriptors of `Words` 64-bit words (ORB's 32 bytes:
+// 4), or of `bytes` bytes when Words is 0; inlined into each version of the search below.
+template <int Words>
+inline int hamming(const std::uint64_t* a, const std::uint64_t* b, int bytes) {
   int d = 0;
-  int k = 0;
-  for (; k + 8 <= bytes; k += 8) {
-    std::uint64_t x, y;
-    std::memcpy(&x, a + k, 8);
-    std::memcpy(&y, b + k, 8);
-    d += __builtin_popcountll(x ^ y);
+  if constexpr (Words > 0) {
+    for (int k = 0; k < Words; ++k) d += __builtin_popcountll(a[k] ^ b[k]);
+  } else {
+    const int words = bytes / 8;
+    for (int k = 0; k < words; ++k) d += __builtin_popcountll(a[k] ^ b[k]);
+    const auto* pa = reinterpret_cast<const std::uint8_t*>(a + words);
+    const auto* pb = reinterpret_cast<const std::uint8_t*>(b + words);
+    for (int k = 0; k < bytes % 8; ++k)
+      d += __builtin_popcount(static_cast<unsigned>(pa[k] ^ pb[k]));
   }
-  for (; k < bytes; ++k) d += __builtin_popcount(static_cast<unsigned>(a[k] ^ b[k]));
   return d;
 }
 
@@ -29,94 +33,148 @@ inline int hamming(const std::uint8_t* a, const std::uint8_t* b, int bytes) {
 // of one corner (other pyramid levels, a few pixels off); with 2 radii its precision matched the
 // brute-force search's on the test textures.
 constexpr double kRivalReach = 2.0;
+// Grid cells are this many per radius: a query scans the cells that its reach touches, and
+// smaller cells waste fewer distance tests on keypoints in the corners beyond the reach.
+constexpr double kCellsPerRadius = 2;
 
-// The search goes through a grid of radius-sized cells over the train keypoints. Always inlined
+// A feature set's descriptors as rows of 64-bit words, in a given order of its keypoints.
+struct WordRows {
+  std::size_t words = 0;  // per row, rounded up
+  std::vector<std::uint64_t> data;
+  const std::uint64_t* row(std::size_t k) const { return data.data() + k * words; }
+};
+
+WordRows copy_rows(const cv::Mat& descriptors, const std::vector<int>& order) {
+  WordRows rows;
+  const std::size_t bytes = static_cast<std::size_t>(descriptors.cols);
+  rows.words = (bytes + 7) / 8;
+  rows.data.assign(order.size() * rows.words, 0);
+  for (std::size_t k = 0; k < order.size(); ++k)
+    std::memcpy(rows.data.data() + k * rows.words, descriptors.ptr<std::uint8_t>(order[k]), bytes);
+  return rows;
+}
+
+// Keypoints sorted into square cells, row-major: cell c holds entries start[c] .. start[c + 1] of
+// `order` (indices into the keypoints), so that a row of cells is one contiguous span.
+struct Grid {
+  float min_x = 0, min_y = 0, max_x = 0, max_y = 0;
+  double cell = 1;
+  int cols = 1, rows = 1;
+  std::vector<int> start;
+  std::vector<int> order;
+  int col_of(double x) const { return clamp_cell((x - min_x) / cell, cols); }
+  int row_of(double y) const { return clamp_cell((y - min_y) / cell, rows); }
+  static int clamp_cell(double v, int count) {
+    return std::clamp(static_cast<int>(std::floor(v)), 0, count - 1);
+  }
+};
+
+// keypoints: not empty.
+Grid make_grid(const std::vector<cv::KeyPoint>& keypoints, double cell) {
+  Grid g;
+  g.cell = cell;
+  g.min_x = g.max_x = keypoints[0].pt.x;
+  g.min_y = g.max_y = keypoints[0].pt.y;
+  for (const cv::KeyPoint& k : keypoints) {
+    g.min_x = std::min(g.min_x, k.pt.x);
+    g.min_y = std::min(g.min_y, k.pt.y);
+    g.max_x = std::max(g.max_x, k.pt.x);
+    g.max_y = std::max(g.max_y, k.pt.y);
+  }
+  g.cols = static_cast<int>(std::min(4096.0, (g.max_x - g.min_x) / cell)) + 1;
+  g.rows = static_cast<int>(std::min(4096.0, (g.max_y - g.min_y) / cell)) + 1;
+  // Counting sort; within a cell the keypoints keep their order.
+  g.start.assign(static_cast<std::size_t>(g.rows * g.cols) + 1, 0);
+  std::vector<int> cell_index(keypoints.size());
+  for (std::size_t j = 0; j < keypoints.size(); ++j) {
+    cell_index[j] = g.row_of(keypoints[j].pt.y) * g.cols + g.col_of(keypoints[j].pt.x);
+    ++g.start[static_cast<std::size_t>(cell_index[j]) + 1];
+  }
+  for (std::size_t c = 1; c < g.start.size(); ++c) g.start[c] += g.start[c - 1];
+  g.order.resize(keypoints.size());
+  std::vector<int> fill(g.start.begin(), g.start.end() - 1);
+  for (std::size_t j = 0; j < keypoints.size(); ++j)
+    g.order[static_cast<std::size_t>(fill[static_cast<std::size_t>(cell_index[j])]++)] =
+        static_cast<int>(j);
+  return g;
+}
+
+// The search through the train grid. Queries go in the order of their own cells, so that
+// neighbouring queries scan the same train entries while they are in the cache. Always inlined
 // into the two builds below, so that each compiles it for its own target.
+template <int Words>
 __attribute__((always_inline)) inline std::vector<Nearest> search(const OrbFeatures& query,
                                                                   const OrbFeatures& train,
                                                                   double radius) {
   const auto& tk = train.keypoints;
-  float min_x = tk[0].pt.x, min_y = tk[0].pt.y, max_x = min_x, max_y = min_y;
-  for (const cv::KeyPoint& k : tk) {
-    min_x = std::min(min_x, k.pt.x);
-    min_y = std::min(min_y, k.pt.y);
-    max_x = std::max(max_x, k.pt.x);
-    max_y = std::max(max_y, k.pt.y);
-  }
-  const double cell = radius;
-  const int cols = static_cast<int>(std::min(4096.0, (max_x - min_x) / cell)) + 1;
-  const int rows = static_cast<int>(std::min(4096.0, (max_y - min_y) / cell)) + 1;
-  auto cell_of = [&](double v, double lo, int count) {
-    return std::clamp(static_cast<int>(std::floor((v - lo) / cell)), 0, count - 1);
-  };
-  // Counting sort of the train keypoints into cells, row-major: cell c holds entries
-  // start[c] .. start[c + 1] of `sorted`, with each keypoint's position and descriptor copied in
-  // that order, so that a row of cells is one contiguous span.
-  std::vector<int> start(static_cast<std::size_t>(rows * cols) + 1, 0);
-  std::vector<std::size_t> cell_index(tk.size());
-  for (std::size_t j = 0; j < tk.size(); ++j) {
-    cell_index[j] = static_cast<std::size_t>(cell_of(tk[j].pt.y, min_y, rows) * cols +
-                                             cell_of(tk[j].pt.x, min_x, cols));
-    ++start[cell_index[j] + 1];
-  }
-  for (std::size_t c = 1; c < start.size(); ++c) start[c] += start[c - 1];
-  const std::size_t bytes = static_cast<std::size_t>(query.descriptors.cols);
+  const Grid grid = make_grid(tk, radius / kCellsPerRadius);
+  const int bytes = query.descriptors.cols;
+  const WordRows train_rows = copy_rows(train.descriptors, grid.order);
   struct Entry {
     float x, y;
     int index;  // into train
   };
   std::vector<Entry> sorted(tk.size());
-  std::vector<std::uint8_t> descriptors(tk.size() * bytes);
-  {
-    std::vector<int> fill(start.begin(), start.end() - 1);
-    for (std::size_t j = 0; j < tk.size(); ++j) {
-      const std::size_t k = static_cast<std::size_t>(fill[cell_index[j]]++);
-      sorted[k] = Entry{tk[j].pt.x, tk[j].pt.y, static_cast<int>(j)};
-      std::memcpy(descriptors.data() + k * bytes,
-                  train.descriptors.ptr<std::uint8_t>(static_cast<int>(j)), bytes);
-    }
+  for (std::size_t k = 0; k < tk.size(); ++k) {
+    const cv::Point2f& p = tk[static_cast<std::size_t>(grid.order[k])].pt;
+    sorted[k] = Entry{p.x, p.y, grid.order[k]};
   }
+  const std::vector<int> query_order = make_grid(query.keypoints, radius).order;
+  const WordRows query_rows = copy_rows(query.descriptors, query_order);
 
   const float r2 = static_cast<float>(radius * radius);
   const double reach = kRivalReach * radius;
   const float rival_r2 = static_cast<float>(reach * reach);
   std::vector<Nearest> nearest(query.keypoints.size());
-  for (std::size_t i = 0; i < query.keypoints.size(); ++i) {
+  for (std::size_t q = 0; q < query_order.size(); ++q) {
+    const std::size_t i = static_cast<std::size_t>(query_order[q]);
     const cv::Point2f& p = query.keypoints[i].pt;
-    if (p.x + radius < min_x || p.x - radius > max_x || p.y + radius < min_y ||
-        p.y - radius > max_y)
+    if (p.x + radius < grid.min_x || p.x - radius > grid.max_x || p.y + radius < grid.min_y ||
+        p.y - radius > grid.max_y)
       continue;
-    const int c0 = cell_of(p.x - reach, min_x, cols), c1 = cell_of(p.x + reach, min_x, cols);
-    const int r0 = cell_of(p.y - reach, min_y, rows), r1 = cell_of(p.y + reach, min_y, rows);
-    Nearest in_window;
-    Nearest rival;  // the best candidate between radius and reach
-    const std::uint8_t* d = query.descriptors.ptr<std::uint8_t>(static_cast<int>(i));
+    const int c0 = grid.col_of(p.x - reach), c1 = grid.col_of(p.x + reach);
+    const int r0 = grid.row_of(p.y - reach), r1 = grid.row_of(p.y + reach);
+    // The two nearest within the radius and the nearest rival, kept without branches on the
+    // data: a distance outside its ring counts as kFar.
+    constexpr int kFar = std::numeric_limits<int>::max();
+    int best = kFar, second = kFar, best_index = -1, rival = kFar;
+    const std::uint64_t* d = query_rows.row(q);
     for (int r = r0; r <= r1; ++r) {
-      const int end = start[static_cast<std::size_t>(r * cols + c1) + 1];
-      for (int k = start[static_cast<std::size_t>(r * cols + c0)]; k < end; ++k) {
+      const int end = grid.start[static_cast<std::size_t>(r * grid.cols + c1) + 1];
+      for (int k = grid.start[static_cast<std::size_t>(r * grid.cols + c0)]; k < end; ++k) {
         const Entry& e = sorted[static_cast<std::size_t>(k)];
         const float dx = e.x - p.x, dy = e.y - p.y;
         const float d2 = dx * dx + dy * dy;
-        if (d2 > rival_r2) continue;
-        const int distance = hamming(d, descriptors.data() + static_cast<std::size_t>(k) * bytes,
-                                     static_cast<int>(bytes));
-        if (d2 <= r2)
-          in_window.offer(e.index, distance);
-        else
-          rival.offer(e.index, distance);
+        const int distance = hamming<Words>(d, train_rows.row(static_cast<std::size_t>(k)), bytes);
+        const int in = d2 <= r2 ? distance : kFar;
+        const int out = d2 > r2 && d2 <= rival_r2 ? distance : kFar;
+        second = std::min(second, std::max(best, in));
+        best_index = in < best ? e.index : best_index;
+        best = std::min(best, in);
+        rival = std::min(rival, out);
       }
     }
+    Nearest in_window;
+    in_window.best = best_index;
+    in_window.best_distance = best;
     // A rival beyond the window still counts for the ratio test, as in the brute-force search.
-    if (rival.best >= 0 && rival.best_distance < in_window.second_distance)
-      in_window.second_distance = rival.best_distance;
+    in_window.second_distance = std::min(second, rival);
     nearest[i] = in_window;
   }
   return nearest;
 }
 
+// ORB's 32-byte rows unrolled, any other length looped.
+__attribute__((always_inline)) inline std::vector<Nearest> search_any(const OrbFeatures& query,
+                                                                      const OrbFeatures& train,
+                                                                      double radius) {
+  if (query.descriptors.cols == 32) return search<4>(query, train, radius);
+  return search<0>(query, train, radius);
+}
+
 std::vector<Nearest> search_portable(const OrbFeatures& query, const OrbFeatures& train,
                                      double radius) {
-  return search(query, train, radius);
+  return search_any(query, train, radius);
 }
 
 #if defined(__x86_64__) && defined(__GNUC__)
@@ -124,7 +182,7 @@ std::vector<Nearest> search_portable(const OrbFeatures& query, const OrbFeatures
 __attribute__((target("popcnt"))) std::vector<Nearest> search_popcnt(const OrbFeatures& query,
                                                                      const OrbFeatures& train,
                                                                      double radius) {
-  return search(query, train, radius);
+  return search_any(query, train, radius);
 }
 #endif
 

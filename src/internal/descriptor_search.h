@@ -2,7 +2,9 @@
 // two nearest descriptors among the other image's features near its position. The loop is built
 // twice, with and without the CPU's population-count instruction (x86-64 before x86-64-v2 lacks
 // it, and the compiler's portable fallback is a library call per 64 bits), and the first call
-// picks one for the CPU.
+// picks one for the CPU. Within the loop, a keypoint's ring (window, rival, neither) selects its
+// distance without a branch: about half of the keypoints a query scans fall outside the rival
+// reach, in no predictable pattern, so a branch there mispredicts often.
 #ifndef MVFILTER_INTERNAL_DESCRIPTOR_SEARCH_H_
 #define MVFILTER_INTERNAL_DESCRIPTOR_SEARCH_H_
 
