@@ -45,6 +45,7 @@ add_library(mvfilter
   src/internal/gates.cc
   src/internal/descriptor_search.cc
   src/internal/model_selection.cc
+  src/internal/rival.cc
   src/internal/real_eigenvalues.cc
   src/internal/sampson_fit.cc
   src/solvers/eight_point.cc

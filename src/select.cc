@@ -9,6 +9,7 @@
 #include "internal/checks.h"
 #include "internal/gates.h"
 #include "internal/model_selection.h"
+#include "internal/rival.h"
 #include "internal/sampson.h"
 #include "internal/stages.h"
 
@@ -271,9 +272,8 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
 
   // A K that does not fit the matches gives the uncalibrated F and no motion-vector test.
   if (options.check_calibration) {
-    const internal::CalibrationCheck check =
-        internal::check_calibration(x_a, x_b, pass.epipolar, pass.epipolar_options,
-                                    priors.distances);
+    const internal::CalibrationCheck check = internal::check_calibration(
+        x_a, x_b, pass.epipolar, pass.epipolar_options, priors.distances);
     if (!check.k_fits) {
       judge_uncalibrated(x_a, x_b, K, check, options, scales, &s);
       return finish();
@@ -328,6 +328,8 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
   s.R = pose.R;
   s.t = pose.t;
   s.epipole = K * pose.t;
+  if (s.status == Status::kOk)
+    s.rival = internal::find_rival(x_a, x_b, K, s, options, priors.distances);
   return finish();
 }
 

@@ -361,6 +361,80 @@ TEST(Select, APriorPoseNearTheTruthNeedsNoLuckySample) {
   }
 }
 
+// Two rigid motions in one pair (an instrument moving against the tissue): 330 matches move
+// with one pose, 220 with another (0.5 px noise). With the rival search on, the selection keeps
+// the larger group and reports the other as its rival; with random mismatches instead of the
+// second group, or with the search off (the default), there is no rival.
+constexpr double kRivalShare = 0.6;
+constexpr double kMinRivalGroupFound = 0.95;  // of the second group's matches, in the rival
+constexpr double kMaxRivalRotErrDeg = 0.5;
+constexpr double kMaxRivalDirErrDeg = 3.0;
+
+Scene second_motion(std::uint64_t seed, int points) {
+  SceneOptions o;
+  o.num_points = points;
+  o.noise_px = 0.5;
+  o.rotation = Eigen::Vector3d(-0.04, 0.02, 0.03);
+  o.translation = Eigen::Vector3d(-0.1, 0.3, -0.05);
+  o.seed = seed;
+  return make_scene(o);
+}
+
+TEST(Select, ASecondRigidMotionOfSimilarSizeIsReportedAsARival) {
+  for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+    SceneOptions o;
+    o.num_points = 330;
+    o.noise_px = 0.5;
+    o.seed = seed;
+    const Scene first = make_scene(o);
+    const Scene second = second_motion(seed + 50, 220);
+    Points2 a = first.x_a, b = first.x_b;
+    a.insert(a.end(), second.x_a.begin(), second.x_a.end());
+    b.insert(b.end(), second.x_b.begin(), second.x_b.end());
+    Options on;
+    on.rival_share = kRivalShare;
+    const Selection s = select(a, b, first.K, on);
+    ASSERT_EQ(s.status, Status::kOk) << "seed " << seed;
+    EXPECT_LT(rotation_error_deg(s.R, first.b_from_a.R), kMaxRotErrDeg) << "seed " << seed;
+    ASSERT_TRUE(s.rival.has_value()) << "seed " << seed;
+    int found = 0, wrong = 0;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      const bool in_second = i >= first.x_a.size();
+      found += in_second && s.rival->inlier_mask[i];
+      wrong += !in_second && s.rival->inlier_mask[i];
+      EXPECT_FALSE(s.inlier_mask[i] && s.rival->inlier_mask[i]) << "match " << i;
+    }
+    EXPECT_GE(found, kMinRivalGroupFound * second.x_a.size()) << "seed " << seed;
+    EXPECT_EQ(s.rival->support, found + wrong);
+    EXPECT_LT(rotation_error_deg(s.rival->R, second.b_from_a.R), kMaxRivalRotErrDeg);
+    EXPECT_LT(synthetic::direction_error_deg(s.rival->t, second.b_from_a.t), kMaxRivalDirErrDeg);
+
+    EXPECT_FALSE(select(a, b, first.K).rival.has_value());
+    EXPECT_FALSE(select(a, b, first.K, Options::paper()).rival.has_value());
+  }
+}
+
+TEST(Select, RandomMismatchesAreNoRival) {
+  for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+    SceneOptions o;
+    o.num_points = 600;
+    o.noise_px = 0.5;
+    o.outlier_ratio = 0.45;  // as many rejected as the share asks, so the search runs
+    o.seed = seed;
+    const Scene scene = make_scene(o);
+    Options on;
+    on.rival_share = kRivalShare;
+    const Selection s = select(scene.x_a, scene.x_b, scene.K, on);
+    ASSERT_EQ(s.status, Status::kOk);
+    EXPECT_GE(s.counts.rejected_epipolar, kRivalShare * s.counts.final_epipolar);
+    EXPECT_FALSE(s.rival.has_value()) << "seed " << seed << ": support " << s.rival->support;
+  }
+  Options bad;
+  bad.rival_share = 1.5;
+  const Scene scene = make_scene(SceneOptions{});
+  EXPECT_THROW(select(scene.x_a, scene.x_b, scene.K, bad), InvalidInput);
+}
+
 TEST(Select, AFarPriorPoseChangesNothing) {
   SceneOptions o;
   o.num_points = 400;

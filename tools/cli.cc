@@ -29,6 +29,11 @@ void add_select_flags(CLI::App* app, SelectFlags* f) {
   app->add_option("--seed", f->seed, "RANSAC seed; the same seed gives the same result")
       ->capture_default_str();
   app->add_flag("--no-refine", f->no_refine, "skip the Huber refinement (stage 6)");
+  app->add_option("--rival", f->rival_share,
+                  "search the matches outside the epipolar gate for a second geometry holding at "
+                  "least this share of the kept group (e.g. 0.6; 0 = no search)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
 }
 
 Options options_from_flags(const SelectFlags& f, const std::string& mode) {
@@ -43,6 +48,7 @@ Options options_from_flags(const SelectFlags& f, const std::string& mode) {
   }
   o.epipolar.ransac.seed = f.seed;
   if (f.no_refine) o.refine.enabled = false;
+  if (f.rival_share > 0.0) o.rival_share = f.rival_share;
   std::string why;
   if (!o.validate(&why)) throw UsageError("invalid options: " + why);
   return o;

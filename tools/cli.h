@@ -25,13 +25,15 @@ class UsageError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-// The flags that set select()'s options: --mode, --epsilon, --lambda, --seed, --no-refine.
+// The flags that set select()'s options: --mode, --epsilon, --lambda, --seed, --no-refine,
+// --rival.
 struct SelectFlags {
   std::string mode = "default";
   double epsilon_px = std::numeric_limits<double>::quiet_NaN();  // NaN: the mode's
   double lambda = std::numeric_limits<double>::quiet_NaN();      // NaN: the mode's policy
   std::uint64_t seed = 0;
   bool no_refine = false;
+  double rival_share = 0.0;  // Options::rival_share
 };
 void add_select_flags(CLI::App* app, SelectFlags* flags);
 

@@ -35,6 +35,15 @@ Json document_head(const std::string& tool, const std::string& mode, const Optio
   return j;
 }
 
+// Selection::rival: null, or its support and geometry.
+Json rival_json(const Selection& s) {
+  if (!s.rival) return nullptr;
+  return {{"support", s.rival->support},
+          {"R", row_major(s.rival->R)},
+          {"t", row_major(s.rival->t)},
+          {"F", row_major(s.rival->F)}};
+}
+
 Json selection_json(const Selection& s, const Eigen::Matrix3d& K) {
   Json j;
   j["K"] = row_major(K);
@@ -57,6 +66,7 @@ Json selection_json(const Selection& s, const Eigen::Matrix3d& K) {
                  {"rejected_motion_vector", c.rejected_motion_vector},
                  {"undetermined", c.undetermined}};
   j["ransac_iterations"] = s.ransac.iterations;
+  j["rival"] = rival_json(s);
   j["time_ms"] = s.time_ms;
   std::vector<int> outlier;
   std::vector<std::string> verdict;
@@ -93,6 +103,7 @@ Json frame_json(const FrameResult& r, const FrameTimes& times) {
     j["sigma_px"] = s.sigma_px;
     j["gate_px"] = s.epsilon_px;
     j["lambda"] = s.lambda;
+    j["rival_support"] = s.rival ? Json(s.rival->support) : Json(nullptr);
     j["tracked"] = r.tracked;
     j["flipped"] = r.flipped;
   }

@@ -85,6 +85,15 @@ struct Options {
   // epsilon gate is epsilon * s_i and its motion-vector bound k sigma s_i (paper(): false, the
   // paper treats every keypoint alike).
   bool use_noise_scales = true;
+  // Two views sometimes cannot decide: a moving instrument can hold nearly as many matches as
+  // the tissue, and consensus keeps the larger group. With rival_share > 0 (e.g. 0.6), RANSAC
+  // then searches the matches outside the epipolar gate for a second calibrated geometry that
+  // holds at least rival_share times as many matches as the gate keeps, and more than random
+  // matches can (Selection::rival). It runs only when that many matches are outside the gate,
+  // and draws at most 200 samples: a rival holding half of them is found with probability
+  // 0.998, one holding 40 % with 0.87. Off by default: on a pair with 50 % mismatches and no
+  // rival it draws all 200 (BM_Select/250/50 in benchmarks/README.md). In [0, 1]; 0 = no search.
+  double rival_share = 0.0;
 
   // The paper's pipeline as published: classic inlier-counting RANSAC, lambda = the mean |cos
   // alpha| of the pair's epipolar inliers, no minimum motion-vector length, and the pose-only
@@ -110,6 +119,15 @@ struct StageCounts {
   int rejected_backward = 0;  // of rejected_motion_vector: motion vector pointing backwards
 };
 
+// A second geometry among the matches a selection rejected (Options::rival_share).
+struct RivalGeometry {
+  int support = 0;                                  // matches within epsilon of F
+  Eigen::Matrix3d F = Eigen::Matrix3d::Zero();      // K^-T [t]x R K^-1, unit Frobenius norm
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();  // b_from_a
+  Eigen::Vector3d t = Eigen::Vector3d::Zero();      // unit
+  Mask inlier_mask;  // size N: the rival's group, all outside the returned geometry's gate
+};
+
 struct Selection {
   Status status = Status::kEstimationFailed;
   Mask inlier_mask;                   // size N, 1 = keep
@@ -130,6 +148,11 @@ struct Selection {
   // sigma of a keypoint of scale 1 (match i's is sigma_px * s_i).
   double sigma_px = 0.0;
   int refine_rounds = 0;  // refine / re-score rounds run
+
+  // With Options::rival_share > 0, set when another geometry explains at least rival_share times
+  // as many of the matches outside the epipolar gate as the gate keeps: the pair is ambiguous,
+  // and the returned geometry is the group with more support.
+  std::optional<RivalGeometry> rival;
 
   RansacStats ransac;
   RefineResult refine;

@@ -276,6 +276,8 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("refine", &Options::refine)
       .def_readwrite("refine_rounds", &Options::refine_rounds)
       .def_readwrite("use_noise_scales", &Options::use_noise_scales)
+      .def_readwrite("rival_share", &Options::rival_share,
+                     "> 0: search for a second geometry (Selection.rival); 0 = no search")
       .def_readwrite("adaptive_epsilon", &Options::adaptive_epsilon)
       .def_readwrite("epsilon_sigmas", &Options::epsilon_sigmas)
       .def_readwrite("check_calibration", &Options::check_calibration)
@@ -306,6 +308,22 @@ PYBIND11_MODULE(_core, m) {
       .def_readonly("rejected_motion_vector", &StageCounts::rejected_motion_vector)
       .def_readonly("undetermined", &StageCounts::undetermined)
       .def_readonly("rejected_backward", &StageCounts::rejected_backward);
+
+  py::class_<RivalGeometry>(m, "RivalGeometry",
+                            "A second geometry among the matches outside the epipolar gate.")
+      .def_readonly("support", &RivalGeometry::support)
+      .def_property_readonly("F", [](const RivalGeometry& r) { return matrix_array(r.F); })
+      .def_property_readonly("R", [](const RivalGeometry& r) { return matrix_array(r.R); })
+      .def_property_readonly("t", [](const RivalGeometry& r) { return matrix_array(r.t); })
+      .def_property_readonly(
+          "inlier_mask",
+          [](const RivalGeometry& r) {
+            py::array_t<bool> a(static_cast<py::ssize_t>(r.inlier_mask.size()));
+            bool* out = a.mutable_data();
+            for (std::size_t i = 0; i < r.inlier_mask.size(); ++i) out[i] = r.inlier_mask[i] != 0;
+            return a;
+          },
+          "bool (N,): True = in the rival's group");
 
   py::class_<Selection>(m, "Selection", "The result of select(); per-match fields have length N.")
       .def_readonly("status", &Selection::status)
@@ -355,6 +373,12 @@ PYBIND11_MODULE(_core, m) {
       .def_readonly("epsilon_px", &Selection::epsilon_px, "the epsilon gate applied, pixels")
       .def_readonly("refine_rounds", &Selection::refine_rounds)
       .def_readonly("counts", &Selection::counts)
+      .def_property_readonly(
+          "rival",
+          [](const Selection& s) -> py::object {
+            return s.rival ? py::cast(*s.rival) : py::object(py::none());
+          },
+          "None, or the RivalGeometry found with Options.rival_share > 0")
       .def_readonly("time_ms", &Selection::time_ms, "wall time of the call in C++, ms");
 
   py::class_<MatchResult>(m, "MatchResult", "ORB matches of two images.")

@@ -145,6 +145,25 @@ def test_a_prior_pose_stands_in_for_the_lucky_sample():
     assert mvfilter.SequenceOptions().warm_start
 
 
+def test_a_second_motion_is_a_rival_when_asked_for():
+    # 330 matches of one motion and 220 of its inverse (the second scene seen backwards).
+    a1, b1, _, R, _ = make_scene(n=330, outlier_ratio=0.0, seed=4)
+    b2, a2, _, _, _ = make_scene(n=220, outlier_ratio=0.0, seed=5)
+    x_a, x_b = np.vstack([a1, a2]), np.vstack([b1, b2])
+    assert mvfilter.select(x_a, x_b, K).rival is None  # off by default
+    on = mvfilter.Options()
+    on.rival_share = 0.6
+    s = mvfilter.select(x_a, x_b, K, on)
+    assert s.status == mvfilter.Status.ok
+    assert rotation_error_deg(s.R, R) < MAX_ROTATION_ERROR_DEG
+    assert s.rival is not None
+    assert s.rival.inlier_mask.dtype == np.bool_ and s.rival.inlier_mask.shape == (550,)
+    assert s.rival.inlier_mask[330:].mean() >= MIN_RIGID_KEPT
+    assert not (s.rival.inlier_mask & s.inlier_mask).any()
+    assert rotation_error_deg(s.rival.R, R.T) < MAX_ROTATION_ERROR_DEG
+    assert s.rival.support == s.rival.inlier_mask.sum()
+
+
 def test_too_few_matches_is_a_status(scene):
     x_a, x_b, _, _, _ = scene
     s = mvfilter.select(x_a[:5], x_b[:5], K)

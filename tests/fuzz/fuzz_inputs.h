@@ -67,9 +67,12 @@ inline void select_input(const std::uint8_t* data, std::size_t size) {
     prior.t = Eigen::Vector3d(b[0].x(), b[0].y(), 1.0);
     priors.pose = prior;
   }
+  Options options = (size % 2) ? Options::paper() : Options{};
+  if (size % 3 == 0) options.rival_share = 0.6;  // the rival search, on every third length
   try {
-    const Selection s = select(a, b, K, (size % 2) ? Options::paper() : Options{}, priors);
+    const Selection s = select(a, b, K, options, priors);
     if (s.inlier_mask.size() != n) __builtin_trap();
+    if (s.rival && s.rival->inlier_mask.size() != n) __builtin_trap();
   } catch (const InvalidInput&) {
   }
 }
