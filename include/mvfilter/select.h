@@ -92,7 +92,7 @@ struct Options {
   // matches can (Selection::rival). It runs only when that many matches are outside the gate,
   // and draws at most 200 samples: a rival holding half of them is found with probability
   // 0.998, one holding 40 % with 0.87. Off by default: on a pair with 50 % mismatches and no
-  // rival it draws all 200 (BM_Select/250/50 in benchmarks/README.md). In [0, 1]; 0 = no search.
+  // rival it draws all 200 (BM_Select/250/50 in docs/default-mode.md). In [0, 1]; 0 = no search.
   double rival_share = 0.0;
 
   // The paper's pipeline as published: classic inlier-counting RANSAC, lambda = the mean |cos
