@@ -328,8 +328,7 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
   s.R = pose.R;
   s.t = pose.t;
   s.epipole = K * pose.t;
-  if (s.status == Status::kOk)
-    s.rival = internal::find_rival(x_a, x_b, K, s, options, priors.distances);
+  s.rival = internal::find_rival(x_a, x_b, K, s, options, priors.distances);
   return finish();
 }
 

@@ -48,7 +48,7 @@ Options options_from_flags(const SelectFlags& f, const std::string& mode) {
   }
   o.epipolar.ransac.seed = f.seed;
   if (f.no_refine) o.refine.enabled = false;
-  if (f.rival_share > 0.0) o.rival_share = f.rival_share;
+  o.rival_share = f.rival_share;
   std::string why;
   if (!o.validate(&why)) throw UsageError("invalid options: " + why);
   return o;

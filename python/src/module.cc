@@ -69,6 +69,14 @@ py::array_t<T> array_of(const std::vector<T>& v) {
   return py::array_t<T>(static_cast<py::ssize_t>(v.size()), v.data());
 }
 
+// A Mask (0 / 1 per match) as a bool array.
+py::array_t<bool> mask_array(const Mask& mask) {
+  py::array_t<bool> a(static_cast<py::ssize_t>(mask.size()));
+  bool* out = a.mutable_data();
+  for (std::size_t i = 0; i < mask.size(); ++i) out[i] = mask[i] != 0;
+  return a;
+}
+
 template <int R, int C>
 py::array_t<double> matrix_array(const Eigen::Matrix<double, R, C>& m) {
   py::array_t<double> a(C == 1 ? std::vector<py::ssize_t>{R} : std::vector<py::ssize_t>{R, C});
@@ -316,13 +324,7 @@ PYBIND11_MODULE(_core, m) {
       .def_property_readonly("R", [](const RivalGeometry& r) { return matrix_array(r.R); })
       .def_property_readonly("t", [](const RivalGeometry& r) { return matrix_array(r.t); })
       .def_property_readonly(
-          "inlier_mask",
-          [](const RivalGeometry& r) {
-            py::array_t<bool> a(static_cast<py::ssize_t>(r.inlier_mask.size()));
-            bool* out = a.mutable_data();
-            for (std::size_t i = 0; i < r.inlier_mask.size(); ++i) out[i] = r.inlier_mask[i] != 0;
-            return a;
-          },
+          "inlier_mask", [](const RivalGeometry& r) { return mask_array(r.inlier_mask); },
           "bool (N,): True = in the rival's group");
 
   py::class_<Selection>(m, "Selection", "The result of select(); per-match fields have length N.")
@@ -330,13 +332,7 @@ PYBIND11_MODULE(_core, m) {
       .def_readonly("calibration", &Selection::calibration,
                     "given, or uncalibrated when K did not fit the matches")
       .def_property_readonly(
-          "inlier_mask",
-          [](const Selection& s) {
-            py::array_t<bool> a(static_cast<py::ssize_t>(s.inlier_mask.size()));
-            bool* out = a.mutable_data();
-            for (std::size_t i = 0; i < s.inlier_mask.size(); ++i) out[i] = s.inlier_mask[i] != 0;
-            return a;
-          },
+          "inlier_mask", [](const Selection& s) { return mask_array(s.inlier_mask); },
           "bool (N,): True = keep the match")
       .def_property_readonly(
           "verdicts",

@@ -14,14 +14,15 @@ namespace mvfilter {
 namespace internal {
 
 // At most this many RANSAC samples: a rival is a group of similar size, at least rival_share of
-// the kept matches, so it is a large share of the rejected ones and needs few samples.
+// the matches within the gate, so it is a large share of those outside and needs few samples.
 constexpr int kRivalSamples = 200;
 // A rival holds at least this many matches whatever the share asks.
 constexpr int kMinRivalMatches = 16;
 
-// The calibrated geometry with the most support among the matches `s` rejects, when it holds
-// at least options.rival_share of s.counts.kept and kMinRivalMatches, and more than random
-// matches can (chance_support); scored with the gate s applied (s.epsilon_px).
+// The calibrated geometry with the most support among the matches outside the epipolar gate of
+// `s` (Verdict::kEpipolarOutlier), when it holds at least options.rival_share of the matches
+// within the gate (s.counts.final_epipolar) and kMinRivalMatches, and more than random matches
+// can (chance_support); scored with the gate s applied (s.epsilon_px). s: a kOk selection.
 std::optional<RivalGeometry> find_rival(const Points2& x_a, const Points2& x_b,
                                         const Eigen::Matrix3d& K, const Selection& s,
                                         const Options& options,
