@@ -4,6 +4,11 @@
 // The sequence front end (sequence.h) on a video or a folder of frames: each frame is detected
 // once, on a second thread while the previous frame is matched and selected, compared with a
 // reference frame, and written as one JSON line.
+//
+// Without --video, detection is the pipeline's slowest stage and, with FFmpeg's decoding threads,
+// keeps about 1.5 of two cores busy. The main thread then runs at a lower priority (nice +10)
+// than the reader: matching and selection take the CPU that the reader leaves, instead of taking
+// turns with it. The queue bounds how far the reader runs ahead.
 #include <algorithm>
 #include <cerrno>
 #include <chrono>
@@ -20,6 +25,11 @@
 #include <opencv2/videoio.hpp>
 #include <thread>
 #include <vector>
+#ifdef __linux__
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+#endif
 
 #include "annotated_pair.h"
 #include "cli.h"
@@ -133,6 +143,19 @@ void read_frames(FrameReader* reader, const ReaderSettings& settings, bool keep_
     item.error = std::current_exception();
     queue->push(std::move(item));
   }
+}
+
+// Lowers the calling thread's priority by `steps` nice levels (Linux; elsewhere nothing). A
+// failure changes only the scheduling, so it is ignored.
+void lower_this_thread_priority(int steps) {
+#ifdef __linux__
+  const auto tid = static_cast<id_t>(syscall(SYS_gettid));
+  errno = 0;
+  const int nice = getpriority(PRIO_PROCESS, tid);
+  if (errno == 0) (void)setpriority(PRIO_PROCESS, tid, std::min(nice + steps, 19));
+#else
+  (void)steps;
+#endif
 }
 
 // The drawing of one frame: motion vectors from the reference on this frame, by verdict, padded
@@ -261,6 +284,10 @@ int run(int argc, char** argv) {
       if (t->joinable()) t->join();
     }
   } join{&reading, &queue};
+  // Without --video, the reader is the slowest stage (see the top of this file). Drawing and
+  // encoding the output video make the main thread the slowest, and it keeps its priority. After
+  // the reader and FFmpeg's decoding threads (made when the input was opened) have theirs.
+  if (video_path.empty()) lower_this_thread_priority(10);
 
   const auto start = Clock::now();
   auto last_progress = start;
