@@ -47,6 +47,7 @@ add_library(mvfilter
   src/internal/model_selection.cc
   src/internal/rival.cc
   src/internal/real_eigenvalues.cc
+  src/internal/sturm.cc
   src/internal/sampson_fit.cc
   src/solvers/eight_point.cc
   src/solvers/five_point.cc

@@ -16,6 +16,7 @@
 #include "internal/sampson_fit.h"
 #include "internal/stages.h"
 #include "internal/statistics.h"
+#include "internal/sturm.h"
 #include "mvfilter/epipolar.h"
 #include "mvfilter/essential.h"
 #include "mvfilter/rotation_compensation.h"
@@ -29,9 +30,9 @@ using namespace internal;  // the RANSAC loop, estimators and kernels under test
 
 // Eigen's EigenSolver calls an eigenvalue real below this relative imaginary part.
 constexpr double kRealTolerance = 1e-8;
-// Our eigenvalues agree with Eigen's to this relative error; measured worst 2.5e-10 over 20000
-// random matrices (deflation at 1e-12 relative, see real_eigenvalues.cc).
-constexpr double kEigenvalueRelError = 1e-9;
+// Our eigenvalues agree with Eigen's to this relative error; measured worst 1.6e-12 over 20000
+// random matrices (the test's own 2000: 3.3e-13).
+constexpr double kEigenvalueRelError = 1e-10;
 
 TEST(RealEigenvalues, AgreeWithEigenOnRandomMatrices) {
   std::mt19937 rng(7);
@@ -60,6 +61,89 @@ TEST(RealEigenvalues, AgreeWithEigenOnRandomMatrices) {
     }
   }
   EXPECT_GT(compared, 2000);  // random 10x10s have several real eigenvalues each
+}
+
+// Sturm roots of a polynomial built from known roots. Ten roots in [-1, 1] make an ill-conditioned
+// polynomial: rounding its coefficients alone moves the roots by up to about 5e-8 of their scale
+// (measured worst on the cases below: 4.8e-8), so the test asks for a small backward error,
+// |p(r)| against sum |c_i r^i| (measured worst 5.2e-16), and for the known roots within a looser
+// bound.
+constexpr double kSturmBackwardError = 1e-14;
+constexpr double kSturmForwardError = 1e-6;  // of the roots' scale
+
+// c = prod (x - r_k) times prod (x^2 - 2 a x + a^2 + b^2) for the complex pairs a +- i b.
+std::vector<double> polynomial_from_roots(const std::vector<double>& real,
+                                          const std::vector<std::pair<double, double>>& pairs) {
+  std::vector<double> c = {1.0};
+  const auto times = [&c](const std::vector<double>& f) {  // c *= f (ascending coefficients)
+    std::vector<double> out(c.size() + f.size() - 1, 0.0);
+    for (std::size_t i = 0; i < c.size(); ++i)
+      for (std::size_t j = 0; j < f.size(); ++j) out[i + j] += c[i] * f[j];
+    c = out;
+  };
+  for (double r : real) times({-r, 1.0});
+  for (const auto& [a, b] : pairs) times({a * a + b * b, -2.0 * a, 1.0});
+  return c;
+}
+
+TEST(SturmRoots, FindEveryRealRootAndNoComplexOne) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int trial = 0; trial < 3000; ++trial) {
+    const double scale = trial % 3 == 0 ? 1e3 : (trial % 3 == 1 ? 1e-2 : 1.0);
+    const int num_pairs = trial % 6;  // 0 .. 5 complex pairs, the rest real
+    std::vector<double> real;
+    std::vector<std::pair<double, double>> pairs;
+    for (int k = 0; k < num_pairs; ++k)
+      pairs.emplace_back(scale * u(rng), scale * (0.05 + u(rng) * u(rng)));
+    while (static_cast<int>(real.size() + 2 * pairs.size()) < 10) {
+      const double r = scale * u(rng);
+      bool apart = true;  // distinct roots, at least 1e-2 of the scale apart
+      for (double q : real) apart = apart && std::abs(q - r) > 1e-2 * scale;
+      if (apart) real.push_back(r);
+    }
+    std::sort(real.begin(), real.end());
+    const std::vector<double> c = polynomial_from_roots(real, pairs);
+    double roots[10];
+    const int n = internal::real_roots(c.data(), 10, roots);
+    ASSERT_EQ(n, static_cast<int>(real.size())) << "trial " << trial;
+    for (int k = 0; k < n; ++k) {
+      double value = 0.0, magnitude = 0.0;
+      for (int i = 10; i >= 0; --i) {
+        value = value * roots[k] + c[static_cast<std::size_t>(i)];
+        magnitude = magnitude * std::abs(roots[k]) + std::abs(c[static_cast<std::size_t>(i)]);
+      }
+      EXPECT_LE(std::abs(value), kSturmBackwardError * magnitude) << "trial " << trial;
+      EXPECT_NEAR(roots[k], real[static_cast<std::size_t>(k)], kSturmForwardError * scale)
+          << "trial " << trial;
+    }
+  }
+}
+
+// A root of odd multiplicity m, where p changes sign, comes out once, moved by about eps^(1/m) as
+// the coefficients round. (One of even multiplicity, where p only touches zero, can be missed:
+// rounding breaks the chain at p's gcd with p'. The five-point solver meets one only on a
+// degenerate sample.)
+TEST(SturmRoots, OddMultipleRootsComeOutOnceAndBadInputGivesNone) {
+  // (x - 1)^3 (x + 2) (x - 0.5) (x^2 + 1): distinct real roots -2, 0.5, 1.
+  const std::vector<double> c = polynomial_from_roots({1, 1, 1, -2, 0.5}, {{0.0, 1.0}});
+  double roots[10];
+  const int n = internal::real_roots(c.data(), 7, roots);
+  ASSERT_EQ(n, 3);
+  EXPECT_NEAR(roots[0], -2.0, 1e-9);
+  EXPECT_NEAR(roots[1], 0.5, 1e-9);
+  EXPECT_NEAR(roots[2], 1.0, 1e-4);
+  const double line[2] = {-3.0, 2.0};  // 2x - 3
+  ASSERT_EQ(internal::real_roots(line, 1, roots), 1);
+  EXPECT_DOUBLE_EQ(roots[0], 1.5);
+  const double monomial[4] = {0.0, 0.0, 0.0, 5.0};  // 5 x^3
+  ASSERT_EQ(internal::real_roots(monomial, 3, roots), 1);
+  EXPECT_EQ(roots[0], 0.0);
+  const double no_lead[3] = {1.0, 2.0, 0.0};
+  EXPECT_EQ(internal::real_roots(no_lead, 2, roots), 0);
+  const double not_finite[3] = {1.0, std::nan(""), 1.0};
+  EXPECT_EQ(internal::real_roots(not_finite, 2, roots), 0);
+  EXPECT_EQ(internal::real_roots(line, 11, roots), 0);  // beyond kMaxSturmDegree
 }
 
 TEST(RealEigenvalues, HessenbergFormIsSimilar) {

@@ -33,8 +33,9 @@ void seven_point(const Eigen::Vector3d a[7], const Eigen::Vector3d b[7],
 // design matrix: E = x E1 + y E2 + z E3 + E4. The cubic constraints det(E) = 0 and
 // 2 E E^T E - tr(E E^T) E = 0 are ten equations in the 20 monomials of degree <= 3 in (x, y, z).
 // Eliminating the ten cubic monomials leaves each a combination of the ten monomials of degree
-// <= 2, which gives the 10x10 matrix of multiplication by x; its real eigenvectors are the
-// solutions. Appends up to 10 of them to *solutions.
+// <= 2, which gives the 10x10 matrix of multiplication by x; its real eigenvalues are the x of the
+// solutions (found as the real roots of its characteristic polynomial, by Sturm sequences), and
+// y, z follow linearly. Appends up to 10 of them to *solutions.
 void five_point(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5],
                 std::vector<Eigen::Matrix3d>* solutions);
 

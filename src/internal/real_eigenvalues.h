@@ -1,5 +1,6 @@
 // Real eigenvalues of a 10x10 matrix, as the five-point solver needs them: reduction to Hessenberg
-// form, then Francis QR on fixed-size storage.
+// form, its characteristic polynomial, and that polynomial's real roots by Sturm's theorem
+// (sturm.h).
 #ifndef MVFILTER_INTERNAL_REAL_EIGENVALUES_H_
 #define MVFILTER_INTERNAL_REAL_EIGENVALUES_H_
 
@@ -11,11 +12,12 @@ namespace internal {
 // Upper Hessenberg form of *A by a similarity transform, in place.
 void to_hessenberg(Eigen::Matrix<double, 10, 10>* A);
 
-// The real eigenvalues of an upper Hessenberg H (overwritten). Returns their number, or -1 when
-// the QR iteration did not converge.
-int hessenberg_real_eigenvalues(Eigen::Matrix<double, 10, 10>& H, double* roots);
+// det(x I - H) of an upper Hessenberg H, coefficients ascending: c[0] + c[1] x + ... + c[10] x^10,
+// c[10] = 1.
+void hessenberg_characteristic_polynomial(const Eigen::Matrix<double, 10, 10>& H, double* c);
 
-// The real eigenvalues of M (complex pairs skipped), at most 10 into roots; returns how many.
+// The distinct real eigenvalues of M (complex pairs skipped), at most 10 into roots in ascending
+// order; returns how many.
 int real_eigenvalues(const Eigen::Matrix<double, 10, 10>& M, double* roots);
 
 }  // namespace internal
