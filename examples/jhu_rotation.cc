@@ -7,6 +7,7 @@
 // (default 0), to see how much of a difference between two runs is the random sampling.
 #include <mvfilter/mvfilter.h>
 
+#include <CLI/CLI.hpp>
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
@@ -52,30 +53,45 @@ int main(int argc, char** argv) {
   double scale = 0.5;
   std::vector<int> gaps = {2, 4, 8};
   std::uint64_t seed = 0;  // RANSAC seed of both mvfilter modes
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--scale" && i + 1 < argc) {
-      scale = std::atof(argv[++i]);
-    } else if (a == "--seed" && i + 1 < argc) {
-      seed = std::strtoull(argv[++i], nullptr, 10);
-    } else if (a == "--gaps" && i + 1 < argc) {
-      gaps.clear();
-      std::stringstream ss(argv[++i]);
-      std::string g;
-      while (std::getline(ss, g, ',')) gaps.push_back(std::stoi(g));
-    } else {
-      root = a;
-    }
+  CLI::App app(
+      "Rotation error against the SfM poses of the JHU sinus sequences "
+      "(DATA_DIR/endo_sinus_jhu_seq1\n"
+      "and _seq2) for mvfilter's default and paper modes and OpenCV findEssentialMat + "
+      "recoverPose,\n"
+      "on the same ORB matches. Exit codes: 0 done, 2 bad argument or no sequence with poses.",
+      "mvfilter_jhu_rotation");
+  app.add_option("DATA_DIR", root, "the folder holding the sequences")->capture_default_str();
+  app.add_option("--scale", scale, "detect and match on the frames resized by S in (0, 1]")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  app.add_option("--gaps", gaps, "frame gaps of the pairs, comma-separated")
+      ->delimiter(',')
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--seed", seed, "RANSAC seed of both mvfilter modes")->capture_default_str();
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;  // --help: 0; a bad argument: 2
   }
-  if (!(scale > 0 && scale <= 1)) {
-    std::fprintf(stderr, "--scale must be in (0, 1]\n");
+  if (!(scale > 0)) {
+    std::fprintf(stderr, "mvfilter_jhu_rotation: --scale must be in (0, 1]\n");
+    return 2;
+  }
+  const char* kSequences[] = {"endo_sinus_jhu_seq1", "endo_sinus_jhu_seq2"};
+  const auto has_poses = [&](const char* seq) {
+    return fs::is_regular_file(fs::path(root) / seq / "DERIVED_poses_T_world_from_cam.txt");
+  };
+  if (std::none_of(std::begin(kSequences), std::end(kSequences), has_poses)) {
+    std::fprintf(stderr, "mvfilter_jhu_rotation: %s holds no JHU sequence with poses\n",
+                 root.c_str());
     return 2;
   }
   std::printf(
       "| sequence | gap | pairs | SfM rot deg (median) | mvfilter default | of which pure rotation "
       "| mvfilter paper | OpenCV findEssentialMat |\n");
   std::printf("|---|---|---|---|---|---|---|---|\n");
-  for (const char* seq : {"endo_sinus_jhu_seq1", "endo_sinus_jhu_seq2"}) {
+  for (const char* seq : kSequences) {
     const fs::path d = fs::path(root) / seq;
     std::ifstream poses(d / "DERIVED_poses_T_world_from_cam.txt");
     if (!poses) {

@@ -923,6 +923,27 @@ TEST_F(ToolsTest, TrackRefusesBadInputWithExitTwoNamingIt) {
   EXPECT_NE(r.output.find("the folder holds no image"), std::string::npos) << r.output;
 }
 
+TEST_F(ToolsTest, JhuRotationRefusesBadInputWithExitTwoNamingIt) {
+  const std::string head = std::string(MVFILTER_JHU_ROTATION) + " ";
+  struct Case {
+    std::string args, expected;
+  };
+  const std::vector<Case> cases = {
+      {q(dir_), "holds no JHU sequence with poses"},  // a folder without the sequences
+      {"--scale 2", "--scale"},
+      {"--gaps 2,0", "--gaps"},
+      {"--no-such-flag", "--no-such-flag"},
+  };
+  for (const Case& c : cases) {
+    const Ran r = run(head + c.args);
+    EXPECT_EQ(r.exit_code, 2) << c.args << "\n" << r.output;
+    EXPECT_NE(r.output.find(c.expected), std::string::npos) << c.args << "\n" << r.output;
+  }
+  const Ran help = run(head + "--help");
+  EXPECT_EQ(help.exit_code, 0) << help.output;
+  EXPECT_NE(help.output.find("DATA_DIR"), std::string::npos) << help.output;
+}
+
 TEST_F(ToolsTest, TrackDetectOnlyReportsTheDetectionFrameRate) {
   const fs::path frames = dir_ / "frames";
   fs::create_directories(frames);
