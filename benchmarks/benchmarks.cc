@@ -16,8 +16,10 @@
 #include <opencv2/imgproc.hpp>
 #include <tuple>
 
+#include "internal/coherence.h"
 #include "internal/estimators.h"
 #include "internal/ransac_impl.h"
+#include "internal/sampson.h"
 #include "synthetic.h"
 #include "video.h"
 
@@ -253,6 +255,26 @@ void BM_Refine(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_Refine)->Unit(benchmark::kMillisecond);
+
+// The coherent-motion labels (select()'s last step) on 2000/30 with the true F: 600 rejected
+// matches, each with its neighbours in the 3 x 3 grid cells around it (8 at the mean density).
+void BM_LabelCoherentMotion(benchmark::State& state) {
+  const Scene& s = scene(2000, 30);
+  std::vector<mvfilter::Verdict> start(s.x_a.size(), mvfilter::Verdict::kKept);
+  for (std::size_t i = 0; i < start.size(); ++i)
+    if (s.is_outlier[i]) start[i] = mvfilter::Verdict::kEpipolarOutlier;
+  std::vector<double> sampson(s.x_a.size());
+  mvfilter::internal::sampson_distances(s.F, s.x_a, s.x_b, sampson.data());
+  std::vector<mvfilter::Verdict> verdicts;
+  std::vector<double> offsets;
+  for (auto _ : state) {
+    verdicts = start;
+    const int n = mvfilter::internal::label_coherent_motion(s.x_a, s.x_b, s.F, sampson, 0.5, {},
+                                                            &verdicts, &offsets);
+    benchmark::DoNotOptimize(n);
+  }
+}
+BENCHMARK(BM_LabelCoherentMotion)->Unit(benchmark::kMicrosecond);
 
 // ---- images: ORB matching and one frame of a 640x480 video ----------------------------------
 

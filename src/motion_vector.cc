@@ -244,6 +244,7 @@ MotionVectorResult run_test(const CompensationResult& compensated, const Points2
         r.keep[i] = 1;
         break;
       case Verdict::kEpipolarOutlier:
+      case Verdict::kCoherentMotion:  // set after this stage (select.h), never here
         break;
     }
   }

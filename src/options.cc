@@ -42,6 +42,7 @@ Options Options::paper() {
   o.use_noise_scales = false;
   o.adaptive_epsilon = false;
   o.check_calibration = false;
+  o.label_coherent_motion = false;
   o.epipolar.ransac.final_refit = true;
   o.epipolar.ransac.local_optimization_points = 0;
   o.epipolar.ransac.local_optimization_rounds = o.epipolar.ransac.refit_rounds;

@@ -7,6 +7,7 @@
 
 #include "internal/calibration.h"
 #include "internal/checks.h"
+#include "internal/coherence.h"
 #include "internal/gates.h"
 #include "internal/model_selection.h"
 #include "internal/rival.h"
@@ -178,6 +179,24 @@ void take_verdicts(const MotionVectorResult& mv, Selection* s) {
   s->counts.final_epipolar = mv.num_tested;
 }
 
+// Relabels the rejections that belong to a coherent group (Options::label_coherent_motion) and
+// moves them from the counts of the test that rejected them.
+void label_coherent(const Points2& x_a, const Points2& x_b, const Options& options,
+                    const std::vector<double>& scales, Selection* s) {
+  s->group_offset_px.assign(x_a.size(), std::numeric_limits<double>::quiet_NaN());
+  if (!options.label_coherent_motion) return;
+  const std::vector<Verdict> before = s->verdicts;
+  s->counts.rejected_coherent = internal::label_coherent_motion(
+      x_a, x_b, s->F, s->sampson_px, s->sigma_px, scales, &s->verdicts, &s->group_offset_px);
+  for (std::size_t i = 0; i < before.size(); ++i) {
+    if (s->verdicts[i] != Verdict::kCoherentMotion) continue;
+    if (before[i] == Verdict::kEpipolarOutlier)
+      --s->counts.rejected_epipolar;
+    else
+      --s->counts.rejected_motion_vector;
+  }
+}
+
 // A pure rotation has no epipole: the matches are judged by homography transfer.
 void judge_pure_rotation(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
                          const Eigen::Matrix3d& R, const Options& options, Selection* s) {
@@ -250,6 +269,7 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
   s.verdicts.assign(n, Verdict::kUndetermined);
   s.sampson_px.assign(n, std::numeric_limits<double>::quiet_NaN());
   s.abs_cos_alpha.assign(n, std::numeric_limits<double>::quiet_NaN());
+  s.group_offset_px.assign(n, std::numeric_limits<double>::quiet_NaN());
   const auto finish = [&s, start] {
     s.time_ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
@@ -276,6 +296,7 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
         x_a, x_b, pass.epipolar, pass.epipolar_options, priors.distances);
     if (!check.k_fits) {
       judge_uncalibrated(x_a, x_b, K, check, options, scales, &s);
+      label_coherent(x_a, x_b, options, scales, &s);
       return finish();
     }
   }
@@ -328,7 +349,9 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
   s.R = pose.R;
   s.t = pose.t;
   s.epipole = K * pose.t;
+  // The rival search looks at the epipolar rejections before any is relabelled.
   s.rival = internal::find_rival(x_a, x_b, K, s, options, priors.distances);
+  label_coherent(x_a, x_b, options, scales, &s);
   return finish();
 }
 

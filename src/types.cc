@@ -40,6 +40,8 @@ const char* to_string(Verdict verdict) {
       return "motion_vector_outlier";
     case Verdict::kUndetermined:
       return "undetermined";
+    case Verdict::kCoherentMotion:
+      return "coherent_motion";
   }
   return "unknown";
 }

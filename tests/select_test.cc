@@ -97,6 +97,7 @@ TEST_P(SelectAtOutlierRatio, RemovesTheOutliersAndRecoversThePose) {
       EXPECT_NEAR(s.t.norm(), 1.0, 1e-12);
       EXPECT_EQ(s.inlier_mask.size(), scene.x_a.size());
       EXPECT_EQ(s.counts.kept + s.counts.rejected_epipolar + s.counts.rejected_motion_vector +
+                    s.counts.rejected_coherent +
                     (opt.motion_vector.keep_undetermined ? 0 : s.counts.undetermined),
                 static_cast<int>(scene.x_a.size()));
     }
@@ -132,6 +133,9 @@ TEST(Select, OutputsAreConsistent) {
         break;
       case Verdict::kUndetermined:
         EXPECT_TRUE(std::isnan(s.abs_cos_alpha[i]));
+        break;
+      case Verdict::kCoherentMotion:
+        ADD_FAILURE() << "paper mode labels no coherent motion (match " << i << ")";
         break;
     }
   }
@@ -433,6 +437,85 @@ TEST(Select, RandomMismatchesAreNoRival) {
   bad.rival_share = 1.5;
   const Scene scene = make_scene(SceneOptions{});
   EXPECT_THROW(select(scene.x_a, scene.x_b, scene.K, bad), InvalidInput);
+}
+
+// A coherent group: the rigid matches within kGroupRadiusPx of a point of image A, moved by
+// kGroupShiftPx across their true epipolar lines, among 15 % random mismatches. Measured over
+// seeds 1-3: 64-74 % of the group's rejections (the rest at its rim, where fewer than half of the
+// neighbours belong to it) and none of the mismatches' are labelled coherent; the median of the
+// group's offsets (signed Sampson distances) is within 0.15 px of the median Sampson distance of
+// its rejected matches to the true F.
+constexpr double kGroupRadiusPx = 90.0;
+constexpr double kGroupShiftPx = 4.0;
+constexpr double kMinGroupLabelled = 0.5;        // of the group's rejected matches
+constexpr double kMaxMismatchLabelled = 0.05;    // of the rejected mismatches
+constexpr double kGroupOffsetTolerancePx = 0.5;  // medians: the offsets against the true F's
+
+TEST(Select, ACoherentGroupOffItsEpipolarLinesIsLabelledCoherentMotion) {
+  for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+    SceneOptions o;
+    o.num_points = 800;
+    o.noise_px = 0.5;
+    o.outlier_ratio = 0.15;
+    o.seed = seed;
+    Scene scene = make_scene(o);
+    const Point2 centre(0.3 * o.width, 0.4 * o.height);
+    std::vector<bool> group(scene.x_a.size(), false);
+    for (std::size_t i = 0; i < scene.x_a.size(); ++i) {
+      if (scene.is_outlier[i] || (scene.x_a[i] - centre).norm() > kGroupRadiusPx) continue;
+      const Eigen::Vector3d line = scene.F * scene.x_a[i].homogeneous();
+      scene.x_b[i] += kGroupShiftPx * line.head<2>().normalized();
+      group[i] = true;
+    }
+    const Selection s = select(scene.x_a, scene.x_b, scene.K);
+    ASSERT_EQ(s.status, Status::kOk);
+    int group_rejected = 0, group_labelled = 0, mismatch_rejected = 0, mismatch_labelled = 0,
+        labelled = 0;
+    std::vector<double> group_offsets,
+        true_offsets;  // |offset|, and the Sampson distance to the true F
+    for (std::size_t i = 0; i < scene.x_a.size(); ++i) {
+      const bool coherent = s.verdicts[i] == Verdict::kCoherentMotion;
+      labelled += coherent;
+      EXPECT_EQ(coherent, !std::isnan(s.group_offset_px[i])) << i;
+      if (coherent) {
+        EXPECT_FALSE(s.inlier_mask[i]) << i;
+      }
+      const bool rejected = !s.inlier_mask[i] && s.verdicts[i] != Verdict::kUndetermined;
+      if (group[i] && rejected) {
+        ++group_rejected;
+        group_labelled += coherent;
+        if (coherent) group_offsets.push_back(std::abs(s.group_offset_px[i]));
+        true_offsets.push_back(sampson_distance(scene.F, scene.x_a[i], scene.x_b[i]));
+      }
+      if (scene.kind[i] == synthetic::kMismatch && rejected) {
+        ++mismatch_rejected;
+        mismatch_labelled += coherent;
+      }
+    }
+    const std::string where = "seed " + std::to_string(seed);
+    ASSERT_GT(group_rejected, 20) << where;
+    std::nth_element(group_offsets.begin(), group_offsets.begin() + group_offsets.size() / 2,
+                     group_offsets.end());
+    std::nth_element(true_offsets.begin(), true_offsets.begin() + true_offsets.size() / 2,
+                     true_offsets.end());
+    EXPECT_NEAR(group_offsets[group_offsets.size() / 2], true_offsets[true_offsets.size() / 2],
+                kGroupOffsetTolerancePx)
+        << where;
+    EXPECT_GE(group_labelled, kMinGroupLabelled * group_rejected) << where;
+    EXPECT_LE(mismatch_labelled, kMaxMismatchLabelled * mismatch_rejected) << where;
+    EXPECT_EQ(s.counts.rejected_coherent, labelled) << where;
+    EXPECT_EQ(s.counts.kept + s.counts.rejected_epipolar + s.counts.rejected_motion_vector +
+                  s.counts.rejected_coherent + s.counts.undetermined,
+              static_cast<int>(scene.x_a.size()))
+        << where;
+    // The label changes no decision.
+    Options off;
+    off.label_coherent_motion = false;
+    const Selection plain = select(scene.x_a, scene.x_b, scene.K, off);
+    EXPECT_EQ(plain.inlier_mask, s.inlier_mask) << where;
+    EXPECT_EQ(plain.counts.rejected_coherent, 0) << where;
+    for (Verdict v : plain.verdicts) EXPECT_NE(v, Verdict::kCoherentMotion) << where;
+  }
 }
 
 TEST(Select, AFarPriorPoseChangesNothing) {

@@ -201,7 +201,7 @@ TEST_F(ToolsTest, EvaluateWritesOneVerdictPerRowAndTheTable) {
     EXPECT_EQ(pair.at("K").size(), 9u);
     EXPECT_EQ(pair.at("labels").at("tp"), 2);
   }
-  EXPECT_EQ(j.at("schema_version"), 1);
+  EXPECT_EQ(j.at("schema_version"), 2);
   EXPECT_EQ(j.at("tool"), "mvfilter_evaluate");
   // The default comparison: both modes, the epipolar stage and MAGSAC; FM_RANSAC on request.
   std::vector<std::string> methods;
@@ -424,9 +424,11 @@ TEST_F(ToolsTest, MatchWritesAnnotatedMatchesJsonAndDrawings) {
   EXPECT_FALSE(cv::imread((dir_ / "m_cos_hist.png").string()).empty());
   // The shared schema.
   for (const char* field : {"schema_version", "tool", "mode", "seed", "K", "F", "E", "epipole",
-                            "sigma_px", "counts", "time_ms", "matching_ms", "verdict"})
+                            "sigma_px", "counts", "time_ms", "matching_ms", "verdict",
+                            "group_offset_px"})
     EXPECT_TRUE(j.contains(field)) << field;
   EXPECT_EQ(j.at("verdict").size(), p.x_a.size());
+  EXPECT_EQ(j.at("group_offset_px").size(), p.x_a.size());
   EXPECT_EQ(j.at("tool"), "mvfilter_match");
 
   // A drawing's format follows its extension.
@@ -819,7 +821,9 @@ TEST_F(ToolsTest, TrackWritesARecordPerFrameAndAVideo) {
     const int n = j["N"], kept = j["kept"];
     EXPECT_GT(n, 500);
     EXPECT_EQ(
-        kept + j["rejected"]["epipolar"].get<int>() + j["rejected"]["motion_vector"].get<int>(), n);
+        kept + j["rejected"]["epipolar"].get<int>() + j["rejected"]["motion_vector"].get<int>() +
+            j["rejected"]["coherent_motion"].get<int>() + j["rejected"]["undetermined"].get<int>(),
+        n);
     EXPECT_GT(kept, 0.9 * n);  // a rigid scene
     EXPECT_EQ(j["R"].size(), 9u);
     EXPECT_EQ(j["t"].size(), 3u);

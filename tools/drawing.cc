@@ -69,7 +69,8 @@ Colouring by_verdict(const std::vector<Verdict>& verdicts, const Mask& kept) {
   c.classes = {{"kept", kGreen},
                {"undetermined, dropped", kGrey},
                {"motion vector", kYellow},
-               {"epipolar", kRed}};
+               {"epipolar", kRed},
+               {"coherent motion", kMagenta}};
   c.class_of.resize(verdicts.size());
   for (std::size_t i = 0; i < verdicts.size(); ++i) {
     if (i < kept.size() && kept[i])
@@ -78,6 +79,8 @@ Colouring by_verdict(const std::vector<Verdict>& verdicts, const Mask& kept) {
       c.class_of[i] = 3;
     else if (verdicts[i] == Verdict::kMotionVectorOutlier)
       c.class_of[i] = 2;
+    else if (verdicts[i] == Verdict::kCoherentMotion)
+      c.class_of[i] = 4;
     else
       c.class_of[i] = 1;
   }

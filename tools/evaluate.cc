@@ -152,6 +152,34 @@ void print_recall_by_offset(const std::vector<MethodSummary>& summaries) {
     }
 }
 
+// How many of each method's rejections carry Verdict::kCoherentMotion, per true kind and in all.
+void print_coherent_labels(const std::vector<MethodSummary>& summaries) {
+  std::set<std::string> kinds;
+  for (const MethodSummary& s : summaries)
+    for (const auto& kv : s.coherent_per_kind) kinds.insert(kv.first);
+  if (kinds.empty()) return;
+  std::printf(
+      "\nRejections labelled coherent_motion (labelled of rejected, percent), by true kind:\n\n");
+  std::printf("| %-24s |", "method");
+  for (const std::string& k : kinds) std::printf(" %20s |", k.c_str());
+  std::printf("\n|--------------------------|");
+  for (std::size_t k = 0; k < kinds.size(); ++k) std::printf("----------------------|");
+  std::printf("\n");
+  for (const MethodSummary& s : summaries) {
+    if (s.coherent_per_kind.empty()) continue;
+    std::printf("| %-24s |", s.method.c_str());
+    for (const std::string& k : kinds) {
+      const auto it = s.coherent_per_kind.find(k);
+      char cell[48] = "-";
+      if (it != s.coherent_per_kind.end() && it->second.first > 0)
+        std::snprintf(cell, sizeof cell, "%ld of %ld (%.1f)", it->second.second, it->second.first,
+                      100.0 * it->second.second / it->second.first);
+      std::printf(" %20s |", cell);
+    }
+    std::printf("\n");
+  }
+}
+
 int run(int argc, char** argv) {
   CLI::App app(
       "Runs select() on each pair and prints the paper's Table 1 per pair, then the compared\n"
@@ -376,6 +404,7 @@ int run(int argc, char** argv) {
         limit_c, 100 * kTargetFpRate);
 
   if (any_offset) print_recall_by_offset(summaries);
+  print_coherent_labels(summaries);
 
   if (targets) {
     // summaries[0] is the --mode method; the rotation target needs OpenCV USAC_MAGSAC's row.

@@ -74,7 +74,11 @@ MethodRun run_mvfilter(const AnnotatedPair& pair, const Options& options, const 
   run.ms = ms_since(start);
   run.status = to_string(s.status);
   run.flagged.resize(pair.x_a.size());
-  for (std::size_t i = 0; i < pair.x_a.size(); ++i) run.flagged[i] = s.inlier_mask[i] ? 0 : 1;
+  if (options.label_coherent_motion) run.coherent.resize(pair.x_a.size());
+  for (std::size_t i = 0; i < pair.x_a.size(); ++i) {
+    run.flagged[i] = s.inlier_mask[i] ? 0 : 1;
+    if (!run.coherent.empty()) run.coherent[i] = s.verdicts[i] == Verdict::kCoherentMotion;
+  }
   run.has_pose = s.status == Status::kOk;
   run.R = s.R;
   run.t = s.t;
@@ -195,6 +199,17 @@ void MethodSummary::add(const AnnotatedPair& pair, const MethodRun& run) {
   total_ms += run.ms;
   if (run.status != "ok") ++failures;
   if (!pair.gt_a.empty()) annotated_sampson_px.push_back(tools::annotated_sampson_px(pair, run));
+  if (!run.coherent.empty())
+    for (std::size_t i = 0; i < pair.x_a.size(); ++i) {
+      if (!run.flagged[i]) continue;
+      for (const std::string& kind :
+           {std::string("all"), i < pair.kind.size() ? pair.kind[i] : ""}) {
+        if (kind.empty()) continue;
+        std::pair<long, long>& c = coherent_per_kind[kind];
+        ++c.first;
+        c.second += run.coherent[i];
+      }
+    }
   if (pair.has_pose)
     rotation_errors_deg.push_back(run.has_pose ? rotation_error_deg(run.R, pair.b_from_a.R)
                                                : std::numeric_limits<double>::infinity());

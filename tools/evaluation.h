@@ -29,6 +29,7 @@ struct MethodRun {
   std::string method;
   std::string status = "ok";  // "ok" or why no geometry came out
   Mask flagged;               // 1 = rejected (called an outlier)
+  Mask coherent;              // mvfilter: 1 = Verdict::kCoherentMotion; empty for other methods
   bool has_pose = false;      // R, t estimated
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
   Eigen::Vector3d t = Eigen::Vector3d::Zero();
@@ -68,7 +69,10 @@ struct MethodSummary {
   std::map<std::string, std::vector<Confusion>> per_kind_offset;
   std::vector<double> rotation_errors_deg;
   std::vector<double> annotated_sampson_px;  // per pair with annotated correspondences
-  int failures = 0;                          // pairs without a geometry
+  // Rejections and those labelled Verdict::kCoherentMotion, per true kind (labelled pairs) and
+  // over all pairs (kind "all"): {rejected, labelled}. Empty for methods without the label.
+  std::map<std::string, std::pair<long, long>> coherent_per_kind;
+  int failures = 0;  // pairs without a geometry
   double total_ms = 0;
   void add(const AnnotatedPair& pair, const MethodRun& run);
 };

@@ -64,6 +64,7 @@ Json selection_json(const Selection& s, const Eigen::Matrix3d& K) {
                  {"kept", c.kept},
                  {"rejected_epipolar", c.rejected_epipolar},
                  {"rejected_motion_vector", c.rejected_motion_vector},
+                 {"rejected_coherent", c.rejected_coherent},
                  {"undetermined", c.undetermined}};
   j["ransac_iterations"] = s.ransac.iterations;
   j["rival"] = rival_json(s);
@@ -76,6 +77,7 @@ Json selection_json(const Selection& s, const Eigen::Matrix3d& K) {
   for (Verdict v : s.verdicts) verdict.emplace_back(to_string(v));
   j["outlier"] = outlier;
   j["verdict"] = verdict;
+  j["group_offset_px"] = s.group_offset_px;  // NaN, written as null, where not coherent_motion
   return j;
 }
 
@@ -97,6 +99,7 @@ Json frame_json(const FrameResult& r, const FrameTimes& times) {
     j["kept"] = s.counts.kept;
     j["rejected"] = {{"epipolar", s.counts.rejected_epipolar},
                      {"motion_vector", s.counts.rejected_motion_vector},
+                     {"coherent_motion", s.counts.rejected_coherent},
                      {"undetermined", s.counts.undetermined}};
     j["R"] = row_major(s.R);
     j["t"] = row_major(s.t);

@@ -16,7 +16,7 @@ namespace mvfilter {
 namespace tools {
 
 // The version of the JSON layout; it changes when a field changes meaning or goes away.
-constexpr int kJsonSchemaVersion = 1;
+constexpr int kJsonSchemaVersion = 2;
 
 using Json = nlohmann::ordered_json;  // keeps the documented field order; NaN and inf -> null
 

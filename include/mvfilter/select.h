@@ -95,6 +95,12 @@ struct Options {
   // 0.998, one holding 40 % with 0.87. Off by default: on a pair with 50 % mismatches and no
   // rival it draws all 200 (BM_Select/250/50 in docs/default-mode.md). In [0, 1]; 0 = no search.
   double rival_share = 0.0;
+  // Say why: a match rejected by the epipolar or the motion-vector test is part of a coherent
+  // group when at least half of its neighbours in image A (and at least 4) sit more than one
+  // sigma off their epipolar lines on its side, by about as much as it does: its verdict becomes
+  // Verdict::kCoherentMotion and Selection::group_offset_px holds their mean signed Sampson
+  // distance (internal/coherence.h). It changes no kept / rejected decision. paper(): false.
+  bool label_coherent_motion = true;
 
   // The paper's pipeline as published: classic inlier-counting RANSAC, lambda = the mean |cos
   // alpha| of the pair's epipolar inliers, no minimum motion-vector length, and the pose-only
@@ -117,7 +123,9 @@ struct StageCounts {
   int rejected_epipolar = 0;   // final verdict counts (no geometry: all N undetermined)
   int rejected_motion_vector = 0;
   int undetermined = 0;
-  int rejected_backward = 0;  // of rejected_motion_vector: motion vector pointing backwards
+  int rejected_coherent = 0;  // Verdict::kCoherentMotion (not in the two counts above)
+  int rejected_backward = 0;  // motion vectors pointing backwards, among the motion-vector test's
+                              // rejections (before any of them is relabelled kCoherentMotion)
 };
 
 // A second geometry among the matches a selection rejected (Options::rival_share).
@@ -135,6 +143,10 @@ struct Selection {
   std::vector<Verdict> verdicts;      // size N
   std::vector<double> sampson_px;     // size N, Sampson distance to the final F, pixels
   std::vector<double> abs_cos_alpha;  // size N, NaN where not tested or undetermined
+  // size N: for Verdict::kCoherentMotion, the group's offset: the mean Sampson distance of the
+  // agreeing neighbours, pixels, signed by their side of the epipolar line (x_b^T F x_a, so the
+  // sign follows F's); NaN elsewhere.
+  std::vector<double> group_offset_px;
 
   Eigen::Matrix3d F = Eigen::Matrix3d::Zero();        // final, x_b^T F x_a = 0, unit Frobenius norm
   Eigen::Matrix3d E = Eigen::Matrix3d::Zero();        // final, [t]x R

@@ -53,6 +53,10 @@ enum class Verdict : std::uint8_t {
   kEpipolarOutlier,      // Sampson distance to F above epsilon (paper Eq. 1).
   kMotionVectorOutlier,  // |cos alpha| below lambda (paper Eq. 3).
   kUndetermined,         // Motion vector too short, or x_b on the epipole: no direction to test.
+  // Rejected by the epipolar or the motion-vector test as part of a spatially coherent group that
+  // moves off the rigid geometry (deforming tissue, a moving instrument): its neighbours' offsets
+  // from their epipolar lines agree with its own (Options::label_coherent_motion).
+  kCoherentMotion,
 };
 
 const char* to_string(Verdict verdict);

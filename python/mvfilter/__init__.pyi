@@ -30,6 +30,7 @@ class Verdict:
     epipolar_outlier: Verdict
     motion_vector_outlier: Verdict
     undetermined: Verdict
+    coherent_motion: Verdict
     name: str
     value: int
 
@@ -131,6 +132,8 @@ class Options:
     adaptive_epsilon: bool
     epsilon_sigmas: float
     check_calibration: bool
+    rival_share: float
+    label_coherent_motion: bool
     def __init__(self) -> None: ...
     @staticmethod
     def paper() -> Options: ...
@@ -158,14 +161,24 @@ class StageCounts:
     rejected_epipolar: int
     rejected_motion_vector: int
     undetermined: int
+    rejected_coherent: int
     rejected_backward: int
+
+class RivalGeometry:
+    support: int
+    F: npt.NDArray[np.float64]
+    R: npt.NDArray[np.float64]
+    t: npt.NDArray[np.float64]
+    inlier_mask: npt.NDArray[np.bool_]
 
 class Selection:
     status: Status
+    calibration: Calibration
     inlier_mask: npt.NDArray[np.bool_]
     verdicts: npt.NDArray[np.str_]
     sampson_px: npt.NDArray[np.float64]
     abs_cos_alpha: npt.NDArray[np.float64]
+    group_offset_px: npt.NDArray[np.float64]
     lambda_i: npt.NDArray[np.float64]
     F: npt.NDArray[np.float64]
     E: npt.NDArray[np.float64]
@@ -177,6 +190,7 @@ class Selection:
     epsilon_px: float
     refine_rounds: int
     counts: StageCounts
+    rival: Optional[RivalGeometry]
     time_ms: float
 
 class MatchResult:

@@ -188,7 +188,8 @@ PYBIND11_MODULE(_core, m) {
       .value("kept", Verdict::kKept)
       .value("epipolar_outlier", Verdict::kEpipolarOutlier)
       .value("motion_vector_outlier", Verdict::kMotionVectorOutlier)
-      .value("undetermined", Verdict::kUndetermined);
+      .value("undetermined", Verdict::kUndetermined)
+      .value("coherent_motion", Verdict::kCoherentMotion);
   py::enum_<MinimalSolver>(m, "MinimalSolver", "The minimal solver inside RANSAC.")
       .value("eight_point", MinimalSolver::kEightPoint)
       .value("five_point", MinimalSolver::kFivePoint)
@@ -289,6 +290,8 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("adaptive_epsilon", &Options::adaptive_epsilon)
       .def_readwrite("epsilon_sigmas", &Options::epsilon_sigmas)
       .def_readwrite("check_calibration", &Options::check_calibration)
+      .def_readwrite("label_coherent_motion", &Options::label_coherent_motion,
+                     "label rejections of a spatially coherent group coherent_motion")
       .def_static("paper", &Options::paper, "The paper's pipeline as published.");
   add_validate(options);
 
@@ -315,6 +318,7 @@ PYBIND11_MODULE(_core, m) {
       .def_readonly("rejected_epipolar", &StageCounts::rejected_epipolar)
       .def_readonly("rejected_motion_vector", &StageCounts::rejected_motion_vector)
       .def_readonly("undetermined", &StageCounts::undetermined)
+      .def_readonly("rejected_coherent", &StageCounts::rejected_coherent)
       .def_readonly("rejected_backward", &StageCounts::rejected_backward);
 
   py::class_<RivalGeometry>(m, "RivalGeometry",
@@ -341,7 +345,12 @@ PYBIND11_MODULE(_core, m) {
             for (Verdict v : s.verdicts) names.append(to_string(v));
             return py::module_::import("numpy").attr("array")(names, "U21");
           },
-          "str (N,): kept, epipolar_outlier, motion_vector_outlier or undetermined")
+          "str (N,): kept, epipolar_outlier, motion_vector_outlier, undetermined or "
+          "coherent_motion")
+      .def_property_readonly(
+          "group_offset_px", [](const Selection& s) { return array_of(s.group_offset_px); },
+          "float (N,): for coherent_motion, the group's offset (its agreeing neighbours' mean "
+          "Sampson distance, signed by their side of the epipolar line), pixels; NaN elsewhere")
       .def_property_readonly(
           "sampson_px", [](const Selection& s) { return array_of(s.sampson_px); },
           "float (N,): Sampson distance to the final F, pixels")

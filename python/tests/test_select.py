@@ -33,7 +33,8 @@ def test_keeps_the_rigid_matches_and_flags_the_mismatches(scene):
     assert (~s.inlier_mask[outlier]).mean() >= MIN_MISMATCHES_FLAGGED
     assert rotation_error_deg(s.R, R) < MAX_ROTATION_ERROR_DEG
     assert s.F.shape == (3, 3) and s.t.shape == (3,) and s.epipole.shape == (3,)
-    assert set(s.verdicts) <= {"kept", "epipolar_outlier", "motion_vector_outlier", "undetermined"}
+    assert set(s.verdicts) <= {"kept", "epipolar_outlier", "motion_vector_outlier", "undetermined",
+                               "coherent_motion"}
     assert (s.verdicts == "kept").sum() <= s.counts.kept  # undetermined ones may be kept too
     assert s.counts.matches == len(x_a)
     assert np.isclose(np.linalg.norm(s.t), 1.0)
@@ -93,10 +94,30 @@ def test_bit_identical_to_the_cpp_select(paper, priors):
         assert same_bits(getattr(s, name), r[name]), name
     assert same_bits(s.sigma_px, r["sigma_px"]) and same_bits(s.lambda_, r["lambda"])
     assert np.array_equal(s.inlier_mask, r["inlier_mask"])
-    codes = {"kept": 0, "epipolar_outlier": 1, "motion_vector_outlier": 2, "undetermined": 3}
+    codes = {"kept": 0, "epipolar_outlier": 1, "motion_vector_outlier": 2, "undetermined": 3,
+             "coherent_motion": 4}
     assert [codes[v] for v in s.verdicts] == list(r["verdict"])
     assert s.calibration == mvfilter.Calibration.given and str(s.calibration) == "given"
     assert s.epsilon_px >= options.epipolar.epsilon_px
+
+
+def test_coherent_motion_labels_change_no_decision():
+    # A group of 60 rigid matches moved 4 px across their true epipolar lines.
+    x_a, x_b, _, _, _ = make_scene(n=800, seed=5)
+    group = np.linalg.norm(x_a - [200.0, 200.0], axis=1) < 90.0
+    x_b = x_b.copy()
+    x_b[group, 1] += 4.0
+    on = mvfilter.select(x_a, x_b, K)
+    off_options = mvfilter.Options()
+    off_options.label_coherent_motion = False
+    off = mvfilter.select(x_a, x_b, K, off_options)
+    assert np.array_equal(on.inlier_mask, off.inlier_mask)
+    labelled = on.verdicts == "coherent_motion"
+    assert labelled.sum() == on.counts.rejected_coherent > 0
+    assert not (off.verdicts == "coherent_motion").any() and off.counts.rejected_coherent == 0
+    assert np.all(np.isfinite(on.group_offset_px[labelled]))
+    assert np.all(np.isnan(on.group_offset_px[~labelled]))
+    assert not on.inlier_mask[labelled].any()
 
 
 def test_contract_violations_raise_invalid_input(scene):
