@@ -8,6 +8,7 @@
 #include <random>
 #include <vector>
 
+#include "internal/coherence.h"
 #include "internal/estimators.h"
 #include "internal/geometry.h"
 #include "internal/ransac_impl.h"
@@ -144,6 +145,24 @@ TEST(SturmRoots, OddMultipleRootsComeOutOnceAndBadInputGivesNone) {
   const double not_finite[3] = {1.0, std::nan(""), 1.0};
   EXPECT_EQ(internal::real_roots(not_finite, 2, roots), 0);
   EXPECT_EQ(internal::real_roots(line, 11, roots), 0);  // beyond kMaxSturmDegree
+}
+
+// Coordinates whose spread overflows a double give no grid and no label, and no undefined
+// conversion (the sanitizer build checks that).
+TEST(CoherentMotion, CoordinatesTooFarApartGiveNoLabel) {
+  Points2 a, b;
+  for (int i = 0; i < 20; ++i) {
+    const double x = (i % 2 ? 1.0 : -1.0) * 1e308;
+    a.emplace_back(x, i);
+    b.emplace_back(x, i + 5.0);
+  }
+  const Eigen::Matrix3d F = (Eigen::Matrix3d() << 0, 0, 0, 0, 0, -1, 0, 1, 0).finished();
+  std::vector<double> sampson(a.size(), 5.0);
+  std::vector<Verdict> verdicts(a.size(), Verdict::kEpipolarOutlier);
+  std::vector<double> offsets;
+  EXPECT_EQ(internal::label_coherent_motion(a, b, F, sampson, 0.5, {}, &verdicts, &offsets), 0);
+  EXPECT_EQ(offsets.size(), a.size());
+  for (Verdict v : verdicts) EXPECT_EQ(v, Verdict::kEpipolarOutlier);
 }
 
 TEST(RealEigenvalues, HessenbergFormIsSimilar) {

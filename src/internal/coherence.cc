@@ -21,8 +21,8 @@ class BlockGrid {
       hi = hi.cwiseMax(p);
     }
     cell_ = cell;
-    cols_ = std::min(static_cast<int>((hi.x() - lo_.x()) / cell_) + 1, kMaxCellsPerSide);
-    rows_ = std::min(static_cast<int>((hi.y() - lo_.y()) / cell_) + 1, kMaxCellsPerSide);
+    cols_ = cells((hi.x() - lo_.x()) / cell_);
+    rows_ = cells((hi.y() - lo_.y()) / cell_);
     start_.assign(static_cast<std::size_t>(cols_ * rows_) + 1, 0);
     std::vector<int> cell_of(points.size());
     for (std::size_t j = 0; j < points.size(); ++j) {
@@ -53,12 +53,18 @@ class BlockGrid {
   }
 
  private:
-  int col(double x) const {
-    return std::clamp(static_cast<int>((x - lo_.x()) / cell_), 0, cols_ - 1);
+  // Cells for a spread of `span` cells, 1 to kMaxCellsPerSide (the comparisons keep a NaN out of
+  // the conversion).
+  static int cells(double span) {
+    return span >= 0.0 && span < kMaxCellsPerSide - 1 ? static_cast<int>(span) + 1
+           : span >= 0.0                              ? kMaxCellsPerSide
+                                                      : 1;
   }
-  int row(double y) const {
-    return std::clamp(static_cast<int>((y - lo_.y()) / cell_), 0, rows_ - 1);
+  static int index(double v, int count) {
+    return v >= 0.0 && v < count ? static_cast<int>(v) : v >= count ? count - 1 : 0;
   }
+  int col(double x) const { return index((x - lo_.x()) / cell_, cols_); }
+  int row(double y) const { return index((y - lo_.y()) / cell_, rows_); }
 
   // At most this many cells per side (a larger grid only for a radius far below the spread).
   static constexpr int kMaxCellsPerSide = 1024;
@@ -96,6 +102,7 @@ int label_coherent_motion(const Points2& x_a, const Points2& x_b, const Eigen::M
   const Eigen::Vector2d extent = (hi - lo).cwiseMax(Eigen::Vector2d::Constant(1.0));
   const double cell =
       std::sqrt(extent.x() * extent.y() * kCoherenceNeighbours / (9.0 * static_cast<double>(n)));
+  if (!(cell > 0.0) || !std::isfinite(cell)) return 0;  // coordinates too far apart to grid
   const BlockGrid grid(x_a, cell);
   // Relabelled only after every test, so that each match is judged on the first verdicts.
   std::vector<std::size_t> coherent;
