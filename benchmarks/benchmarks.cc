@@ -269,9 +269,9 @@ void BM_LabelCoherentMotion(benchmark::State& state) {
   std::vector<double> offsets;
   for (auto _ : state) {
     verdicts = start;
-    const int n = mvfilter::internal::label_coherent_motion(s.x_a, s.x_b, s.F, sampson, 0.5, {},
-                                                            &verdicts, &offsets);
-    benchmark::DoNotOptimize(n);
+    const auto n = mvfilter::internal::label_coherent_motion(s.x_a, s.x_b, s.F, sampson, 0.5, {},
+                                                             &verdicts, &offsets);
+    benchmark::DoNotOptimize(n.epipolar);
   }
 }
 BENCHMARK(BM_LabelCoherentMotion)->Unit(benchmark::kMicrosecond);

@@ -183,18 +183,12 @@ void take_verdicts(const MotionVectorResult& mv, Selection* s) {
 // moves them from the counts of the test that rejected them.
 void label_coherent(const Points2& x_a, const Points2& x_b, const Options& options,
                     const std::vector<double>& scales, Selection* s) {
-  s->group_offset_px.assign(x_a.size(), std::numeric_limits<double>::quiet_NaN());
-  if (!options.label_coherent_motion) return;
-  const std::vector<Verdict> before = s->verdicts;
-  s->counts.rejected_coherent = internal::label_coherent_motion(
+  if (!options.label_coherent_motion) return;  // group_offset_px stays all NaN
+  const internal::Relabelled moved = internal::label_coherent_motion(
       x_a, x_b, s->F, s->sampson_px, s->sigma_px, scales, &s->verdicts, &s->group_offset_px);
-  for (std::size_t i = 0; i < before.size(); ++i) {
-    if (s->verdicts[i] != Verdict::kCoherentMotion) continue;
-    if (before[i] == Verdict::kEpipolarOutlier)
-      --s->counts.rejected_epipolar;
-    else
-      --s->counts.rejected_motion_vector;
-  }
+  s->counts.rejected_epipolar -= moved.epipolar;
+  s->counts.rejected_motion_vector -= moved.motion_vector;
+  s->counts.rejected_coherent = moved.epipolar + moved.motion_vector;
 }
 
 // A pure rotation has no epipole: the matches are judged by homography transfer.

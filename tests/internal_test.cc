@@ -160,7 +160,9 @@ TEST(CoherentMotion, CoordinatesTooFarApartGiveNoLabel) {
   std::vector<double> sampson(a.size(), 5.0);
   std::vector<Verdict> verdicts(a.size(), Verdict::kEpipolarOutlier);
   std::vector<double> offsets;
-  EXPECT_EQ(internal::label_coherent_motion(a, b, F, sampson, 0.5, {}, &verdicts, &offsets), 0);
+  const internal::Relabelled moved =
+      internal::label_coherent_motion(a, b, F, sampson, 0.5, {}, &verdicts, &offsets);
+  EXPECT_EQ(moved.epipolar + moved.motion_vector, 0);
   EXPECT_EQ(offsets.size(), a.size());
   for (Verdict v : verdicts) EXPECT_EQ(v, Verdict::kEpipolarOutlier);
 }

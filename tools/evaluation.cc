@@ -202,13 +202,13 @@ void MethodSummary::add(const AnnotatedPair& pair, const MethodRun& run) {
   if (!run.coherent.empty())
     for (std::size_t i = 0; i < pair.x_a.size(); ++i) {
       if (!run.flagged[i]) continue;
-      for (const std::string& kind :
-           {std::string("all"), i < pair.kind.size() ? pair.kind[i] : ""}) {
-        if (kind.empty()) continue;
+      const auto count = [&](const std::string& kind) {
         std::pair<long, long>& c = coherent_per_kind[kind];
         ++c.first;
         c.second += run.coherent[i];
-      }
+      };
+      count("all");
+      if (i < pair.kind.size()) count(pair.kind[i]);
     }
   if (pair.has_pose)
     rotation_errors_deg.push_back(run.has_pose ? rotation_error_deg(run.R, pair.b_from_a.R)

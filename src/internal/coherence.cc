@@ -77,15 +77,15 @@ class BlockGrid {
 
 }  // namespace
 
-int label_coherent_motion(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& F,
-                          const std::vector<double>& sampson_px, double sigma_px,
-                          const std::vector<double>& scales, std::vector<Verdict>* verdicts,
-                          std::vector<double>* offsets) {
+Relabelled label_coherent_motion(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& F,
+                                 const std::vector<double>& sampson_px, double sigma_px,
+                                 const std::vector<double>& scales, std::vector<Verdict>* verdicts,
+                                 std::vector<double>* offsets) {
   const std::size_t n = x_a.size();
   offsets->assign(n, std::numeric_limits<double>::quiet_NaN());
   if (n <= static_cast<std::size_t>(kCoherenceMinNeighbours) || !(sigma_px > 0.0) ||
       !std::isfinite(sigma_px))
-    return 0;
+    return {};
   std::vector<double> offset(n), sigma(n);
   Point2 lo = x_a[0], hi = x_a[0];
   for (std::size_t i = 0; i < n; ++i) {
@@ -102,7 +102,7 @@ int label_coherent_motion(const Points2& x_a, const Points2& x_b, const Eigen::M
   const Eigen::Vector2d extent = (hi - lo).cwiseMax(Eigen::Vector2d::Constant(1.0));
   const double cell =
       std::sqrt(extent.x() * extent.y() * kCoherenceNeighbours / (9.0 * static_cast<double>(n)));
-  if (!(cell > 0.0) || !std::isfinite(cell)) return 0;  // coordinates too far apart to grid
+  if (!(cell > 0.0) || !std::isfinite(cell)) return {};  // coordinates too far apart to grid
   const BlockGrid grid(x_a, cell);
   // Relabelled only after every test, so that each match is judged on the first verdicts.
   std::vector<std::size_t> coherent;
@@ -126,8 +126,13 @@ int label_coherent_motion(const Points2& x_a, const Points2& x_b, const Eigen::M
     coherent.push_back(i);
     (*offsets)[i] = sum / agreeing;
   }
-  for (std::size_t i : coherent) (*verdicts)[i] = Verdict::kCoherentMotion;
-  return static_cast<int>(coherent.size());
+  Relabelled relabelled;
+  for (std::size_t i : coherent) {
+    ++((*verdicts)[i] == Verdict::kEpipolarOutlier ? relabelled.epipolar
+                                                   : relabelled.motion_vector);
+    (*verdicts)[i] = Verdict::kCoherentMotion;
+  }
+  return relabelled;
 }
 
 }  // namespace internal

@@ -38,11 +38,15 @@ constexpr double kCoherenceAgreement = 0.5;
 // elsewhere). A match's offset is its Sampson distance to F (sampson_px, pixels, as the gate and
 // sigma measure it), signed by the side of its epipolar line (the sign of x_b^T F x_a: F's
 // convention; only agreement between matches matters). sigma_px: the keypoint noise of a match
-// of scale 1; scales: empty or one noise scale per match. Returns how many it relabelled.
-int label_coherent_motion(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& F,
-                          const std::vector<double>& sampson_px, double sigma_px,
-                          const std::vector<double>& scales, std::vector<Verdict>* verdicts,
-                          std::vector<double>* offsets);
+// of scale 1; scales: empty or one noise scale per match. Returns how many it relabelled, by the
+// verdict they had.
+struct Relabelled {
+  int epipolar = 0, motion_vector = 0;
+};
+Relabelled label_coherent_motion(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& F,
+                                 const std::vector<double>& sampson_px, double sigma_px,
+                                 const std::vector<double>& scales, std::vector<Verdict>* verdicts,
+                                 std::vector<double>* offsets);
 
 }  // namespace internal
 }  // namespace mvfilter
