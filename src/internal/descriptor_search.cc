@@ -102,10 +102,17 @@ Grid make_grid(const std::vector<cv::KeyPoint>& keypoints, double cell) {
 // The search through the train grid. Queries go in the order of their own cells, so that
 // neighbouring queries scan the same train entries while they are in the cache. Always inlined
 // into the two builds below, so that each compiles it for its own target.
+//
+// Two phases per query. The window's cells come first: they hold every candidate, so after them
+// the best and the second within the radius are final, and a query whose best fails the ratio
+// test against that second fails it whatever the rivals are. Only the other queries scan the
+// rest of the rival reach, and they stop after a row once a rival has failed them. Within the
+// window the cells go row by row as in one scan of the reach, so that of equally distant
+// candidates the same one comes first and is kept.
 template <int Words>
 __attribute__((always_inline)) inline std::vector<Nearest> search(const OrbFeatures& query,
                                                                   const OrbFeatures& train,
-                                                                  double radius) {
+                                                                  double radius, double ratio) {
   const auto& tk = train.keypoints;
   const Grid grid = make_grid(tk, radius / kCellsPerRadius);
   const int bytes = query.descriptors.cols;
@@ -125,6 +132,7 @@ __attribute__((always_inline)) inline std::vector<Nearest> search(const OrbFeatu
   const float r2 = static_cast<float>(radius * radius);
   const double reach = kRivalReach * radius;
   const float rival_r2 = static_cast<float>(reach * reach);
+  constexpr int kFar = std::numeric_limits<int>::max();
   std::vector<Nearest> nearest(query.keypoints.size());
   for (std::size_t q = 0; q < query_order.size(); ++q) {
     const std::size_t i = static_cast<std::size_t>(query_order[q]);
@@ -132,26 +140,51 @@ __attribute__((always_inline)) inline std::vector<Nearest> search(const OrbFeatu
     if (p.x + radius < grid.min_x || p.x - radius > grid.max_x || p.y + radius < grid.min_y ||
         p.y - radius > grid.max_y)
       continue;
+    // The window's cells, widened by more than the float rounding of a squared distance, so
+    // that no keypoint the distance test puts within the radius lies outside them.
+    const double slack = 1e-5 * (std::abs(p.x) + std::abs(p.y) + radius);
+    const int w_c0 = grid.col_of(p.x - radius - slack), w_c1 = grid.col_of(p.x + radius + slack);
+    const int w_r0 = grid.row_of(p.y - radius - slack), w_r1 = grid.row_of(p.y + radius + slack);
     const int c0 = grid.col_of(p.x - reach), c1 = grid.col_of(p.x + reach);
     const int r0 = grid.row_of(p.y - reach), r1 = grid.row_of(p.y + reach);
     // The two nearest within the radius and the nearest rival, kept without branches on the
     // data: a distance outside its ring counts as kFar.
-    constexpr int kFar = std::numeric_limits<int>::max();
     int best = kFar, second = kFar, best_index = -1, rival = kFar;
     const std::uint64_t* d = query_rows.row(q);
-    for (int r = r0; r <= r1; ++r) {
-      const int end = grid.start[static_cast<std::size_t>(r * grid.cols + c1) + 1];
-      for (int k = grid.start[static_cast<std::size_t>(r * grid.cols + c0)]; k < end; ++k) {
+    auto scan = [&](int r, int from_col, int to_col) {
+      const std::size_t row = static_cast<std::size_t>(r * grid.cols);
+      const int end = grid.start[row + static_cast<std::size_t>(to_col) + 1];
+      int b = best, s = second, b_index = best_index, v = rival;  // in registers in the loop
+      for (int k = grid.start[row + static_cast<std::size_t>(from_col)]; k < end; ++k) {
         const Entry& e = sorted[static_cast<std::size_t>(k)];
         const float dx = e.x - p.x, dy = e.y - p.y;
         const float d2 = dx * dx + dy * dy;
         const int distance = hamming<Words>(d, train_rows.row(static_cast<std::size_t>(k)), bytes);
         const int in = d2 <= r2 ? distance : kFar;
         const int out = d2 > r2 && d2 <= rival_r2 ? distance : kFar;
-        second = std::min(second, std::max(best, in));
-        best_index = in < best ? e.index : best_index;
-        best = std::min(best, in);
-        rival = std::min(rival, out);
+        s = std::min(s, std::max(b, in));
+        b_index = in < b ? e.index : b_index;
+        b = std::min(b, in);
+        v = std::min(v, out);
+      }
+      best = b;
+      second = s;
+      best_index = b_index;
+      rival = v;
+    };
+    for (int r = w_r0; r <= w_r1; ++r) scan(r, w_c0, w_c1);
+    auto fails = [&](int rival_distance) {
+      const int s = std::min(second, rival_distance);
+      return s != kFar && !(best < ratio * s);
+    };
+    if (ratio > 0.0 && best != kFar && !fails(kFar)) {
+      for (int r = r0; r <= r1 && !fails(rival); ++r) {
+        if (r < w_r0 || r > w_r1) {
+          scan(r, c0, c1);
+        } else {
+          if (c0 < w_c0) scan(r, c0, w_c0 - 1);
+          if (w_c1 < c1) scan(r, w_c1 + 1, c1);
+        }
       }
     }
     Nearest in_window;
@@ -167,22 +200,22 @@ __attribute__((always_inline)) inline std::vector<Nearest> search(const OrbFeatu
 // ORB's 32-byte rows unrolled, any other length looped.
 __attribute__((always_inline)) inline std::vector<Nearest> search_any(const OrbFeatures& query,
                                                                       const OrbFeatures& train,
-                                                                      double radius) {
-  if (query.descriptors.cols == 32) return search<4>(query, train, radius);
-  return search<0>(query, train, radius);
+                                                                      double radius, double ratio) {
+  if (query.descriptors.cols == 32) return search<4>(query, train, radius, ratio);
+  return search<0>(query, train, radius, ratio);
 }
 
 std::vector<Nearest> search_portable(const OrbFeatures& query, const OrbFeatures& train,
-                                     double radius) {
-  return search_any(query, train, radius);
+                                     double radius, double ratio) {
+  return search_any(query, train, radius, ratio);
 }
 
 #if defined(__x86_64__) && defined(__GNUC__)
 #define MVFILTER_HAVE_POPCNT_BUILD 1
 __attribute__((target("popcnt"))) std::vector<Nearest> search_popcnt(const OrbFeatures& query,
                                                                      const OrbFeatures& train,
-                                                                     double radius) {
-  return search_any(query, train, radius);
+                                                                     double radius, double ratio) {
+  return search_any(query, train, radius, ratio);
 }
 #endif
 
@@ -191,15 +224,15 @@ __attribute__((target("popcnt"))) std::vector<Nearest> search_popcnt(const OrbFe
 // The build for the CPU, chosen once at the first call (not by an ifunc resolver, which runs
 // before a sanitizer's runtime is up and crashes an instrumented executable).
 std::vector<Nearest> windowed_nearest(const OrbFeatures& query, const OrbFeatures& train,
-                                      double radius) {
+                                      double radius, double ratio) {
 #ifdef MVFILTER_HAVE_POPCNT_BUILD
   static const bool popcnt = [] {
     __builtin_cpu_init();
     return __builtin_cpu_supports("popcnt") != 0;
   }();
-  if (popcnt) return search_popcnt(query, train, radius);
+  if (popcnt) return search_popcnt(query, train, radius, ratio);
 #endif
-  return search_portable(query, train, radius);
+  return search_portable(query, train, radius, ratio);
 }
 
 }  // namespace internal

@@ -34,9 +34,13 @@ struct Nearest {
 };
 
 // For each query keypoint, the two nearest train descriptors among the train keypoints within
-// `radius` pixels; the second also among rivals up to kRivalReach radii (see the .cc).
+// `radius` pixels; the second also among rivals up to kRivalReach radii (see the .cc). The rivals
+// serve Lowe's ratio test with bound `ratio` only: the second distance is exact where the best
+// passes the test, and where it fails it is a distance at which it fails (the window's second, or
+// the first rival found that fails it). ratio <= 0: no rivals are searched (the best alone is
+// wanted, as in a cross check).
 std::vector<Nearest> windowed_nearest(const OrbFeatures& query, const OrbFeatures& train,
-                                      double radius);
+                                      double radius, double ratio);
 
 }  // namespace internal
 }  // namespace mvfilter
