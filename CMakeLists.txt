@@ -79,6 +79,10 @@ target_link_libraries(mvfilter
   PRIVATE opencv_calib3d
   PRIVATE Ceres::ceres)
 target_compile_options(mvfilter PRIVATE -Wall -Wextra -Wpedantic -fno-math-errno)
+# The descriptor search's builds must agree bit for bit on which keypoints lie within the radius:
+# no build may fuse the squared distance's multiply and add where another does not.
+set_source_files_properties(src/internal/descriptor_search.cc PROPERTIES
+                            COMPILE_OPTIONS -ffp-contract=off)
 
 # Synthetic two-view scenes and videos with known truth, for the tests, the demo and the
 # benchmarks.

@@ -8,6 +8,8 @@
 #include <set>
 #include <utility>
 
+#include "internal/descriptor_search.h"
+
 namespace mvfilter {
 namespace {
 
@@ -183,6 +185,46 @@ TEST(MatchFeatures, WindowedSearchKeepsExactlyTheMatchesOfItsDefinition) {
   MatchingOptions wide, brute;
   wide.search_radius_px = 1000.0;
   EXPECT_EQ(pairs(match_features(fa, fb, wide)), pairs(match_features(fa, fb, brute)));
+}
+
+// The search's builds (plain, population count, AVX-512) differ only in speed: each returns the
+// same best, best distance and second distance for every query, on ORB's 32-byte rows and on
+// rows of another length, with rivals for the ratio test and without (a cross check's ratio 0).
+TEST(MatchFeatures, EveryBuildOfTheWindowedSearchGivesTheSameNeighbours) {
+  const cv::Mat a = texture(640, 480, 17);
+  const cv::Mat M = (cv::Mat_<double>(2, 3) << 1, 0.02, 4, -0.02, 1, -5);
+  cv::Mat b;
+  cv::warpAffine(a, b, M, a.size());
+  OrbFeatures fa = detect_orb(a), fb = detect_orb(b);
+  OrbFeatures short_a = fa, short_b = fb;  // 20-byte rows: the looped distance
+  short_a.descriptors = fa.descriptors.colRange(0, 20).clone();
+  short_b.descriptors = fb.descriptors.colRange(0, 20).clone();
+  using internal::SearchBuild;
+  int builds = 0;
+  for (SearchBuild build : {SearchBuild::kPopcnt, SearchBuild::kAvx512}) {
+    if (!internal::search_build_available(build)) continue;
+    ++builds;
+    for (const auto& [qa, qb] : {std::pair(&fa, &fb), std::pair(&short_a, &short_b)})
+      for (double radius : {5.0, 16.0, 50.0, 1000.0})
+        for (double ratio : {0.0, 0.8, 1.0}) {
+          const auto plain =
+              internal::windowed_nearest(*qa, *qb, radius, ratio, SearchBuild::kPortable);
+          const auto fast = internal::windowed_nearest(*qa, *qb, radius, ratio, build);
+          ASSERT_EQ(plain.size(), fast.size());
+          int differing = 0, found = 0;
+          for (std::size_t i = 0; i < plain.size(); ++i) {
+            found += plain[i].best >= 0;
+            differing += plain[i].best != fast[i].best ||
+                         plain[i].best_distance != fast[i].best_distance ||
+                         plain[i].second_distance != fast[i].second_distance;
+          }
+          EXPECT_GT(found, 300) << "radius " << radius;
+          EXPECT_EQ(differing, 0) << "build " << static_cast<int>(build) << ", "
+                                  << qa->descriptors.cols << "-byte rows, radius " << radius
+                                  << ", ratio " << ratio;
+        }
+  }
+  if (builds == 0) GTEST_SKIP() << "this CPU has only the plain build";
 }
 
 TEST(MatchOrb, BlankImagesGiveNoMatchesAndBadInputThrows) {

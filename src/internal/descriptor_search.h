@@ -1,10 +1,11 @@
 // The descriptor search of match_features() within a window: for each feature of one image, the
 // two nearest descriptors among the other image's features near its position. The loop is built
-// twice, with and without the CPU's population-count instruction (x86-64 before x86-64-v2 lacks
-// it, and the compiler's portable fallback is a library call per 64 bits), and the first call
-// picks one for the CPU. Within the loop, a keypoint's ring (window, rival, neither) selects its
-// distance without a branch: about half of the keypoints a query scans fall outside the rival
-// reach, in no predictable pattern, so a branch there mispredicts often.
+// three times: plain, with the CPU's population-count instruction (x86-64 before x86-64-v2 lacks
+// it, and the compiler's portable fallback is a library call per 64 bits), and eight keypoints
+// at a time with AVX-512; the first call picks the fastest the CPU has. Within the loop, a
+// keypoint's ring (window, rival, neither) selects its distance without a branch: about half of
+// the keypoints a query scans fall outside the rival reach, in no predictable pattern, so a
+// branch there mispredicts often.
 #ifndef MVFILTER_INTERNAL_DESCRIPTOR_SEARCH_H_
 #define MVFILTER_INTERNAL_DESCRIPTOR_SEARCH_H_
 
@@ -41,6 +42,15 @@ struct Nearest {
 // wanted, as in a cross check).
 std::vector<Nearest> windowed_nearest(const OrbFeatures& query, const OrbFeatures& train,
                                       double radius, double ratio);
+
+// The builds of the search: plain C++, with the population-count instruction, and eight entries
+// at a time with AVX-512 (ORB's 32-byte rows; other lengths use the population-count build).
+// Every build returns the same result; windowed_nearest() above takes the fastest the CPU has.
+enum class SearchBuild { kPortable, kPopcnt, kAvx512 };
+bool search_build_available(SearchBuild build);
+// build: one that search_build_available() accepts.
+std::vector<Nearest> windowed_nearest(const OrbFeatures& query, const OrbFeatures& train,
+                                      double radius, double ratio, SearchBuild build);
 
 }  // namespace internal
 }  // namespace mvfilter
