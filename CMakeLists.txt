@@ -41,6 +41,7 @@ find_package(Ceres REQUIRED)
 add_library(mvfilter
   src/internal/checks.cc
   src/internal/coherence.cc
+  src/internal/motion_consistency.cc
   src/internal/estimators.cc
   src/internal/calibration.cc
   src/internal/gates.cc

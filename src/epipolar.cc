@@ -11,6 +11,7 @@
 #include "internal/checks.h"
 #include "internal/estimators.h"
 #include "internal/geometry.h"
+#include "internal/motion_consistency.h"
 #include "internal/ransac_impl.h"
 #include "internal/sampson.h"
 #include "internal/stages.h"
@@ -140,10 +141,13 @@ EpipolarResult internal::estimate_epipolar_core(const Points2& x_a, const Points
   const Points2& r_a = sampled ? sub_a : x_a;
   const Points2& r_b = sampled ? sub_b : x_b;
   result.ransac_points = static_cast<int>(r_a.size());
-  // PROSAC when distances rank the matches.
-  const std::vector<int> order = distances.empty() || !options.prosac
-                                     ? std::vector<int>()
-                                     : rank_by_distance(distances, chosen, r_a.size());
+  // PROSAC when distances rank the matches, or (calibrated solvers) their motion consistency.
+  std::vector<int> order;
+  if (options.prosac && !distances.empty())
+    order = rank_by_distance(distances, chosen, r_a.size());
+  else if (options.prosac && options.motion_ranking && K &&
+           options.solver != MinimalSolver::kEightPoint)
+    order = internal::rank_by_motion_consistency(r_a, r_b);
   if (!has_spread(r_a) || !has_spread(r_b)) {
     result.status = Status::kDegenerate;  // no spread in one of the images
     return result;

@@ -39,6 +39,7 @@ Options Options::paper() {
   // (no SPRT), LO on all inliers of a new best, a final least-squares refit.
   o.epipolar.ransac.sprt = false;
   o.epipolar.prosac = false;  // uniform samples even when distances are given
+  o.epipolar.motion_ranking = false;
   o.use_noise_scales = false;
   o.adaptive_epsilon = false;
   o.check_calibration = false;

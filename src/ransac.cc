@@ -33,6 +33,8 @@ bool RansacOptions::validate(std::string* why) const {
   if (give_up_iterations < 0) return fail("ransac.give_up_iterations must be >= 0 (0 = never)");
   if (!(give_up_inlier_ratio >= 0.0 && give_up_inlier_ratio <= 1.0))
     return fail("ransac.give_up_inlier_ratio must be in [0, 1]");
+  if (!(prosac_stop_share >= 0.0 && prosac_stop_share <= 1.0))
+    return fail("ransac.prosac_stop_share must be in [0, 1]");
   if (max_iterations < min_iterations)
     return fail("ransac.max_iterations must be >= ransac.min_iterations");
   return true;

@@ -17,8 +17,10 @@ using synthetic::SceneOptions;
 
 // Rotation recovered by the homography of a pure rotation, 0.5 px noise, 400 matches.
 constexpr double kRotationOnlyErrDeg = 0.1;
-// A planar scene (E two-fold ambiguous; the homography seeds resolve it), 0.5 px noise.
-constexpr double kPlanarRotErrDeg = 0.5;
+// A planar scene (E two-fold ambiguous; the homography seeds resolve it), 0.5 px noise, 20 %
+// mismatches: over 40 scenes the rotation error has a median of 0.07-0.08 deg and a maximum of
+// 0.85 deg (1.37 deg with uniform samples instead of the motion ranking).
+constexpr double kPlanarRotErrDeg = 1.0;
 // The share of rigid matches a method must keep, and of mismatches it may keep.
 constexpr double kMinRigidKept = 0.9;
 constexpr double kMaxMismatchKept = 0.05;

@@ -11,6 +11,7 @@
 #include "internal/coherence.h"
 #include "internal/estimators.h"
 #include "internal/geometry.h"
+#include "internal/motion_consistency.h"
 #include "internal/ransac_impl.h"
 #include "internal/real_eigenvalues.h"
 #include "internal/sampson.h"
@@ -484,6 +485,37 @@ TEST(RecoverPoseCore, EarlyDecisionAgreesWithTheFullVote) {
       EXPECT_EQ(std::max(r.votes[2 * losing], r.votes[2 * losing + 1]), lost);
     }
   }
+}
+
+// The motion-consistency ranking puts the rigid matches first: at 70 % mismatches and 250
+// matches, the top of the ranking as long as half of the inliers holds mostly inliers (measured
+// over seeds 1-20: mean 0.91, worst 0.87), against 0.3 for a random order; random matches have
+// no such top.
+constexpr double kMinTopInlierShare = 0.8;
+
+TEST(MotionConsistency, RankingPutsTheRigidMatchesFirst) {
+  for (std::uint64_t seed = 1; seed <= 20; ++seed) {
+    synthetic::SceneOptions o;
+    o.num_points = 250;
+    o.noise_px = 0.5;
+    o.outlier_ratio = 0.7;
+    o.seed = seed;
+    const synthetic::Scene scene = synthetic::make_scene(o);
+    const std::vector<int> order = rank_by_motion_consistency(scene.x_a, scene.x_b);
+    ASSERT_EQ(order.size(), scene.x_a.size());
+    std::vector<int> sorted = order;
+    std::sort(sorted.begin(), sorted.end());
+    for (std::size_t k = 0; k < sorted.size(); ++k) ASSERT_EQ(sorted[k], static_cast<int>(k));
+    int inliers = 0;
+    for (std::uint8_t outlier : scene.is_outlier) inliers += !outlier;
+    const int top = inliers / 2;
+    int good = 0;
+    for (int k = 0; k < top; ++k) good += !scene.is_outlier[static_cast<std::size_t>(order[k])];
+    EXPECT_GE(static_cast<double>(good) / top, kMinTopInlierShare) << "seed " << seed;
+  }
+  EXPECT_TRUE(rank_by_motion_consistency({}, {}).empty());
+  const std::vector<int> one = rank_by_motion_consistency({Point2(1, 2)}, {Point2(3, 4)});
+  EXPECT_EQ(one, std::vector<int>{0});
 }
 
 }  // namespace

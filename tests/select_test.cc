@@ -38,10 +38,12 @@ struct ModeBounds {
 std::vector<ModeBounds> mode_bounds() {
   Options seven;
   seven.epipolar.solver = MinimalSolver::kSevenPoint;
-  // The default mode's noise-calibrated bound (3 sigma) rejects about 0.3 % of the rigid matches
-  // and RANSAC with LO and the refinement leave the pose within 0.1 deg (measured: outlier recall
-  // >= 0.997, precision >= 0.995, inliers kept >= 0.995, rotation error <= 0.10 deg).
-  constexpr double kDefaultMinPrecision = 0.99, kDefaultMinKept = 0.98, kDefaultMaxRotDeg = 0.15;
+  // The default mode's noise-calibrated bound (3 sigma) rejects about 0.3 % of the rigid matches,
+  // and RANSAC with LO and the refinement leave the pose within a few tenths of a degree. Measured
+  // on 40 scenes per ratio (these options, seeds 1-40), five- and seven-point, with the motion
+  // ranking and with uniform samples: precision >= 0.983 and rotation error <= 0.33 deg (both at
+  // 50-60 % outliers), mean rotation error <= 0.072 deg.
+  constexpr double kDefaultMinPrecision = 0.98, kDefaultMinKept = 0.98, kDefaultMaxRotDeg = 0.35;
   // The paper's lambda = the pair's mean |cos alpha| rejects the rigid matches below the mean (its
   // FP rates reach 47 %); measured: inliers kept >= 0.32, precision >= 0.97, rotation error
   // <= 0.28 deg.
@@ -149,6 +151,46 @@ TEST(Select, OutputsAreConsistent) {
   EXPECT_GT(s.counts.epipolar_inliers, 0);
   EXPECT_GT(s.time_ms, 0.0);
   EXPECT_TRUE(s.refine.success);
+}
+
+// Few matches, most of them wrong: without distances the calibrated RANSAC samples by motion
+// consistency and stops by PROSAC's rule, after a few percent of the samples that uniform
+// sampling asks for (measured at 70 % mismatches, seeds 1-10: 99-194 samples against 2494-3493),
+// with the same pose quality. Random matches have no non-random top subset: the search runs to
+// the hopeless bound either way.
+constexpr double kMaxProsacShareOfSamples = 0.15;
+
+TEST(Select, ProsacRuleEndsAHardPairEarlyAndNeverARandomOne) {
+  for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+    SceneOptions o;
+    o.num_points = 250;
+    o.noise_px = 0.5;
+    o.outlier_ratio = 0.7;
+    o.seed = seed;
+    const Scene scene = make_scene(o);
+    Options standard;
+    standard.epipolar.ransac.prosac_stop_share = 0.0;
+    const Selection fast = select(scene.x_a, scene.x_b, scene.K);
+    const Selection slow = select(scene.x_a, scene.x_b, scene.K, standard);
+    ASSERT_EQ(fast.status, Status::kOk) << "seed " << seed;
+    ASSERT_EQ(slow.status, Status::kOk) << "seed " << seed;
+    EXPECT_LT(fast.ransac.iterations, kMaxProsacShareOfSamples * slow.ransac.iterations)
+        << "seed " << seed;
+    const ModeBounds bounds = mode_bounds().front();  // the default mode's
+    EXPECT_LT(rotation_error_deg(fast.R, scene.b_from_a.R), bounds.max_rot_err_deg) << seed;
+    EXPECT_GE(score(scene, fast).kept_precision, bounds.min_kept_precision) << "seed " << seed;
+  }
+  SceneOptions o;
+  o.num_points = 250;
+  o.outlier_ratio = 1.0;
+  const Scene random = make_scene(o);
+  const Options options;
+  const Selection s = select(random.x_a, random.x_b, random.K, options);
+  EXPECT_EQ(s.status, Status::kEstimationFailed);
+  EXPECT_EQ(s.ransac.iterations, options.degeneracy.hopeless_iterations);
+  Options bad;
+  bad.epipolar.ransac.prosac_stop_share = 1.5;
+  EXPECT_THROW(select(random.x_a, random.x_b, random.K, bad), InvalidInput);
 }
 
 TEST(Select, SameSeedSameMask) {

@@ -34,6 +34,12 @@ struct EpipolarOptions {
   int max_ransac_points = 20000;
   // With distances given, sample PROSAC-style by them; false = uniform sampling regardless.
   bool prosac = true;
+  // Without distances, the calibrated solvers (five- and seven-point) sample PROSAC-style by how
+  // many of each match's neighbours in image A move with it (src/internal/motion_consistency.h):
+  // mismatches move unlike their neighbours. The eight-point F keeps uniform samples: its eight
+  // points, drawn from the top of such a ranking, often sit in one textured region and fit a
+  // poor F there. Needs prosac.
+  bool motion_ranking = true;
 
   bool validate(std::string* why) const;
 };

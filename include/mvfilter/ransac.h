@@ -43,6 +43,14 @@ struct RansacOptions {
   // sets the ratio to what random matches can explain.
   int give_up_iterations = 0;
   double give_up_inlier_ratio = 0.0;
+  // With a PROSAC ranking, the search also ends by PROSAC's own rule (Chum & Matas 2005): once,
+  // for some top subset of the ranking that holds at least this share of the data (and all that
+  // the sampler has drawn from), the best model's inliers in it are more than chance explains,
+  // and the samples drawn are as many as their ratio in that subset asks for at `confidence`.
+  // Chance is give_up_inlier_ratio when it is set, 5 % otherwise. A smaller subset can be held
+  // by one coherent group (an instrument, a deforming region), so the share is half; 0 = the
+  // rule above alone.
+  double prosac_stop_share = 0.5;
 
   bool validate(std::string* why) const;
 };

@@ -60,6 +60,7 @@ class RansacOptions:
     max_iterations: int
     give_up_iterations: int
     give_up_inlier_ratio: float
+    prosac_stop_share: float
     seed: int
     scoring: RansacScoring
     final_refit: bool
@@ -78,6 +79,7 @@ class EpipolarOptions:
     ransac: RansacOptions
     max_ransac_points: int
     prosac: bool
+    motion_ranking: bool
     def __init__(self) -> None: ...
     def validate(self) -> None: ...
 

@@ -214,6 +214,7 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("max_iterations", &RansacOptions::max_iterations)
       .def_readwrite("give_up_iterations", &RansacOptions::give_up_iterations)
       .def_readwrite("give_up_inlier_ratio", &RansacOptions::give_up_inlier_ratio)
+      .def_readwrite("prosac_stop_share", &RansacOptions::prosac_stop_share)
       .def_readwrite("seed", &RansacOptions::seed)
       .def_readwrite("scoring", &RansacOptions::scoring)
       .def_readwrite("final_refit", &RansacOptions::final_refit)
@@ -231,7 +232,8 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("solver", &EpipolarOptions::solver)
       .def_readwrite("ransac", &EpipolarOptions::ransac)
       .def_readwrite("max_ransac_points", &EpipolarOptions::max_ransac_points)
-      .def_readwrite("prosac", &EpipolarOptions::prosac);
+      .def_readwrite("prosac", &EpipolarOptions::prosac)
+      .def_readwrite("motion_ranking", &EpipolarOptions::motion_ranking);
   add_validate(epipolar);
 
   py::class_<DegeneracyOptions> degeneracy(m, "DegeneracyOptions",

@@ -281,6 +281,46 @@ bool local_optimize(const Estimator& est, double tau_sq, const RansacOptions& op
   return true;
 }
 
+// PROSAC's non-randomness test (Chum & Matas 2005) at a one-sided 5 % level, by the normal
+// approximation to the binomial: inliers of a wrong model among n ranked data are the sample's m
+// plus Binomial(n - m, chance).
+constexpr double kProsacNonRandomZ = 1.645;
+// The chance inlier ratio when RansacOptions::give_up_inlier_ratio is not set.
+constexpr double kProsacDefaultChance = 0.05;
+
+// PROSAC's stopping rule for a new best model. The search may stop, while the sampler has drawn
+// from at most the top n of the ranking, once it has drawn the standard sample count for the
+// model's inlier ratio among the top n' of the ranking, for some n' >= n whose inlier count
+// passes the non-randomness test. The count falls as the ratio grows, so the rule needs, per n,
+// only the highest such ratio over n' >= n: (*ratio)[n] (0: no such n').
+template <typename Estimator>
+void prosac_stop_ratios(const Estimator& est, const typename Estimator::Model& model,
+                        double tau_sq, const std::vector<int>& ranking,
+                        const RansacOptions& options, std::vector<double>* ratio) {
+  constexpr int m = Estimator::kSampleSize;
+  const int n = static_cast<int>(ranking.size());
+  const double chance =
+      options.give_up_inlier_ratio > 0.0 ? options.give_up_inlier_ratio : kProsacDefaultChance;
+  std::vector<int> top_inliers(static_cast<std::size_t>(n) + 1, 0);  // among the top k
+  for (int k = 0; k < n; ++k) {
+    const int i = ranking[static_cast<std::size_t>(k)];
+    double r2[2];
+    squared_errors(est, model, i, i, r2);
+    top_inliers[static_cast<std::size_t>(k) + 1] =
+        top_inliers[static_cast<std::size_t>(k)] + (r2[0] < tau_sq ? 1 : 0);
+  }
+  ratio->assign(static_cast<std::size_t>(n) + 1, 0.0);
+  for (int size = n; size > m; --size) {
+    const int inliers = top_inliers[static_cast<std::size_t>(size)];
+    const double trials = size - m;
+    const double random_inliers =
+        m + trials * chance + kProsacNonRandomZ * std::sqrt(trials * chance * (1.0 - chance));
+    const double here = inliers > random_inliers ? static_cast<double>(inliers) / size : 0.0;
+    (*ratio)[static_cast<std::size_t>(size)] =
+        std::max(here, size < n ? (*ratio)[static_cast<std::size_t>(size) + 1] : 0.0);
+  }
+}
+
 // Runs RANSAC. `max_error` is the inlier threshold in the estimator's units (pixels for F).
 // On return, *model holds the best model and *inlier_mask its inliers (size num_data()); pass a
 // null inlier_mask when the caller scores the model itself.
@@ -349,6 +389,11 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
   bool have_best = false;
   int polished_inliers = 0;  // inliers of the best model after its last LO
   int needed = options.max_iterations;
+  // PROSAC's stopping rule for the best model (prosac_stop_ratios), the SPRT's factor on its
+  // ratios, and the subset size its count was last computed for.
+  std::vector<double> prosac_ratio;
+  double prosac_pass = 1.0;
+  int prosac_size = -1;
   const auto draw = [&](int* out) {
     if (prosac)
       prosac->draw(rng, out);
@@ -387,6 +432,29 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
         static_cast<double>(inliers) / n * std::pow(sprt.pass_probability(), 1.0 / kSample);
     needed = ransac_required_iterations(w, kSample, options.confidence, options.min_iterations,
                                         options.max_iterations);
+    if (prosac && options.prosac_stop_share > 0.0) {
+      prosac_stop_ratios(est, best, tau_sq, order_by_quality, options, &prosac_ratio);
+      prosac_pass = std::pow(sprt.pass_probability(), 1.0 / kSample);
+      prosac_size = -1;
+    }
+  };
+  // PROSAC's rule, for the subset the sampler has reached or the share's floor; the count is
+  // recomputed only when that subset grows.
+  const int prosac_floor = static_cast<int>(std::ceil(options.prosac_stop_share * n));
+  int prosac_needed = 0;
+  const auto prosac_done = [&](int iterations) {
+    if (prosac_ratio.empty()) return false;
+    const int size = std::min(n, std::max(prosac->subset_size(), prosac_floor));
+    if (size != prosac_size) {
+      prosac_size = size;
+      const double w = prosac_ratio[static_cast<std::size_t>(size)];
+      prosac_needed = w > 0.0 ? ransac_required_iterations(w * prosac_pass, kSample,
+                                                           options.confidence,
+                                                           options.min_iterations,
+                                                           options.max_iterations)
+                              : std::numeric_limits<int>::max();
+    }
+    return prosac_needed <= iterations;
   };
   if (initial) {
     int inliers = 0;
@@ -395,7 +463,7 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
       adopt(*initial, cost, inliers);
   }
   int it = 0;
-  for (; it < needed && it < options.max_iterations && !hopeless(it); ++it) {
+  for (; it < needed && it < options.max_iterations && !hopeless(it) && !prosac_done(it); ++it) {
     draw(sample);
     models.clear();
     est.solve_minimal(sample, &models);

@@ -1,0 +1,38 @@
+// A ranking of matches by how many of their neighbours move with them, for PROSAC when no
+// descriptor distances rank them.
+//
+// Neighbouring points of a surface move nearly alike between two views: within a small
+// neighbourhood, depth, rotation and zoom change the displacement x_b - x_a by about the
+// neighbourhood's size or less. A mismatch's point in image B is unrelated to its neighbours',
+// so few of them move with it. A match's support is the number of other matches within r of it
+// in image A whose displacement differs from its own by at most r, where r is the radius that
+// holds kMotionNeighbours matches at the pair's mean density in A. A rigid scene's matches get a
+// support near their inlier share times kMotionNeighbours; a mismatch gets the chance that a
+// random point in B lands in a disc of radius r, times kMotionNeighbours.
+//
+// It is a ranking, not a test: matches on an instrument or a deforming region move with their
+// neighbours as well, so the ranking puts coherent groups first, rigid or not. RANSAC's
+// consensus, not the ranking, decides which group is the rigid geometry.
+#ifndef MVFILTER_INTERNAL_MOTION_CONSISTENCY_H_
+#define MVFILTER_INTERNAL_MOTION_CONSISTENCY_H_
+
+#include <vector>
+
+#include "mvfilter/types.h"
+
+namespace mvfilter {
+namespace internal {
+
+// Matches per neighbourhood in image A at the pair's mean density.
+constexpr double kMotionNeighbours = 12.0;
+
+// Each match's support (see above); empty input gives an empty result.
+std::vector<int> motion_support(const Points2& x_a, const Points2& x_b);
+
+// Indices 0 .. N - 1, the highest support first; equal support keeps the input order.
+std::vector<int> rank_by_motion_consistency(const Points2& x_a, const Points2& x_b);
+
+}  // namespace internal
+}  // namespace mvfilter
+
+#endif  // MVFILTER_INTERNAL_MOTION_CONSISTENCY_H_
