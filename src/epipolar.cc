@@ -141,25 +141,29 @@ EpipolarResult internal::estimate_epipolar_core(const Points2& x_a, const Points
   const Points2& r_a = sampled ? sub_a : x_a;
   const Points2& r_b = sampled ? sub_b : x_b;
   result.ransac_points = static_cast<int>(r_a.size());
-  // PROSAC when distances rank the matches, or (calibrated solvers) their motion consistency.
+  // PROSAC when distances rank the matches, or (calibrated solvers) their motion consistency;
+  // PROSAC's stopping rule with the latter only (EpipolarOptions::motion_ranking).
   std::vector<int> order;
-  if (options.prosac && !distances.empty())
+  EpipolarOptions used = options;
+  if (options.prosac && !distances.empty()) {
     order = rank_by_distance(distances, chosen, r_a.size());
-  else if (options.prosac && options.motion_ranking && K &&
-           options.solver != MinimalSolver::kEightPoint)
+    used.ransac.prosac_stop_share = 0.0;
+  } else if (options.prosac && options.motion_ranking && K &&
+             options.solver != MinimalSolver::kEightPoint) {
     order = internal::rank_by_motion_consistency(r_a, r_b);
+  }
   if (!has_spread(r_a) || !has_spread(r_b)) {
     result.status = Status::kDegenerate;  // no spread in one of the images
     return result;
   }
   if (K && options.solver == MinimalSolver::kFivePoint)
-    run_ransac(internal::EssentialEstimator(r_a, r_b, *K), x_a, x_b, options, order, initial_F,
+    run_ransac(internal::EssentialEstimator(r_a, r_b, *K), x_a, x_b, used, order, initial_F,
                &result);
   else if (K && options.solver == MinimalSolver::kSevenPoint)
-    run_ransac(internal::SevenPointEssentialEstimator(r_a, r_b, *K), x_a, x_b, options, order,
+    run_ransac(internal::SevenPointEssentialEstimator(r_a, r_b, *K), x_a, x_b, used, order,
                initial_F, &result);
   else
-    run_ransac(internal::FundamentalEstimator(r_a, r_b), x_a, x_b, options, order, initial_F,
+    run_ransac(internal::FundamentalEstimator(r_a, r_b), x_a, x_b, used, order, initial_F,
                &result);
   return result;
 }

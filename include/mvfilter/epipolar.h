@@ -36,7 +36,10 @@ struct EpipolarOptions {
   bool prosac = true;
   // Without distances, the calibrated solvers (five- and seven-point) sample PROSAC-style by how
   // many of each match's neighbours in image A move with it (src/internal/motion_consistency.h):
-  // mismatches move unlike their neighbours. The eight-point F keeps uniform samples: its eight
+  // mismatches move unlike their neighbours. RANSAC may then also stop by PROSAC's rule
+  // (RansacOptions::prosac_stop_share); under a ranking by descriptor distance it stops by the
+  // global criterion alone, since ORB's distances rank too weakly: on the rendered pairs the rule
+  // stopped early enough to miss the best E. The eight-point F keeps uniform samples: its eight
   // points, drawn from the top of such a ranking, often sit in one textured region and fit a
   // poor F there. Needs prosac.
   bool motion_ranking = true;

@@ -49,7 +49,8 @@ struct RansacOptions {
   // and the samples drawn are as many as their ratio in that subset asks for at `confidence`.
   // Chance is give_up_inlier_ratio when it is set, 5 % otherwise. A smaller subset can be held
   // by one coherent group (an instrument, a deforming region), so the share is half; 0 = the
-  // rule above alone.
+  // rule above alone. The epipolar stage applies it to its motion-consistency ranking only
+  // (EpipolarOptions::motion_ranking).
   double prosac_stop_share = 0.5;
 
   bool validate(std::string* why) const;
