@@ -92,6 +92,16 @@ std::vector<int> subsample(const Points2& x_a, const Points2& x_b, int max_point
   return index;
 }
 
+// The motion ranking, and PROSAC's rule with it, only where the global criterion draws many
+// samples: when at least this share of kRankingProbes random matches has no neighbour moving
+// with it (about the outlier ratio; at 55 % the global criterion asks for about 370 five-point
+// samples). Below it, a ranking costs more than it saves (BM_Select/5000/10, fastest of three
+// alternated runs: 1.1 ms uniform, 1.9 ms ranked), and the rule can end on a model of the
+// ranking's dense top: on BM_Select/1000/50's scene (share 0.51) it stopped after 20 samples
+// with 410 epipolar inliers where the global criterion finds 500.
+constexpr double kRankingMinInconsistent = 0.55;
+constexpr int kRankingProbes = 256;
+
 // Indices 0 .. n - 1 of the matches `chosen` (all when empty), best (smallest distance) first.
 std::vector<int> rank_by_distance(const std::vector<double>& distances,
                                   const std::vector<int>& chosen, std::size_t n) {
@@ -149,8 +159,10 @@ EpipolarResult internal::estimate_epipolar_core(const Points2& x_a, const Points
     order = rank_by_distance(distances, chosen, r_a.size());
     used.ransac.prosac_stop_share = 0.0;
   } else if (options.prosac && options.motion_ranking && K &&
-             options.solver != MinimalSolver::kEightPoint) {
-    order = internal::rank_by_motion_consistency(r_a, r_b);
+             options.solver != MinimalSolver::kEightPoint &&
+             internal::inconsistent_share(r_a, r_b, kRankingProbes, options.ransac.seed) >=
+                 kRankingMinInconsistent) {
+    order = internal::rank_by_motion_consistency(r_a, r_b, options.ransac.seed);
   }
   if (!has_spread(r_a) || !has_spread(r_b)) {
     result.status = Status::kDegenerate;  // no spread in one of the images

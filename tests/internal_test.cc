@@ -501,7 +501,7 @@ TEST(MotionConsistency, RankingPutsTheRigidMatchesFirst) {
     o.outlier_ratio = 0.7;
     o.seed = seed;
     const synthetic::Scene scene = synthetic::make_scene(o);
-    const std::vector<int> order = rank_by_motion_consistency(scene.x_a, scene.x_b);
+    const std::vector<int> order = rank_by_motion_consistency(scene.x_a, scene.x_b, seed);
     ASSERT_EQ(order.size(), scene.x_a.size());
     std::vector<int> sorted = order;
     std::sort(sorted.begin(), sorted.end());
@@ -513,8 +513,8 @@ TEST(MotionConsistency, RankingPutsTheRigidMatchesFirst) {
     for (int k = 0; k < top; ++k) good += !scene.is_outlier[static_cast<std::size_t>(order[k])];
     EXPECT_GE(static_cast<double>(good) / top, kMinTopInlierShare) << "seed " << seed;
   }
-  EXPECT_TRUE(rank_by_motion_consistency({}, {}).empty());
-  const std::vector<int> one = rank_by_motion_consistency({Point2(1, 2)}, {Point2(3, 4)});
+  EXPECT_TRUE(rank_by_motion_consistency({}, {}, 0).empty());
+  const std::vector<int> one = rank_by_motion_consistency({Point2(1, 2)}, {Point2(3, 4)}, 0);
   EXPECT_EQ(one, std::vector<int>{0});
 }
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <random>
 
 namespace mvfilter {
 namespace internal {
@@ -19,82 +20,122 @@ int cell_index(double v, int count) {
   return v >= 0.0 && v < count ? static_cast<int>(v) : v >= count ? count - 1 : 0;
 }
 
-}  // namespace
-
-std::vector<int> motion_support(const Points2& x_a, const Points2& x_b) {
-  const std::size_t n = x_a.size();
-  std::vector<int> support(n, 0);
-  if (n < 2) return support;
-  Point2 lo = x_a[0], hi = x_a[0];
-  for (const Point2& p : x_a) {
-    lo = lo.cwiseMin(p);
-    hi = hi.cwiseMax(p);
-  }
-  // The radius holding kMotionNeighbours matches at the mean density over A's bounding box.
-  const Eigen::Vector2d extent = (hi - lo).cwiseMax(Eigen::Vector2d::Constant(1.0));
-  const double r = std::sqrt(extent.x() * extent.y() * kMotionNeighbours /
-                             (3.14159265358979323846 * static_cast<double>(n)));
-  if (!(r > 0.0) || !std::isfinite(r)) return support;  // coordinates too far apart to grid
-
-  // Cells of side r, so that every match within r of one lies in the 3 x 3 cells around its
-  // own. The matches are sorted into the cells (counting sort, row-major) and copied there as
-  // position in A and displacement, so that a row of three cells is one contiguous span.
-  const int cols = cell_count((hi.x() - lo.x()) / r), rows = cell_count((hi.y() - lo.y()) / r);
-  std::vector<int> start(static_cast<std::size_t>(cols) * rows + 1, 0), cell(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    cell[i] = cell_index((x_a[i].y() - lo.y()) / r, rows) * cols +
-              cell_index((x_a[i].x() - lo.x()) / r, cols);
-    ++start[static_cast<std::size_t>(cell[i]) + 1];
-  }
-  for (std::size_t c = 1; c < start.size(); ++c) start[c] += start[c - 1];
-  struct Entry {  // float: differences of pixel coordinates, compared with r^2
-    float x, y, dx, dy;
-  };
-  std::vector<Entry> sorted(n);
-  std::vector<int> slot(n);
-  {
-    std::vector<int> fill(start.begin(), start.end() - 1);
-    for (std::size_t i = 0; i < n; ++i) {
-      slot[i] = fill[static_cast<std::size_t>(cell[i])]++;
+// The matches sorted into cells of side r, the radius holding kMotionNeighbours at the mean
+// density over A's bounding box, so that every match within r of one lies in the 3 x 3 cells
+// around its own. Each cell's matches are stored together (counting sort, row-major) as
+// position in A and displacement, so that a row of three cells is one contiguous span.
+class MotionGrid {
+ public:
+  MotionGrid(const Points2& x_a, const Points2& x_b) : n_(x_a.size()) {
+    if (n_ < 2) return;
+    Point2 lo = x_a[0], hi = x_a[0];
+    for (const Point2& p : x_a) {
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+    const Eigen::Vector2d extent = (hi - lo).cwiseMax(Eigen::Vector2d::Constant(1.0));
+    const double r = std::sqrt(extent.x() * extent.y() * kMotionNeighbours /
+                               (3.14159265358979323846 * static_cast<double>(n_)));
+    if (!(r > 0.0) || !std::isfinite(r)) return;  // coordinates too far apart to grid
+    r_sq_ = static_cast<float>(r * r);
+    cols_ = cell_count((hi.x() - lo.x()) / r);
+    rows_ = cell_count((hi.y() - lo.y()) / r);
+    start_.assign(static_cast<std::size_t>(cols_) * rows_ + 1, 0);
+    cell_.resize(n_);
+    for (std::size_t i = 0; i < n_; ++i) {
+      cell_[i] = cell_index((x_a[i].y() - lo.y()) / r, rows_) * cols_ +
+                 cell_index((x_a[i].x() - lo.x()) / r, cols_);
+      ++start_[static_cast<std::size_t>(cell_[i]) + 1];
+    }
+    for (std::size_t c = 1; c < start_.size(); ++c) start_[c] += start_[c - 1];
+    sorted_.resize(n_);
+    slot_.resize(n_);
+    std::vector<int> fill(start_.begin(), start_.end() - 1);
+    for (std::size_t i = 0; i < n_; ++i) {
+      slot_[i] = fill[static_cast<std::size_t>(cell_[i])]++;
       const Point2 d = x_b[i] - x_a[i];
-      sorted[static_cast<std::size_t>(slot[i])] =
+      sorted_[static_cast<std::size_t>(slot_[i])] =
           Entry{static_cast<float>(x_a[i].x()), static_cast<float>(x_a[i].y()),
                 static_cast<float>(d.x()), static_cast<float>(d.y())};
     }
   }
-  const float r_sq = static_cast<float>(r * r);
-  for (std::size_t i = 0; i < n; ++i) {
-    const Entry& e = sorted[static_cast<std::size_t>(slot[i])];
-    const int c = cell[i] % cols, row = cell[i] / cols;
-    const int c0 = std::max(c - 1, 0), c1 = std::min(c + 1, cols - 1);
+
+  bool usable() const { return !sorted_.empty(); }
+
+  // Match i's support (usable() only).
+  int support(std::size_t i) const {
+    const Entry& e = sorted_[static_cast<std::size_t>(slot_[i])];
+    const int c = cell_[i] % cols_, row = cell_[i] / cols_;
+    const int c0 = std::max(c - 1, 0), c1 = std::min(c + 1, cols_ - 1);
     int count = 0;
-    for (int y = std::max(row - 1, 0); y <= std::min(row + 1, rows - 1); ++y) {
-      const int end = start[static_cast<std::size_t>(y * cols + c1) + 1];
-      for (int k = start[static_cast<std::size_t>(y * cols + c0)]; k < end; ++k) {
-        const Entry& o = sorted[static_cast<std::size_t>(k)];
+    for (int y = std::max(row - 1, 0); y <= std::min(row + 1, rows_ - 1); ++y) {
+      const int end = start_[static_cast<std::size_t>(y * cols_ + c1) + 1];
+      for (int k = start_[static_cast<std::size_t>(y * cols_ + c0)]; k < end; ++k) {
+        const Entry& o = sorted_[static_cast<std::size_t>(k)];
         const float ax = o.x - e.x, ay = o.y - e.y, mx = o.dx - e.dx, my = o.dy - e.dy;
         // Without a branch: about half of the candidates fail one of the two tests, in no
         // predictable order.
-        count += static_cast<int>(ax * ax + ay * ay <= r_sq) &
-                 static_cast<int>(mx * mx + my * my <= r_sq);
+        count += static_cast<int>(ax * ax + ay * ay <= r_sq_) &
+                 static_cast<int>(mx * mx + my * my <= r_sq_);
       }
     }
-    support[i] = count - 1;  // not itself
+    return count - 1;  // not itself
   }
+
+ private:
+  struct Entry {  // float: differences of pixel coordinates, compared with r^2
+    float x, y, dx, dy;
+  };
+  std::size_t n_;
+  float r_sq_ = 0.0f;
+  int cols_ = 1, rows_ = 1;
+  std::vector<int> start_, cell_, slot_;
+  std::vector<Entry> sorted_;
+};
+
+}  // namespace
+
+std::vector<int> motion_support(const Points2& x_a, const Points2& x_b) {
+  std::vector<int> support(x_a.size(), 0);
+  const MotionGrid grid(x_a, x_b);
+  if (!grid.usable()) return support;
+  for (std::size_t i = 0; i < x_a.size(); ++i) support[i] = grid.support(i);
   return support;
 }
 
-std::vector<int> rank_by_motion_consistency(const Points2& x_a, const Points2& x_b) {
+double inconsistent_share(const Points2& x_a, const Points2& x_b, int max_queries,
+                          std::uint64_t seed) {
+  const MotionGrid grid(x_a, x_b);
+  if (!grid.usable() || max_queries < 1) return 0.0;
+  // Random probes: an even stride can alias with a regular structure of the input.
+  std::mt19937_64 rng(seed);
+  std::uniform_int_distribution<std::size_t> pick(0, x_a.size() - 1);
+  const int queries = static_cast<int>(std::min<std::size_t>(x_a.size(), max_queries));
+  int inconsistent = 0;
+  for (int q = 0; q < queries; ++q)
+    inconsistent += grid.support(queries == static_cast<int>(x_a.size())
+                                     ? static_cast<std::size_t>(q)
+                                     : pick(rng)) < kMinConsistentSupport;
+  return static_cast<double>(inconsistent) / queries;
+}
+
+std::vector<int> rank_by_motion_consistency(const Points2& x_a, const Points2& x_b,
+                                           std::uint64_t seed) {
   const std::vector<int> support = motion_support(x_a, x_b);
-  // A counting sort by support, highest first; within a support the input order.
+  // A seeded random order first, so that within one support the order carries no structure of
+  // the input (a list sorted by position or by detector response).
+  std::vector<int> shuffled(support.size());
+  for (std::size_t k = 0; k < shuffled.size(); ++k) shuffled[k] = static_cast<int>(k);
+  std::mt19937_64 rng(seed);
+  std::shuffle(shuffled.begin(), shuffled.end(), rng);
+  // A counting sort by support, highest first; within a support the shuffled order.
   const int top = support.empty() ? 0 : *std::max_element(support.begin(), support.end());
   std::vector<int> first(static_cast<std::size_t>(top) + 2, 0);  // by top - support
   for (int s : support) ++first[static_cast<std::size_t>(top - s) + 1];
   for (std::size_t k = 1; k < first.size(); ++k) first[k] += first[k - 1];
   std::vector<int> order(support.size());
-  for (std::size_t i = 0; i < support.size(); ++i)
-    order[static_cast<std::size_t>(first[static_cast<std::size_t>(top - support[i])]++)] =
-        static_cast<int>(i);
+  for (int i : shuffled)
+    order[static_cast<std::size_t>(first[static_cast<std::size_t>(top - support[static_cast<std::size_t>(i)])]++)] = i;
   return order;
 }
 

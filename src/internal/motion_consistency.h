@@ -16,6 +16,7 @@
 #ifndef MVFILTER_INTERNAL_MOTION_CONSISTENCY_H_
 #define MVFILTER_INTERNAL_MOTION_CONSISTENCY_H_
 
+#include <cstdint>
 #include <vector>
 
 #include "mvfilter/types.h"
@@ -29,8 +30,22 @@ constexpr double kMotionNeighbours = 12.0;
 // Each match's support (see above); empty input gives an empty result.
 std::vector<int> motion_support(const Points2& x_a, const Points2& x_b);
 
-// Indices 0 .. N - 1, the highest support first; equal support keeps the input order.
-std::vector<int> rank_by_motion_consistency(const Points2& x_a, const Points2& x_b);
+// Indices 0 .. N - 1, the highest support first; within one support a random order drawn from
+// `seed`, so that the ranking carries no order of the input (a list sorted by position or by
+// detector response would otherwise bias PROSAC's first samples).
+std::vector<int> rank_by_motion_consistency(const Points2& x_a, const Points2& x_b,
+                                           std::uint64_t seed);
+
+// A match with less support than this has (nearly) no neighbour moving with it: under a rigid
+// motion with inlier ratio w it is an inlier with about w * kMotionNeighbours such neighbours, a
+// mismatch with well under one.
+constexpr int kMinConsistentSupport = 2;
+
+// The share of matches with less than kMinConsistentSupport support, over all of them or, when
+// there are more, over max_queries drawn at random from `seed` (every match counts as a
+// neighbour): about the outlier ratio.
+double inconsistent_share(const Points2& x_a, const Points2& x_b, int max_queries,
+                          std::uint64_t seed);
 
 }  // namespace internal
 }  // namespace mvfilter

@@ -432,10 +432,14 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
         static_cast<double>(inliers) / n * std::pow(sprt.pass_probability(), 1.0 / kSample);
     needed = ransac_required_iterations(w, kSample, options.confidence, options.min_iterations,
                                         options.max_iterations);
-    if (prosac && options.prosac_stop_share > 0.0) {
+    // (The rule cannot stop before min_iterations: with the global count there already, it is
+    // not worth a pass over the data.)
+    if (prosac && options.prosac_stop_share > 0.0 && needed > options.min_iterations) {
       prosac_stop_ratios(est, best, tau_sq, order_by_quality, options, &prosac_ratio);
       prosac_pass = std::pow(sprt.pass_probability(), 1.0 / kSample);
       prosac_size = -1;
+    } else {
+      prosac_ratio.clear();
     }
   };
   // PROSAC's rule, for the subset the sampler has reached or the share's floor; the count is
