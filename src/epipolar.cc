@@ -159,10 +159,9 @@ EpipolarResult internal::estimate_epipolar_core(const Points2& x_a, const Points
     order = rank_by_distance(distances, chosen, r_a.size());
     used.ransac.prosac_stop_share = 0.0;
   } else if (options.prosac && options.motion_ranking && K &&
-             options.solver != MinimalSolver::kEightPoint &&
-             internal::inconsistent_share(r_a, r_b, kRankingProbes, options.ransac.seed) >=
-                 kRankingMinInconsistent) {
-    order = internal::rank_by_motion_consistency(r_a, r_b, options.ransac.seed);
+             options.solver != MinimalSolver::kEightPoint) {
+    order = internal::rank_when_inconsistent(r_a, r_b, options.ransac.seed, kRankingProbes,
+                                             kRankingMinInconsistent);
   }
   if (!has_spread(r_a) || !has_spread(r_b)) {
     result.status = Status::kDegenerate;  // no spread in one of the images

@@ -93,39 +93,31 @@ class MotionGrid {
   std::vector<Entry> sorted_;
 };
 
-}  // namespace
-
-std::vector<int> motion_support(const Points2& x_a, const Points2& x_b) {
-  std::vector<int> support(x_a.size(), 0);
-  const MotionGrid grid(x_a, x_b);
-  if (!grid.usable()) return support;
-  for (std::size_t i = 0; i < x_a.size(); ++i) support[i] = grid.support(i);
-  return support;
-}
-
-double inconsistent_share(const Points2& x_a, const Points2& x_b, int max_queries,
+// Of max_queries matches drawn from `seed` (all of them when there are fewer), the share with less
+// than kMinConsistentSupport support. Random probes: an even stride can alias with a regular
+// structure of the input.
+double inconsistent_share(const MotionGrid& grid, std::size_t n, int max_queries,
                           std::uint64_t seed) {
-  const MotionGrid grid(x_a, x_b);
-  if (!grid.usable() || max_queries < 1) return 0.0;
-  // Random probes: an even stride can alias with a regular structure of the input.
   std::mt19937_64 rng(seed);
-  std::uniform_int_distribution<std::size_t> pick(0, x_a.size() - 1);
-  const int queries = static_cast<int>(std::min<std::size_t>(x_a.size(), max_queries));
+  std::uniform_int_distribution<std::size_t> pick(0, n - 1);
+  const int queries = static_cast<int>(std::min<std::size_t>(n, max_queries));
   int inconsistent = 0;
   for (int q = 0; q < queries; ++q)
-    inconsistent += grid.support(queries == static_cast<int>(x_a.size())
-                                     ? static_cast<std::size_t>(q)
-                                     : pick(rng)) < kMinConsistentSupport;
+    inconsistent +=
+        grid.support(queries == static_cast<int>(n) ? static_cast<std::size_t>(q) : pick(rng)) <
+        kMinConsistentSupport;
   return static_cast<double>(inconsistent) / queries;
 }
 
-std::vector<int> rank_by_motion_consistency(const Points2& x_a, const Points2& x_b,
-                                           std::uint64_t seed) {
-  const std::vector<int> support = motion_support(x_a, x_b);
+// The ranking from the grid's supports (see rank_by_motion_consistency).
+std::vector<int> rank(const MotionGrid& grid, std::size_t n, std::uint64_t seed) {
+  std::vector<int> support(n, 0);
+  if (grid.usable())
+    for (std::size_t i = 0; i < n; ++i) support[i] = grid.support(i);
   // A seeded random order first, so that within one support the order carries no structure of
   // the input (a list sorted by position or by detector response).
-  std::vector<int> shuffled(support.size());
-  for (std::size_t k = 0; k < shuffled.size(); ++k) shuffled[k] = static_cast<int>(k);
+  std::vector<int> shuffled(n);
+  for (std::size_t k = 0; k < n; ++k) shuffled[k] = static_cast<int>(k);
   std::mt19937_64 rng(seed);
   std::shuffle(shuffled.begin(), shuffled.end(), rng);
   // A counting sort by support, highest first; within a support the shuffled order.
@@ -133,10 +125,28 @@ std::vector<int> rank_by_motion_consistency(const Points2& x_a, const Points2& x
   std::vector<int> first(static_cast<std::size_t>(top) + 2, 0);  // by top - support
   for (int s : support) ++first[static_cast<std::size_t>(top - s) + 1];
   for (std::size_t k = 1; k < first.size(); ++k) first[k] += first[k - 1];
-  std::vector<int> order(support.size());
-  for (int i : shuffled)
-    order[static_cast<std::size_t>(first[static_cast<std::size_t>(top - support[static_cast<std::size_t>(i)])]++)] = i;
+  std::vector<int> order(n);
+  for (int i : shuffled) {
+    const std::size_t slot = static_cast<std::size_t>(top - support[static_cast<std::size_t>(i)]);
+    order[static_cast<std::size_t>(first[slot]++)] = i;
+  }
   return order;
+}
+
+}  // namespace
+
+std::vector<int> rank_by_motion_consistency(const Points2& x_a, const Points2& x_b,
+                                            std::uint64_t seed) {
+  return rank(MotionGrid(x_a, x_b), x_a.size(), seed);
+}
+
+std::vector<int> rank_when_inconsistent(const Points2& x_a, const Points2& x_b, std::uint64_t seed,
+                                        int max_queries, double min_share) {
+  const MotionGrid grid(x_a, x_b);
+  if (!grid.usable() || max_queries < 1 ||
+      inconsistent_share(grid, x_a.size(), max_queries, seed) < min_share)
+    return {};
+  return rank(grid, x_a.size(), seed);
 }
 
 }  // namespace internal

@@ -27,25 +27,22 @@ namespace internal {
 // Matches per neighbourhood in image A at the pair's mean density.
 constexpr double kMotionNeighbours = 12.0;
 
-// Each match's support (see above); empty input gives an empty result.
-std::vector<int> motion_support(const Points2& x_a, const Points2& x_b);
-
 // Indices 0 .. N - 1, the highest support first; within one support a random order drawn from
 // `seed`, so that the ranking carries no order of the input (a list sorted by position or by
 // detector response would otherwise bias PROSAC's first samples).
 std::vector<int> rank_by_motion_consistency(const Points2& x_a, const Points2& x_b,
-                                           std::uint64_t seed);
+                                            std::uint64_t seed);
 
 // A match with less support than this has (nearly) no neighbour moving with it: under a rigid
 // motion with inlier ratio w it is an inlier with about w * kMotionNeighbours such neighbours, a
 // mismatch with well under one.
 constexpr int kMinConsistentSupport = 2;
 
-// The share of matches with less than kMinConsistentSupport support, over all of them or, when
-// there are more, over max_queries drawn at random from `seed` (every match counts as a
-// neighbour): about the outlier ratio.
-double inconsistent_share(const Points2& x_a, const Points2& x_b, int max_queries,
-                          std::uint64_t seed);
+// The same ranking, built only when at least min_share of the matches have less than
+// kMinConsistentSupport support (about the outlier ratio), as estimated over all of them or, when
+// there are more, over max_queries drawn at random from `seed`; empty otherwise.
+std::vector<int> rank_when_inconsistent(const Points2& x_a, const Points2& x_b, std::uint64_t seed,
+                                        int max_queries, double min_share);
 
 }  // namespace internal
 }  // namespace mvfilter

@@ -302,12 +302,14 @@ void prosac_stop_ratios(const Estimator& est, const typename Estimator::Model& m
   const double chance =
       options.give_up_inlier_ratio > 0.0 ? options.give_up_inlier_ratio : kProsacDefaultChance;
   std::vector<int> top_inliers(static_cast<std::size_t>(n) + 1, 0);  // among the top k
-  for (int k = 0; k < n; ++k) {
-    const int i = ranking[static_cast<std::size_t>(k)];
+  for (int k = 0; k < n; k += 2) {  // two ranked data per call, one per lane
+    const int last = std::min(k + 1, n - 1);
     double r2[2];
-    squared_errors(est, model, i, i, r2);
-    top_inliers[static_cast<std::size_t>(k) + 1] =
-        top_inliers[static_cast<std::size_t>(k)] + (r2[0] < tau_sq ? 1 : 0);
+    squared_errors(est, model, ranking[static_cast<std::size_t>(k)],
+                   ranking[static_cast<std::size_t>(last)], r2);
+    for (int j = k; j <= last; ++j)
+      top_inliers[static_cast<std::size_t>(j) + 1] =
+          top_inliers[static_cast<std::size_t>(j)] + (r2[j - k] < tau_sq ? 1 : 0);
   }
   ratio->assign(static_cast<std::size_t>(n) + 1, 0.0);
   for (int size = n; size > m; --size) {
