@@ -31,10 +31,25 @@ bool EpipolarOptions::validate(std::string* why) const {
     if (why) *why = "epipolar.max_ransac_points must be 0 (all) or >= 8";
     return false;
   }
+  if (structureless_give_up_iterations < 0) {
+    if (why) *why = "epipolar.structureless_give_up_iterations must be >= 0 (0 = never)";
+    return false;
+  }
   return ransac.validate(why);
 }
 
 namespace {
+
+// The local-structure test's bar: its count must beat the chance mean by this many standard
+// deviations. A false "structure" only costs the full give-up; at 3 (about 4.2 Poisson
+// deviations, with kStructureDispersion) a throwaway simulation of 400 random pairings per size
+// (100 to 2000 matches, uniform and clustered points) never reached it.
+constexpr double kStructureSigmas = 3.0;
+// The early give-up needs this many matches. The test's excess grows as N w^2 for a rigid group
+// of inlier ratio w; below about 250 matches it cannot tell a quarter of inliers, which the full
+// give-up still finds, from none (rendered scenes of 64 matches at 70 % outliers, 60 seeds:
+// 58 found with the full give-up, 40 with the early one at any size).
+constexpr std::size_t kStructureMinMatches = 250;
 
 // Whether the points spread by more than 1e-9 of their magnitude (root mean square distance from
 // the centroid; no square root per point).
@@ -47,14 +62,44 @@ bool has_spread(const Points2& points) {
   return sum_sq / static_cast<double>(points.size()) > floor * floor;
 }
 
+// The iteration stage of stage 2: RANSAC, with the give-up in two steps. Random matches (smoke, a
+// camera cut, a wrong pair) have no model that beats chance, and the full give-up costs
+// give_up_iterations minimal solves. So RANSAC first gives up after
+// structureless_give_up_iterations samples; only when the matches have local structure (more
+// pairs of them close together in both images than a random pairing gives) does it go on, with a
+// fresh seed, for the rest of the give-up and iteration budgets.
 template <typename Estimator>
-void run_ransac(const Estimator& est, const Points2& x_a, const Points2& x_b,
-                const EpipolarOptions& options, const std::vector<int>& order,
+RansacStats ransac_or_give_up(const Estimator& est, const Points2& r_a, const Points2& r_b,
+                              const EpipolarOptions& options, const std::vector<int>& order,
+                              const Eigen::Matrix3d* initial, Eigen::Matrix3d* F) {
+  const RansacOptions& ransac = options.ransac;
+  const int early = options.structureless_give_up_iterations;
+  if (early <= 0 || ransac.give_up_iterations <= early || r_a.size() < kStructureMinMatches)
+    return internal::ransac(est, options.epsilon_px, ransac, F, nullptr, order, initial);
+  RansacOptions first = ransac;
+  first.give_up_iterations = early;
+  const RansacStats brief =
+      internal::ransac(est, options.epsilon_px, first, F, nullptr, order, initial);
+  const bool gave_up = brief.iterations >= early && brief.iterations < ransac.max_iterations &&
+                       static_cast<double>(brief.num_inliers) <=
+                           ransac.give_up_inlier_ratio * static_cast<double>(r_a.size());
+  if (!gave_up || !internal::has_local_structure(r_a, r_b, kStructureSigmas)) return brief;
+  RansacOptions rest = ransac;
+  rest.give_up_iterations -= brief.iterations;
+  rest.max_iterations -= brief.iterations;
+  rest.seed = ransac.seed ^ 0xd1b54a32d192ed03ULL;
+  RansacStats stats = internal::ransac(est, options.epsilon_px, rest, F, nullptr, order, initial);
+  stats.iterations += brief.iterations;
+  return stats;
+}
+
+template <typename Estimator>
+void run_ransac(const Estimator& est, const Points2& r_a, const Points2& r_b, const Points2& x_a,
+                const Points2& x_b, const EpipolarOptions& options, const std::vector<int>& order,
                 const Eigen::Matrix3d* initial, EpipolarResult* result) {
   Eigen::Matrix3d F = Eigen::Matrix3d::Zero();
   // No inlier mask from RANSAC: the model is scored on every match below.
-  result->ransac =
-      internal::ransac(est, options.epsilon_px, options.ransac, &F, nullptr, order, initial);
+  result->ransac = ransac_or_give_up(est, r_a, r_b, options, order, initial, &F);
   if (!result->ransac.success) {
     result->status = Status::kEstimationFailed;
     return;
@@ -168,13 +213,13 @@ EpipolarResult internal::estimate_epipolar_core(const Points2& x_a, const Points
     return result;
   }
   if (K && options.solver == MinimalSolver::kFivePoint)
-    run_ransac(internal::EssentialEstimator(r_a, r_b, *K), x_a, x_b, used, order, initial_F,
-               &result);
-  else if (K && options.solver == MinimalSolver::kSevenPoint)
-    run_ransac(internal::SevenPointEssentialEstimator(r_a, r_b, *K), x_a, x_b, used, order,
+    run_ransac(internal::EssentialEstimator(r_a, r_b, *K), r_a, r_b, x_a, x_b, used, order,
                initial_F, &result);
+  else if (K && options.solver == MinimalSolver::kSevenPoint)
+    run_ransac(internal::SevenPointEssentialEstimator(r_a, r_b, *K), r_a, r_b, x_a, x_b, used,
+               order, initial_F, &result);
   else
-    run_ransac(internal::FundamentalEstimator(r_a, r_b), x_a, x_b, used, order, initial_F,
+    run_ransac(internal::FundamentalEstimator(r_a, r_b), r_a, r_b, x_a, x_b, used, order, initial_F,
                &result);
   return result;
 }

@@ -518,5 +518,55 @@ TEST(MotionConsistency, RankingPutsTheRigidMatchesFirst) {
   EXPECT_EQ(one, std::vector<int>{0});
 }
 
+// Random pairings have no local structure, whether the keypoints spread evenly or cluster (half
+// of them around 20 centres, as on textured regions): none of 20 pairings per size reaches the
+// epipolar stage's bar of 3 standard deviations (a throwaway simulation of 400 per size measured
+// a variance of 0.74-1.17 times the mean, below kStructureDispersion). A rigid scene with 70 %
+// mismatches has it, also when the views are rotated by 90 degrees about the optical axis.
+constexpr double kTestStructureSigmas = 3.0;
+
+Points2 random_points(int n, bool clustered, std::mt19937_64* rng) {
+  std::uniform_real_distribution<double> ux(0.0, 640.0), uy(0.0, 480.0);
+  std::normal_distribution<double> spread(0.0, 30.0);
+  Points2 centres(20);
+  for (Point2& c : centres) c = Point2(ux(*rng), uy(*rng));
+  Points2 p(static_cast<std::size_t>(n));
+  for (std::size_t i = 0; i < p.size(); ++i)
+    p[i] = clustered && i % 2 == 0
+               ? centres[i / 2 % centres.size()] + Point2(spread(*rng), spread(*rng))
+               : Point2(ux(*rng), uy(*rng));
+  return p;
+}
+
+TEST(MotionConsistency, RandomMatchesHaveNoLocalStructure) {
+  std::mt19937_64 rng(7);
+  for (int n : {100, 250, 1000, 2000})
+    for (bool clustered : {false, true})
+      for (int trial = 0; trial < 20; ++trial) {
+        const Points2 a = random_points(n, clustered, &rng);
+        Points2 b = random_points(n, clustered, &rng);
+        std::shuffle(b.begin(), b.end(), rng);  // a random pairing of the two images' points
+        const LocalStructure s = local_structure(a, b);
+        EXPECT_GT(s.chance_mean, 0.0);
+        EXPECT_FALSE(has_local_structure(a, b, kTestStructureSigmas))
+            << n << " matches, clustered " << clustered << ", trial " << trial << ": "
+            << s.pairs_close_in_both << " pairs against a chance mean of " << s.chance_mean;
+      }
+  for (double roll : {0.01, 1.57})
+    for (std::uint64_t seed = 1; seed <= 10; ++seed) {
+      synthetic::SceneOptions o;
+      o.num_points = 250;
+      o.noise_px = 0.5;
+      o.outlier_ratio = 0.7;
+      o.rotation = Eigen::Vector3d(0.02, -0.03, roll);
+      o.seed = seed;
+      const synthetic::Scene scene = synthetic::make_scene(o);
+      EXPECT_TRUE(has_local_structure(scene.x_a, scene.x_b, kTestStructureSigmas))
+          << "roll " << roll << ", seed " << seed;
+    }
+  EXPECT_FALSE(has_local_structure({}, {}, kTestStructureSigmas));
+  EXPECT_FALSE(has_local_structure({Point2(1, 2)}, {Point2(3, 4)}, kTestStructureSigmas));
+}
+
 }  // namespace
 }  // namespace mvfilter

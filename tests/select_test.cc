@@ -157,7 +157,7 @@ TEST(Select, OutputsAreConsistent) {
 // consistency and stops by PROSAC's rule, after a few percent of the samples that uniform
 // sampling asks for (measured at 70 % mismatches, seeds 1-10: 99-194 samples against 2494-3493),
 // with the same pose quality. Random matches have no non-random top subset: the search runs to
-// the hopeless bound either way.
+// the early give-up either way.
 constexpr double kMaxProsacShareOfSamples = 0.15;
 
 TEST(Select, ProsacRuleEndsAHardPairEarlyAndNeverARandomOne) {
@@ -187,7 +187,7 @@ TEST(Select, ProsacRuleEndsAHardPairEarlyAndNeverARandomOne) {
   const Options options;
   const Selection s = select(random.x_a, random.x_b, random.K, options);
   EXPECT_EQ(s.status, Status::kEstimationFailed);
-  EXPECT_EQ(s.ransac.iterations, options.degeneracy.hopeless_iterations);
+  EXPECT_EQ(s.ransac.iterations, options.epipolar.structureless_give_up_iterations);
   Options bad;
   bad.epipolar.ransac.prosac_stop_share = 1.5;
   EXPECT_THROW(select(random.x_a, random.x_b, random.K, bad), InvalidInput);
@@ -348,8 +348,15 @@ TEST(Select, RandomMatchesGiveNoGeometry) {
     const Selection s = select(scene.x_a, scene.x_b, scene.K);
     EXPECT_EQ(s.status, Status::kEstimationFailed) << "seed " << seed << ", kept " << s.counts.kept;
     EXPECT_EQ(s.counts.kept, 0);
-    // No model is significant, so RANSAC gives up early instead of drawing all its samples.
-    EXPECT_EQ(s.ransac.iterations, Options{}.degeneracy.hopeless_iterations) << "seed " << seed;
+    // No model is significant and the matches have no local structure, so RANSAC gives up
+    // after the early give-up's samples; without the early give-up, after the hopeless bound's;
+    // without either, it draws all its samples.
+    EXPECT_EQ(s.ransac.iterations, Options{}.epipolar.structureless_give_up_iterations)
+        << "seed " << seed;
+    Options late;
+    late.epipolar.structureless_give_up_iterations = 0;
+    EXPECT_EQ(select(scene.x_a, scene.x_b, scene.K, late).ransac.iterations,
+              late.degeneracy.hopeless_iterations);
     Options patient;
     patient.degeneracy.hopeless_iterations = 0;
     EXPECT_EQ(select(scene.x_a, scene.x_b, scene.K, patient).ransac.iterations,
@@ -372,6 +379,14 @@ TEST(Select, RandomMatchesGiveNoGeometry) {
       if (!scene.is_outlier[i]) ++rigid, kept += s.inlier_mask[i];
     EXPECT_GE(kept, kHardMinRigidKept * rigid) << "seed " << seed;
   }
+  // Below 250 matches the local-structure test cannot see a rigid quarter of them: random
+  // matches get the full give-up there.
+  SceneOptions few;
+  few.num_points = 200;
+  few.outlier_ratio = 1.0;
+  const Scene random = make_scene(few);
+  EXPECT_EQ(select(random.x_a, random.x_b, random.K).ransac.iterations,
+            Options{}.degeneracy.hopeless_iterations);
   // A small but real rigid set still passes: 20 noise-free matches.
   SceneOptions o;
   o.num_points = 20;

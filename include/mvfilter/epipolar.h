@@ -43,6 +43,12 @@ struct EpipolarOptions {
   // points, drawn from the top of such a ranking, often sit in one textured region and fit a
   // poor F there. Needs prosac.
   bool motion_ranking = true;
+  // With a give-up set (ransac.give_up_iterations above this) and at least 250 matches, RANSAC
+  // gives up after this many samples already when no model beats chance and the matches show no
+  // local structure: no more pairs of them lie close together in both images than a random
+  // pairing of the same points puts there. Random matches have none; a rigid scene's inliers do,
+  // whatever the rotation between the views. 0 = the full give-up always.
+  int structureless_give_up_iterations = 100;
 
   bool validate(std::string* why) const;
 };

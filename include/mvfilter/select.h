@@ -46,7 +46,8 @@ struct DegeneracyOptions {
   double significance_sigmas = 5.0;
   // With the significance test: RANSAC gives up after this many samples when no model has
   // significant support (random matches, a camera cut, a wrong pair), instead of drawing all
-  // max_iterations; 0 = never. With 250 or more matches, models of a pair with 20 % inliers
+  // max_iterations (after EpipolarOptions::structureless_give_up_iterations already when the
+  // matches show no local structure); 0 = never. With 250 or more matches, models of a pair with 20 % inliers
   // reach significance within a few hundred samples; with 100, at 20-25 % inliers, some pairs
   // do not reach it within 1000.
   int hopeless_iterations = 1000;

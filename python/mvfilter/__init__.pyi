@@ -80,6 +80,7 @@ class EpipolarOptions:
     max_ransac_points: int
     prosac: bool
     motion_ranking: bool
+    structureless_give_up_iterations: int
     def __init__(self) -> None: ...
     def validate(self) -> None: ...
 

@@ -233,7 +233,9 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("ransac", &EpipolarOptions::ransac)
       .def_readwrite("max_ransac_points", &EpipolarOptions::max_ransac_points)
       .def_readwrite("prosac", &EpipolarOptions::prosac)
-      .def_readwrite("motion_ranking", &EpipolarOptions::motion_ranking);
+      .def_readwrite("motion_ranking", &EpipolarOptions::motion_ranking)
+      .def_readwrite("structureless_give_up_iterations",
+                     &EpipolarOptions::structureless_give_up_iterations);
   add_validate(epipolar);
 
   py::class_<DegeneracyOptions> degeneracy(m, "DegeneracyOptions",

@@ -61,6 +61,33 @@ class MotionGrid {
   }
 
   bool usable() const { return !sorted_.empty(); }
+  float radius_squared() const { return r_sq_; }
+
+  // Of the other matches within r of match i in this grid's image, how many there are, and how
+  // many of them also lie within sqrt(other_r_sq) of it in the other image (usable() only).
+  struct Close {
+    int here = 0, both = 0;
+  };
+  Close close(std::size_t i, float other_r_sq) const {
+    const Entry& e = sorted_[static_cast<std::size_t>(slot_[i])];
+    const int c = cell_[i] % cols_, row = cell_[i] / cols_;
+    const int c0 = std::max(c - 1, 0), c1 = std::min(c + 1, cols_ - 1);
+    Close count;
+    for (int y = std::max(row - 1, 0); y <= std::min(row + 1, rows_ - 1); ++y) {
+      const int end = start_[static_cast<std::size_t>(y * cols_ + c1) + 1];
+      for (int k = start_[static_cast<std::size_t>(y * cols_ + c0)]; k < end; ++k) {
+        const Entry& o = sorted_[static_cast<std::size_t>(k)];
+        const float ax = o.x - e.x, ay = o.y - e.y;
+        const float bx = ax + (o.dx - e.dx), by = ay + (o.dy - e.dy);  // in the other image
+        const int here = static_cast<int>(ax * ax + ay * ay <= r_sq_);
+        count.here += here;
+        count.both += here & static_cast<int>(bx * bx + by * by <= other_r_sq);
+      }
+    }
+    --count.here;  // not itself
+    --count.both;
+    return count;
+  }
 
   // Match i's support (usable() only).
   int support(std::size_t i) const {
@@ -134,6 +161,33 @@ std::vector<int> rank(const MotionGrid& grid, std::size_t n, std::uint64_t seed)
 }
 
 }  // namespace
+
+LocalStructure local_structure(const Points2& x_a, const Points2& x_b) {
+  LocalStructure s;
+  const MotionGrid in_a(x_a, x_b), in_b(x_b, x_a);
+  const std::size_t n = x_a.size();
+  if (!in_a.usable() || !in_b.usable()) return s;
+  double pairs_a = 0.0, pairs_b = 0.0, both = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const MotionGrid::Close a = in_a.close(i, in_b.radius_squared());
+    pairs_a += a.here;
+    both += a.both;
+    pairs_b += in_b.close(i, 0.0f).here;
+  }
+  // Under a random pairing, a given pair of matches is close in B with probability
+  // pairs_b / (n (n - 1)) whichever pair it is, so the count of pairs close in both images has
+  // this mean whatever the layout of either image.
+  const double nd = static_cast<double>(n);
+  s.pairs_close_in_both = both / 2.0;  // the counts above are of ordered pairs
+  s.chance_mean = pairs_a * pairs_b / (nd * (nd - 1.0)) / 2.0;
+  return s;
+}
+
+bool has_local_structure(const Points2& x_a, const Points2& x_b, double sigmas) {
+  const LocalStructure s = local_structure(x_a, x_b);
+  return s.pairs_close_in_both >
+         s.chance_mean + sigmas * std::sqrt(kStructureDispersion * s.chance_mean);
+}
 
 std::vector<int> rank_by_motion_consistency(const Points2& x_a, const Points2& x_b,
                                             std::uint64_t seed) {

@@ -44,6 +44,26 @@ constexpr int kMinConsistentSupport = 2;
 std::vector<int> rank_when_inconsistent(const Points2& x_a, const Points2& x_b, std::uint64_t seed,
                                         int max_queries, double min_share);
 
+// Whether the pairing of x_a with x_b has local structure: whether more pairs of matches lie
+// close together in both images than a random pairing of the same points puts there. Close
+// means within the radius that holds kMotionNeighbours matches at the image's mean density.
+// The test is blind to rotation (it compares distances, not displacements); under a zoom by s
+// it sees about 1 / s^2 of a rigid group's pairs. Random matches (smoke, a camera cut, a wrong
+// pair) have none.
+struct LocalStructure {
+  double pairs_close_in_both = 0.0;  // unordered pairs of matches close in A and in B
+  double chance_mean = 0.0;          // their mean under a random pairing
+};
+LocalStructure local_structure(const Points2& x_a, const Points2& x_b);
+
+// The variance of the chance count over its mean. The count is nearly Poisson; the factor
+// covers the pairs that clusters of keypoints make dependent (throwaway simulation: see the test
+// MotionConsistency.RandomMatchesHaveNoLocalStructure).
+constexpr double kStructureDispersion = 2.0;
+
+// local_structure()'s count beats its chance mean by more than `sigmas` standard deviations.
+bool has_local_structure(const Points2& x_a, const Points2& x_b, double sigmas);
+
 }  // namespace internal
 }  // namespace mvfilter
 
