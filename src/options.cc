@@ -70,6 +70,10 @@ bool Options::validate(std::string* why) const {
     if (why) *why = "epsilon_sigmas must be a finite number > 0";
     return false;
   }
+  if (!(calibrated_share > 0.0 && calibrated_share <= 1.0)) {
+    if (why) *why = "calibrated_share must be in (0, 1]";
+    return false;
+  }
   if (!(rival_share >= 0.0 && rival_share <= 1.0)) {
     if (why) *why = "rival_share must be in [0, 1] (0 = no rival search)";
     return false;

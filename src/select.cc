@@ -287,7 +287,7 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
   // A K that does not fit the matches gives the uncalibrated F and no motion-vector test.
   if (options.check_calibration) {
     const internal::CalibrationCheck check = internal::check_calibration(
-        x_a, x_b, pass.epipolar, pass.epipolar_options, priors.distances);
+        x_a, x_b, pass.epipolar, pass.epipolar_options, priors.distances, options.calibrated_share);
     if (!check.k_fits) {
       judge_uncalibrated(x_a, x_b, K, check, options, scales, &s);
       label_coherent(x_a, x_b, options, scales, &s);

@@ -785,6 +785,50 @@ TEST(Select, AWrongKFallsBackToTheUncalibratedF) {
   EXPECT_FALSE(Options::paper().check_calibration);
 }
 
+// The share that decides whether K fits (Options::calibrated_share). Under a small rotation a
+// focal length half the true one costs the calibrated model only part of F's inliers (E holds
+// 0.77-0.88 of them at seeds 1-6): the default share keeps K, COLMAP's 0.95 falls back to F, whose
+// distance to the true F (unit norm) is 0.0007-0.0028 against 0.0075-0.0157 for the calibrated
+// one. With the true K both keep it.
+constexpr double kColmapShare = 0.95;
+constexpr double kStrictFCloser = 3.0;  // measured: 5.6-13 times closer
+TEST(Select, TheCalibratedShareDecidesAMildlyWrongK) {
+  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
+    SceneOptions o;
+    o.num_points = 300;
+    o.noise_px = 0.5;
+    o.outlier_ratio = 0.2;
+    o.seed = seed;
+    const Scene scene = make_scene(o);
+    Eigen::Matrix3d K = scene.K;
+    K(0, 0) *= 0.5;
+    K(1, 1) *= 0.5;
+    Options colmap;
+    colmap.calibrated_share = kColmapShare;
+    const Selection given = select(scene.x_a, scene.x_b, K);
+    const Selection strict = select(scene.x_a, scene.x_b, K, colmap);
+    ASSERT_EQ(given.status, Status::kOk) << "seed " << seed;
+    ASSERT_EQ(strict.status, Status::kOk) << "seed " << seed;
+    EXPECT_EQ(given.calibration, Calibration::kGiven) << "seed " << seed;
+    EXPECT_EQ(strict.calibration, Calibration::kUncalibrated) << "seed " << seed;
+    // The uncalibrated F is near the true one; the calibrated one cannot be.
+    const auto distance = [&](const Eigen::Matrix3d& F) {
+      return std::min((F - scene.F).norm(), (F + scene.F).norm());
+    };
+    EXPECT_LT(distance(strict.F), kWrongKFAgreement) << "seed " << seed;
+    EXPECT_LT(kStrictFCloser * distance(strict.F), distance(given.F)) << "seed " << seed;
+    EXPECT_EQ(select(scene.x_a, scene.x_b, scene.K, colmap).calibration, Calibration::kGiven)
+        << "seed " << seed;
+  }
+  std::string why;
+  for (double bad : {0.0, 1.5}) {
+    Options o;
+    o.calibrated_share = bad;
+    EXPECT_FALSE(o.validate(&why));
+    EXPECT_NE(why.find("calibrated_share"), std::string::npos) << why;
+  }
+}
+
 // Real keypoints at full resolution carry 1-2 px of noise, three times the renderer's. The
 // default mode's gate follows the noise measured on the pair; a fixed 1.5 px gate rejects a
 // large share of the rigid matches there.

@@ -34,6 +34,10 @@ void add_select_flags(CLI::App* app, SelectFlags* f) {
                   "least this share of the kept group (e.g. 0.6; 0 = no search)")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
+  app->add_option("--calibrated-share", f->calibrated_share,
+                  "K fits when the calibrated model holds at least this share of the inliers of "
+                  "an F fitted without K (default: the mode's, 0.75; COLMAP's is 0.95)")
+      ->check(CLI::Range(0.01, 1.0));
 }
 
 Options options_from_flags(const SelectFlags& f, const std::string& mode) {
@@ -49,6 +53,7 @@ Options options_from_flags(const SelectFlags& f, const std::string& mode) {
   o.epipolar.ransac.seed = f.seed;
   if (f.no_refine) o.refine.enabled = false;
   o.rival_share = f.rival_share;
+  if (!std::isnan(f.calibrated_share)) o.calibrated_share = f.calibrated_share;
   std::string why;
   if (!o.validate(&why)) throw UsageError("invalid options: " + why);
   return o;

@@ -33,7 +33,8 @@ struct SelectFlags {
   double lambda = std::numeric_limits<double>::quiet_NaN();      // NaN: the mode's policy
   std::uint64_t seed = 0;
   bool no_refine = false;
-  double rival_share = 0.0;  // Options::rival_share
+  double rival_share = 0.0;                                            // Options::rival_share
+  double calibrated_share = std::numeric_limits<double>::quiet_NaN();  // NaN: the mode's
 };
 void add_select_flags(CLI::App* app, SelectFlags* flags);
 

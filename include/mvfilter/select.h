@@ -47,9 +47,9 @@ struct DegeneracyOptions {
   // With the significance test: RANSAC gives up after this many samples when no model has
   // significant support (random matches, a camera cut, a wrong pair), instead of drawing all
   // max_iterations (after EpipolarOptions::structureless_give_up_iterations already when the
-  // matches show no local structure); 0 = never. With 250 or more matches, models of a pair with 20 % inliers
-  // reach significance within a few hundred samples; with 100, at 20-25 % inliers, some pairs
-  // do not reach it within 1000.
+  // matches show no local structure); 0 = never. With 250 or more matches, models of a pair
+  // with 20 % inliers reach significance within a few hundred samples; with 100, at 20-25 %
+  // inliers, some pairs do not reach it within 1000.
   int hopeless_iterations = 1000;
 
   bool validate(std::string* why) const;
@@ -77,12 +77,16 @@ struct Options {
   // pass keep epipolar.epsilon_px. false: a fixed gate (paper(), and select() without refine).
   bool adaptive_epsilon = true;
   double epsilon_sigmas = 3.0;
-  // Check that K fits the matches (COLMAP's rule, with the share of internal/calibration.h: the
-  // calibrated model must hold at least 75 % of the inliers of an F fitted without K); when it
-  // does not, return the uncalibrated F and judge the matches by the epipolar test alone, since
-  // rotation compensation and the motion-vector test need the right K
-  // (Selection::calibration; paper(): false).
+  // Check that K fits the matches (COLMAP's rule: the calibrated model must hold at least
+  // calibrated_share of the inliers of an F fitted without K); when it does not, return the
+  // uncalibrated F and judge the matches by the epipolar test alone, since rotation compensation
+  // and the motion-vector test need the right K (Selection::calibration; paper(): false).
   bool check_calibration = true;
+  // COLMAP uses 0.95. On deforming tissue F's two extra degrees of freedom absorb part of the
+  // deformation (E holds 0.80-1.02 of F's inliers on rendered pairs with the true K), and the
+  // uncalibrated F has no motion-vector test, hence 0.75. For rigid scenes under a nominal K,
+  // 0.95 fits better (docs/real-data.md).
+  double calibrated_share = 0.75;
   // Use MatchPriors::noise_scales when given: match i's keypoint noise is sigma * s_i, so its
   // epsilon gate is epsilon * s_i and its motion-vector bound k sigma s_i (paper(): false, the
   // paper treats every keypoint alike).

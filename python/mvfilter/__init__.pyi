@@ -135,6 +135,7 @@ class Options:
     adaptive_epsilon: bool
     epsilon_sigmas: float
     check_calibration: bool
+    calibrated_share: float
     rival_share: float
     label_coherent_motion: bool
     def __init__(self) -> None: ...

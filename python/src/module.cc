@@ -294,6 +294,7 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("adaptive_epsilon", &Options::adaptive_epsilon)
       .def_readwrite("epsilon_sigmas", &Options::epsilon_sigmas)
       .def_readwrite("check_calibration", &Options::check_calibration)
+      .def_readwrite("calibrated_share", &Options::calibrated_share)
       .def_readwrite("label_coherent_motion", &Options::label_coherent_motion,
                      "label rejections of a spatially coherent group coherent_motion")
       .def_static("paper", &Options::paper, "The paper's pipeline as published.");

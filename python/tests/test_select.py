@@ -147,6 +147,14 @@ def test_contract_violations_raise_invalid_input(scene):
         mvfilter.select(x_a, x_b, K, bad)
     with pytest.raises(ValueError, match="epsilon_px"):
         bad.validate()
+    share = mvfilter.Options()
+    share.calibrated_share = 1.5
+    with pytest.raises(ValueError, match="calibrated_share"):
+        share.validate()
+    give_up = mvfilter.Options()
+    give_up.epipolar.structureless_give_up_iterations = -1
+    with pytest.raises(ValueError, match="structureless_give_up_iterations"):
+        mvfilter.select(x_a, x_b, K, give_up)
 
 
 def test_a_prior_pose_stands_in_for_the_lucky_sample():

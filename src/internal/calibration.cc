@@ -13,7 +13,7 @@ constexpr double kNearMissShare = 0.05;
 
 CalibrationCheck check_calibration(const Points2& x_a, const Points2& x_b,
                                    const EpipolarResult& calibrated, const EpipolarOptions& options,
-                                   const std::vector<double>& distances) {
+                                   const std::vector<double>& distances, double calibrated_share) {
   CalibrationCheck check;
   const double eps = options.epsilon_px;
   int near_miss = 0;
@@ -24,7 +24,7 @@ CalibrationCheck check_calibration(const Points2& x_a, const Points2& x_b,
   f_options.ransac.final_refit = true;
   check.uncalibrated = estimate_epipolar_core(x_a, x_b, nullptr, f_options, distances);
   check.k_fits = check.uncalibrated.status != Status::kOk ||
-                 !(calibrated.num_inliers < kCalibratedShare * check.uncalibrated.num_inliers);
+                 !(calibrated.num_inliers < calibrated_share * check.uncalibrated.num_inliers);
   return check;
 }
 

@@ -1,11 +1,9 @@
 // Whether the given K fits the matches. The calibrated pipeline can only return an F of the form
 // K^-T [t]x R K^-1; with a wrong K (a nominal focal length, a K made for another resolution) no
 // such F fits the true geometry, and rigid matches fall off their epipolar lines. COLMAP's rule
-// decides: K does not fit when the calibrated model holds fewer than kCalibratedShare of the
-// inliers of an F estimated without K (7 degrees of freedom instead of 5). COLMAP uses 0.95; on
-// deforming tissue the two extra degrees of freedom absorb part of the deformation, and on the
-// rendered pairs (tuning seed 777, true K) E holds 0.80-1.02 of F's inliers, so the share here
-// is 0.75.
+// decides: K does not fit when the calibrated model holds fewer than a share
+// (Options::calibrated_share) of the inliers of an F estimated without K (7 degrees of freedom
+// instead of 5).
 #ifndef MVFILTER_INTERNAL_CALIBRATION_H_
 #define MVFILTER_INTERNAL_CALIBRATION_H_
 
@@ -17,8 +15,6 @@
 
 namespace mvfilter {
 namespace internal {
-
-constexpr double kCalibratedShare = 0.75;
 
 struct CalibrationCheck {
   bool k_fits = true;
@@ -32,7 +28,7 @@ struct CalibrationCheck {
 // band holds the noise's tail and a few outliers, and the check costs a pass over the distances.
 CalibrationCheck check_calibration(const Points2& x_a, const Points2& x_b,
                                    const EpipolarResult& calibrated, const EpipolarOptions& options,
-                                   const std::vector<double>& distances);
+                                   const std::vector<double>& distances, double calibrated_share);
 
 }  // namespace internal
 }  // namespace mvfilter
