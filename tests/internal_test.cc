@@ -568,5 +568,22 @@ TEST(MotionConsistency, RandomMatchesHaveNoLocalStructure) {
   EXPECT_FALSE(has_local_structure({Point2(1, 2)}, {Point2(3, 4)}, kTestStructureSigmas));
 }
 
+// Coordinates beyond float's range (finite doubles, which the input checks accept): the grid
+// stores floats, so it declines them rather than lose a match's count of itself. The ranking is
+// then a permutation in random order and the pair has no local structure.
+TEST(MotionConsistency, CoordinatesBeyondFloatGiveNoGrid) {
+  std::mt19937_64 rng(3);
+  Points2 a = random_points(300, false, &rng), b = random_points(300, false, &rng);
+  a[7] = Point2(1e39, -2e39);
+  b[9] = Point2(0.0, 5e300);
+  const std::vector<int> order = rank_by_motion_consistency(a, b, 1);
+  std::vector<int> sorted = order;
+  std::sort(sorted.begin(), sorted.end());
+  ASSERT_EQ(sorted.size(), a.size());
+  for (std::size_t k = 0; k < sorted.size(); ++k) EXPECT_EQ(sorted[k], static_cast<int>(k));
+  EXPECT_EQ(local_structure(a, b).chance_mean, 0.0);
+  EXPECT_FALSE(has_local_structure(a, b, kTestStructureSigmas));
+}
+
 }  // namespace
 }  // namespace mvfilter

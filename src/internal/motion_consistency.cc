@@ -54,9 +54,15 @@ class MotionGrid {
     for (std::size_t i = 0; i < n_; ++i) {
       slot_[i] = fill[static_cast<std::size_t>(cell_[i])]++;
       const Point2 d = x_b[i] - x_a[i];
-      sorted_[static_cast<std::size_t>(slot_[i])] =
-          Entry{static_cast<float>(x_a[i].x()), static_cast<float>(x_a[i].y()),
-                static_cast<float>(d.x()), static_cast<float>(d.y())};
+      const Entry entry{static_cast<float>(x_a[i].x()), static_cast<float>(x_a[i].y()),
+                        static_cast<float>(d.x()), static_cast<float>(d.y())};
+      // Beyond float's range a match would not count as its own neighbour (inf - inf): no grid.
+      if (!std::isfinite(entry.x) || !std::isfinite(entry.y) || !std::isfinite(entry.dx) ||
+          !std::isfinite(entry.dy)) {
+        sorted_.clear();
+        return;
+      }
+      sorted_[static_cast<std::size_t>(slot_[i])] = entry;
     }
   }
 
