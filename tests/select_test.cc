@@ -379,6 +379,29 @@ TEST(Select, RandomMatchesGiveNoGeometry) {
       if (!scene.is_outlier[i]) ++rigid, kept += s.inlier_mask[i];
     EXPECT_GE(kept, kHardMinRigidKept * rigid) << "seed " << seed;
   }
+  // A structured pair that the first step of the give-up abandons goes on: with an early
+  // give-up after a single sample, which finds no significant model at 70 % mismatches, RANSAC
+  // sees the local structure, draws on and finds the geometry; random matches stop after that
+  // one sample.
+  for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+    SceneOptions hard;
+    hard.num_points = 300;
+    hard.noise_px = 0.5;
+    hard.outlier_ratio = 0.7;
+    hard.seed = seed;
+    const Scene scene = make_scene(hard);
+    Options impatient;
+    impatient.epipolar.structureless_give_up_iterations = 1;
+    const Selection s = select(scene.x_a, scene.x_b, scene.K, impatient);
+    ASSERT_EQ(s.status, Status::kOk) << "seed " << seed;
+    EXPECT_GT(s.ransac.iterations, 1) << "seed " << seed;
+    const ModeBounds bounds = mode_bounds().front();  // the default mode's
+    EXPECT_LT(rotation_error_deg(s.R, scene.b_from_a.R), bounds.max_rot_err_deg) << seed;
+    SceneOptions noise = hard;
+    noise.outlier_ratio = 1.0;
+    const Scene random = make_scene(noise);
+    EXPECT_EQ(select(random.x_a, random.x_b, random.K, impatient).ransac.iterations, 1);
+  }
   // Below 250 matches the local-structure test cannot see a rigid quarter of them: random
   // matches get the full give-up there.
   SceneOptions few;
