@@ -80,10 +80,7 @@ RansacStats ransac_or_give_up(const Estimator& est, const Points2& r_a, const Po
   first.give_up_iterations = early;
   const RansacStats brief =
       internal::ransac(est, options.epsilon_px, first, F, nullptr, order, initial);
-  const bool gave_up = brief.iterations >= early && brief.iterations < ransac.max_iterations &&
-                       static_cast<double>(brief.num_inliers) <=
-                           ransac.give_up_inlier_ratio * static_cast<double>(r_a.size());
-  if (!gave_up || !internal::has_local_structure(r_a, r_b, kStructureSigmas)) return brief;
+  if (!brief.gave_up || !internal::has_local_structure(r_a, r_b, kStructureSigmas)) return brief;
   RansacOptions rest = ransac;
   rest.give_up_iterations -= brief.iterations;
   rest.max_iterations -= brief.iterations;

@@ -760,6 +760,13 @@ TEST(Options, PaperModeIsValidAndFaithful) {
   EXPECT_NE(why.find("epsilon_sigmas"), std::string::npos) << why;
 }
 
+// K with its focal length scaled by `factor` (a wrong calibration).
+Eigen::Matrix3d focal_scaled(Eigen::Matrix3d K, double factor) {
+  K(0, 0) *= factor;
+  K(1, 1) *= factor;
+  return K;
+}
+
 // A K whose focal length is half the true one: no F = K^-T [t]x R K^-1 fits the rigid matches,
 // so the calibrated pipeline loses a large share of them. The check falls back to the F fitted
 // without K and judges by the epipolar test alone.
@@ -774,9 +781,7 @@ TEST(Select, AWrongKFallsBackToTheUncalibratedF) {
     o.rotation = Eigen::Vector3d(0.05, -0.08, 0.03);
     o.seed = seed;
     const Scene scene = make_scene(o);
-    Eigen::Matrix3d K = scene.K;
-    K(0, 0) *= 0.5;
-    K(1, 1) *= 0.5;
+    const Eigen::Matrix3d K = focal_scaled(scene.K, 0.5);
     Options unchecked;
     unchecked.check_calibration = false;
     const Selection s = select(scene.x_a, scene.x_b, K);
@@ -823,9 +828,7 @@ TEST(Select, TheCalibratedShareDecidesAMildlyWrongK) {
     o.outlier_ratio = 0.2;
     o.seed = seed;
     const Scene scene = make_scene(o);
-    Eigen::Matrix3d K = scene.K;
-    K(0, 0) *= 0.5;
-    K(1, 1) *= 0.5;
+    const Eigen::Matrix3d K = focal_scaled(scene.K, 0.5);
     Options colmap;
     colmap.calibrated_share = kColmapShare;
     const Selection given = select(scene.x_a, scene.x_b, K);

@@ -63,6 +63,9 @@ struct RansacStats {
   double score = 0;         // MSAC cost or minus the inlier count of the returned model
   bool refit_accepted = false;
   bool success = false;  // a model with at least a minimal sample's inliers was found
+  // The search ended by the give-up (give_up_iterations), before max_iterations: no model held
+  // more than give_up_inlier_ratio of the data.
+  bool gave_up = false;
 };
 
 // Number of iterations needed so that, with probability `confidence`, at least one sample of

@@ -75,21 +75,14 @@ class MotionGrid {
     int here = 0, both = 0;
   };
   Close close(std::size_t i, float other_r_sq) const {
-    const Entry& e = sorted_[static_cast<std::size_t>(slot_[i])];
-    const int c = cell_[i] % cols_, row = cell_[i] / cols_;
-    const int c0 = std::max(c - 1, 0), c1 = std::min(c + 1, cols_ - 1);
     Close count;
-    for (int y = std::max(row - 1, 0); y <= std::min(row + 1, rows_ - 1); ++y) {
-      const int end = start_[static_cast<std::size_t>(y * cols_ + c1) + 1];
-      for (int k = start_[static_cast<std::size_t>(y * cols_ + c0)]; k < end; ++k) {
-        const Entry& o = sorted_[static_cast<std::size_t>(k)];
-        const float ax = o.x - e.x, ay = o.y - e.y;
-        const float bx = ax + (o.dx - e.dx), by = ay + (o.dy - e.dy);  // in the other image
-        const int here = static_cast<int>(ax * ax + ay * ay <= r_sq_);
-        count.here += here;
-        count.both += here & static_cast<int>(bx * bx + by * by <= other_r_sq);
-      }
-    }
+    scan(i, [&](const Entry& e, const Entry& o) {
+      const float ax = o.x - e.x, ay = o.y - e.y;
+      const float bx = ax + (o.dx - e.dx), by = ay + (o.dy - e.dy);  // in the other image
+      const int here = static_cast<int>(ax * ax + ay * ay <= r_sq_);
+      count.here += here;
+      count.both += here & static_cast<int>(bx * bx + by * by <= other_r_sq);
+    });
     --count.here;  // not itself
     --count.both;
     return count;
@@ -97,21 +90,14 @@ class MotionGrid {
 
   // Match i's support (usable() only).
   int support(std::size_t i) const {
-    const Entry& e = sorted_[static_cast<std::size_t>(slot_[i])];
-    const int c = cell_[i] % cols_, row = cell_[i] / cols_;
-    const int c0 = std::max(c - 1, 0), c1 = std::min(c + 1, cols_ - 1);
     int count = 0;
-    for (int y = std::max(row - 1, 0); y <= std::min(row + 1, rows_ - 1); ++y) {
-      const int end = start_[static_cast<std::size_t>(y * cols_ + c1) + 1];
-      for (int k = start_[static_cast<std::size_t>(y * cols_ + c0)]; k < end; ++k) {
-        const Entry& o = sorted_[static_cast<std::size_t>(k)];
-        const float ax = o.x - e.x, ay = o.y - e.y, mx = o.dx - e.dx, my = o.dy - e.dy;
-        // Without a branch: about half of the candidates fail one of the two tests, in no
-        // predictable order.
-        count += static_cast<int>(ax * ax + ay * ay <= r_sq_) &
-                 static_cast<int>(mx * mx + my * my <= r_sq_);
-      }
-    }
+    scan(i, [&](const Entry& e, const Entry& o) {
+      const float ax = o.x - e.x, ay = o.y - e.y, mx = o.dx - e.dx, my = o.dy - e.dy;
+      // Without a branch: about half of the candidates fail one of the two tests, in no
+      // predictable order.
+      count += static_cast<int>(ax * ax + ay * ay <= r_sq_) &
+               static_cast<int>(mx * mx + my * my <= r_sq_);
+    });
     return count - 1;  // not itself
   }
 
@@ -119,6 +105,19 @@ class MotionGrid {
   struct Entry {  // float: differences of pixel coordinates, compared with r^2
     float x, y, dx, dy;
   };
+  // visit(match i's entry, candidate) for every match in the 3 x 3 cells around match i's (the
+  // cells of a row are one contiguous span), i itself included.
+  template <typename Visit>
+  void scan(std::size_t i, Visit&& visit) const {
+    const Entry& e = sorted_[static_cast<std::size_t>(slot_[i])];
+    const int c = cell_[i] % cols_, row = cell_[i] / cols_;
+    const int c0 = std::max(c - 1, 0), c1 = std::min(c + 1, cols_ - 1);
+    for (int y = std::max(row - 1, 0); y <= std::min(row + 1, rows_ - 1); ++y) {
+      const int end = start_[static_cast<std::size_t>(y * cols_ + c1) + 1];
+      for (int k = start_[static_cast<std::size_t>(y * cols_ + c0)]; k < end; ++k)
+        visit(e, sorted_[static_cast<std::size_t>(k)]);
+    }
+  }
   std::size_t n_;
   float r_sq_ = 0.0f;
   int cols_ = 1, rows_ = 1;

@@ -485,6 +485,7 @@ RansacStats ransac(const Estimator& est, double max_error, const RansacOptions& 
     }
   }
   stats.iterations = it;
+  stats.gave_up = it < options.max_iterations && hopeless(it);
   if (!have_best || best_inliers < kSample) return stats;
 
   if (options.final_refit &&
