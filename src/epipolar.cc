@@ -67,11 +67,14 @@ bool has_spread(const Points2& points) {
 // give_up_iterations minimal solves. So RANSAC first gives up after
 // structureless_give_up_iterations samples; only when the matches have local structure (more
 // pairs of them close together in both images than a random pairing gives) does it go on, with a
-// fresh seed, for the rest of the give-up and iteration budgets.
+// fresh seed, for the rest of the give-up and iteration budgets. *structureless is set when it
+// stops at the first step.
 template <typename Estimator>
 RansacStats ransac_or_give_up(const Estimator& est, const Points2& r_a, const Points2& r_b,
                               const EpipolarOptions& options, const std::vector<int>& order,
-                              const Eigen::Matrix3d* initial, Eigen::Matrix3d* F) {
+                              const Eigen::Matrix3d* initial, Eigen::Matrix3d* F,
+                              bool* structureless) {
+  *structureless = false;
   const RansacOptions& ransac = options.ransac;
   const int early = options.structureless_give_up_iterations;
   if (early <= 0 || ransac.give_up_iterations <= early || r_a.size() < kStructureMinMatches)
@@ -80,7 +83,11 @@ RansacStats ransac_or_give_up(const Estimator& est, const Points2& r_a, const Po
   first.give_up_iterations = early;
   const RansacStats brief =
       internal::ransac(est, options.epsilon_px, first, F, nullptr, order, initial);
-  if (!brief.gave_up || !internal::has_local_structure(r_a, r_b, kStructureSigmas)) return brief;
+  if (!brief.gave_up) return brief;
+  if (!internal::has_local_structure(r_a, r_b, kStructureSigmas)) {
+    *structureless = true;
+    return brief;
+  }
   RansacOptions rest = ransac;
   rest.give_up_iterations -= brief.iterations;
   rest.max_iterations -= brief.iterations;
@@ -96,7 +103,12 @@ void run_ransac(const Estimator& est, const Points2& r_a, const Points2& r_b, co
                 const Eigen::Matrix3d* initial, EpipolarResult* result) {
   Eigen::Matrix3d F = Eigen::Matrix3d::Zero();
   // No inlier mask from RANSAC: the model is scored on every match below.
-  result->ransac = ransac_or_give_up(est, r_a, r_b, options, order, initial, &F);
+  bool structureless;
+  result->ransac = ransac_or_give_up(est, r_a, r_b, options, order, initial, &F, &structureless);
+  if (structureless) {
+    result->status = Status::kNoStructure;
+    return;
+  }
   if (!result->ransac.success) {
     result->status = Status::kEstimationFailed;
     return;

@@ -16,6 +16,8 @@ const char* to_string(Status status) {
       return "estimation_failed";
     case Status::kPureRotation:
       return "pure_rotation";
+    case Status::kNoStructure:
+      return "no_structure";
   }
   return "unknown";
 }

@@ -186,7 +186,7 @@ TEST(Select, ProsacRuleEndsAHardPairEarlyAndNeverARandomOne) {
   const Scene random = make_scene(o);
   const Options options;
   const Selection s = select(random.x_a, random.x_b, random.K, options);
-  EXPECT_EQ(s.status, Status::kEstimationFailed);
+  EXPECT_EQ(s.status, Status::kNoStructure);
   EXPECT_EQ(s.ransac.iterations, options.epipolar.structureless_give_up_iterations);
   Options bad;
   bad.epipolar.ransac.prosac_stop_share = 1.5;
@@ -346,8 +346,9 @@ TEST(Select, RandomMatchesGiveNoGeometry) {
     o.seed = seed;
     const Scene scene = make_scene(o);
     const Selection s = select(scene.x_a, scene.x_b, scene.K);
-    EXPECT_EQ(s.status, Status::kEstimationFailed) << "seed " << seed << ", kept " << s.counts.kept;
+    EXPECT_EQ(s.status, Status::kNoStructure) << "seed " << seed << ", kept " << s.counts.kept;
     EXPECT_EQ(s.counts.kept, 0);
+    EXPECT_EQ(s.counts.undetermined, static_cast<int>(scene.x_a.size())) << "seed " << seed;
     // No model is significant and the matches have no local structure, so RANSAC gives up
     // after the early give-up's samples; without the early give-up, after the hopeless bound's;
     // without either, it draws all its samples.
@@ -355,8 +356,9 @@ TEST(Select, RandomMatchesGiveNoGeometry) {
         << "seed " << seed;
     Options late;
     late.epipolar.structureless_give_up_iterations = 0;
-    EXPECT_EQ(select(scene.x_a, scene.x_b, scene.K, late).ransac.iterations,
-              late.degeneracy.hopeless_iterations);
+    const Selection full = select(scene.x_a, scene.x_b, scene.K, late);
+    EXPECT_EQ(full.ransac.iterations, late.degeneracy.hopeless_iterations);
+    EXPECT_EQ(full.status, Status::kEstimationFailed) << "seed " << seed;
     Options patient;
     patient.degeneracy.hopeless_iterations = 0;
     EXPECT_EQ(select(scene.x_a, scene.x_b, scene.K, patient).ransac.iterations,
@@ -408,8 +410,9 @@ TEST(Select, RandomMatchesGiveNoGeometry) {
   few.num_points = 200;
   few.outlier_ratio = 1.0;
   const Scene random = make_scene(few);
-  EXPECT_EQ(select(random.x_a, random.x_b, random.K).ransac.iterations,
-            Options{}.degeneracy.hopeless_iterations);
+  const Selection few_random = select(random.x_a, random.x_b, random.K);
+  EXPECT_EQ(few_random.ransac.iterations, Options{}.degeneracy.hopeless_iterations);
+  EXPECT_EQ(few_random.status, Status::kEstimationFailed);
   // A small but real rigid set still passes: 20 noise-free matches.
   SceneOptions o;
   o.num_points = 20;

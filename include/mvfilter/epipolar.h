@@ -47,7 +47,8 @@ struct EpipolarOptions {
   // gives up after this many samples already when no model beats chance and the matches show no
   // local structure: no more pairs of them lie close together in both images than a random
   // pairing of the same points puts there. Random matches have none; a rigid scene's inliers do,
-  // whatever the rotation between the views. 0 = the full give-up always.
+  // whatever the rotation between the views. The status is then Status::kNoStructure. 0 = the
+  // full give-up always.
   int structureless_give_up_iterations = 100;
 
   bool validate(std::string* why) const;

@@ -33,6 +33,11 @@ enum class Status {
   kEstimationFailed,  // RANSAC found no model with enough support, or no pose passed cheirality.
   kPureRotation,      // The matches fit x_b ~ K R K^-1 x_a: no translation, no epipole. R is
                       // returned, t = 0, and matches are judged by homography transfer.
+  kNoStructure,       // Random matches (a camera cut, smoke, a wrong pair): no model beat chance
+                      // and the matches show no local structure, no more pairs of them close
+                      // together in both images than a random pairing gives. Judged from 250
+                      // matches on (EpipolarOptions::structureless_give_up_iterations); below
+                      // that, random matches give kEstimationFailed.
 };
 
 const char* to_string(Status status);

@@ -22,6 +22,7 @@ class Status:
     no_motion: Status
     estimation_failed: Status
     pure_rotation: Status
+    no_structure: Status
     name: str
     value: int
 

@@ -180,7 +180,8 @@ PYBIND11_MODULE(_core, m) {
       .value("degenerate", Status::kDegenerate)
       .value("no_motion", Status::kNoMotion)
       .value("estimation_failed", Status::kEstimationFailed)
-      .value("pure_rotation", Status::kPureRotation);
+      .value("pure_rotation", Status::kPureRotation)
+      .value("no_structure", Status::kNoStructure);
   py::enum_<Calibration>(m, "Calibration", "Which camera model the returned geometry uses.")
       .value("given", Calibration::kGiven)
       .value("uncalibrated", Calibration::kUncalibrated);

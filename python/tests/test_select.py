@@ -201,6 +201,17 @@ def test_too_few_matches_is_a_status(scene):
     assert s.inlier_mask.shape == (5,) and not s.inlier_mask.any()
 
 
+def test_random_matches_are_a_status():
+    # 400 uniformly random pairs of points: no geometry and no local structure.
+    rng = np.random.default_rng(5)
+    x_a = rng.uniform([0, 0], [640, 480], size=(400, 2))
+    x_b = rng.uniform([0, 0], [640, 480], size=(400, 2))
+    s = mvfilter.select(x_a, x_b, K)
+    assert s.status == mvfilter.Status.no_structure
+    assert str(s.status) == "no_structure"
+    assert not s.inlier_mask.any()
+
+
 def test_options_expose_every_field_and_read_well():
     o = mvfilter.Options()
     assert o.epipolar.epsilon_px == 1.5
