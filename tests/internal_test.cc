@@ -8,6 +8,7 @@
 #include <random>
 #include <vector>
 
+#include "internal/calibration.h"
 #include "internal/coherence.h"
 #include "internal/estimators.h"
 #include "internal/geometry.h"
@@ -22,6 +23,7 @@
 #include "mvfilter/epipolar.h"
 #include "mvfilter/essential.h"
 #include "mvfilter/rotation_compensation.h"
+#include "mvfilter/select.h"
 #include "mvfilter/solvers.h"
 #include "synthetic.h"
 
@@ -583,6 +585,44 @@ TEST(MotionConsistency, CoordinatesBeyondFloatGiveNoGrid) {
   for (std::size_t k = 0; k < sorted.size(); ++k) EXPECT_EQ(sorted[k], static_cast<int>(k));
   EXPECT_EQ(local_structure(a, b).chance_mean, 0.0);
   EXPECT_FALSE(has_local_structure(a, b, kTestStructureSigmas));
+}
+
+// The calibration check at 70 % mismatches among 250 matches. An F holding 4/3 of the calibrated
+// model's inliers would take about 10,000 eight-point samples to rule out on all matches, so the
+// check searches the near set (the matches near the calibrated model) instead. With the true K
+// it keeps K on every seed, in few samples where the near-miss band has filled by chance; with a
+// focal length half the true one it finds the F that K cannot give on every seed (a search on
+// all matches, capped at 10,000 samples, missed it on 11 of these 20).
+constexpr int kMaxCheckSamples = 1000;
+constexpr int kCheckSeeds = 40;
+TEST(CalibrationCheck, ManyMismatchesAreCheckedOnTheNearSet) {
+  const EpipolarOptions options = Options{}.epipolar;
+  const double share = Options{}.calibrated_share;
+  int checked = 0;
+  for (std::uint64_t seed = 1; seed <= kCheckSeeds; ++seed) {
+    for (double focal : {1.0, 0.5}) {
+      if (focal != 1.0 && seed > kCheckSeeds / 2) continue;
+      synthetic::SceneOptions o;
+      o.num_points = 250;
+      o.noise_px = 0.5;
+      o.outlier_ratio = 0.7;
+      o.rotation = Eigen::Vector3d(0.05, -0.08, 0.03);
+      o.seed = seed;
+      const synthetic::Scene scene = synthetic::make_scene(o);
+      Eigen::Matrix3d K = scene.K;
+      K(0, 0) *= focal;
+      K(1, 1) *= focal;
+      const EpipolarResult calibrated =
+          estimate_epipolar_core(scene.x_a, scene.x_b, &K, options, {});
+      ASSERT_EQ(calibrated.status, Status::kOk) << "seed " << seed;
+      const CalibrationCheck check =
+          check_calibration(scene.x_a, scene.x_b, calibrated, options, {}, share);
+      EXPECT_EQ(check.k_fits, focal == 1.0) << "seed " << seed << ", focal x" << focal;
+      EXPECT_LE(check.uncalibrated.ransac.iterations, kMaxCheckSamples) << "seed " << seed;
+      checked += focal == 1.0 && check.uncalibrated.ransac.iterations > 0;
+    }
+  }
+  EXPECT_GE(checked, 2);  // seeds whose near-miss band fills by chance, so the search runs
 }
 
 }  // namespace

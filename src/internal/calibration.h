@@ -26,6 +26,10 @@ struct CalibrationCheck {
 // band of near misses (Sampson distances in [epsilon, kNearMissBand epsilon)) of at least
 // kNearMissShare of its inliers, which rigid matches under a wrong K fill. Under a fitting K the
 // band holds the noise's tail and a few outliers, and the check costs a pass over the distances.
+// The RANSAC draws a few times the samples that would find an F with 1 / calibrated_share times
+// the calibrated inliers, on all matches; when that is more than a few thousand (many
+// mismatches), it draws on the matches near the calibrated model instead and counts the winner
+// on all of them (calibration.cc).
 CalibrationCheck check_calibration(const Points2& x_a, const Points2& x_b,
                                    const EpipolarResult& calibrated, const EpipolarOptions& options,
                                    const std::vector<double>& distances, double calibrated_share);
