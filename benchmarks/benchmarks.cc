@@ -128,6 +128,81 @@ BENCHMARK(BM_OpenCV_USAC_MAGSAC)->Apply(Sizes);
 void BM_OpenCV_USAC_ACCURATE(benchmark::State& state) { run_opencv_f(state, cv::USAC_ACCURATE); }
 BENCHMARK(BM_OpenCV_USAC_ACCURATE)->Apply(Sizes);
 
+// The hard cells over kScenes scenes of the same kind (seeds 1 .. kScenes), one scene per
+// iteration in turn, so that the time is the mean over scenes: one scene's time depends on its
+// draw (the near-miss band of the calibration check fills by chance on some). Precision and
+// recall pool the last call on each scene.
+constexpr int kScenes = 16;
+const std::vector<Scene>& scene_set(int matches, int outlier_pct) {
+  static std::map<std::pair<int, int>, std::vector<Scene>> cache;
+  std::vector<Scene>& set = cache[std::make_pair(matches, outlier_pct)];
+  if (set.empty())
+    for (int seed = 1; seed <= kScenes; ++seed) {
+      mvfilter::synthetic::SceneOptions o;
+      o.num_points = matches;
+      o.noise_px = 0.5;
+      o.outlier_ratio = outlier_pct / 100.0;
+      o.seed = static_cast<std::uint64_t>(seed);
+      set.push_back(mvfilter::synthetic::make_scene(o));
+    }
+  return set;
+}
+
+// Runs `keep_of(k)` on scene k of the set, the scenes in turn; reports pooled precision and
+// recall.
+template <typename Keep>
+void run_scenes(benchmark::State& state, const std::vector<Scene>& set, Keep keep_of) {
+  std::vector<mvfilter::Mask> last(set.size());
+  std::size_t k = 0;
+  for (auto _ : state) {
+    last[k] = keep_of(k);
+    benchmark::DoNotOptimize(last[k].data());
+    k = (k + 1) % set.size();
+  }
+  long kept = 0, kept_good = 0, good = 0;
+  for (std::size_t j = 0; j < set.size(); ++j)
+    for (std::size_t i = 0; i < last[j].size(); ++i) {
+      const bool inlier = !set[j].is_outlier[i];
+      good += inlier;
+      kept += last[j][i] != 0;
+      kept_good += inlier && last[j][i];
+    }
+  state.counters["precision"] = kept ? static_cast<double>(kept_good) / kept : 0.0;
+  state.counters["recall"] = good ? static_cast<double>(kept_good) / good : 0.0;
+}
+
+void SceneSets(benchmark::internal::Benchmark* b) {
+  for (auto [m, o] : {std::pair{250, 50}, {250, 70}, {1000, 50}, {1000, 70}, {2000, 30}})
+    b->Args({m, o});
+  b->Unit(benchmark::kMillisecond);
+}
+
+void BM_SelectScenes(benchmark::State& state) {
+  const std::vector<Scene>& set =
+      scene_set(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)));
+  run_scenes(state, set, [&set](std::size_t k) {
+    return mvfilter::select(set[k].x_a, set[k].x_b, set[k].K).inlier_mask;
+  });
+}
+BENCHMARK(BM_SelectScenes)->Apply(SceneSets);
+
+void BM_OpenCV_USAC_MAGSAC_Scenes(benchmark::State& state) {
+  cv::setNumThreads(1);
+  const std::vector<Scene>& set =
+      scene_set(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)));
+  std::vector<std::vector<cv::Point2d>> a, b;
+  for (const Scene& s : set) a.push_back(to_cv(s.x_a)), b.push_back(to_cv(s.x_b));
+  run_scenes(state, set, [&](std::size_t k) {
+    cv::Mat mask;
+    cv::findFundamentalMat(a[k], b[k], cv::USAC_MAGSAC, kThresholdPx, kConfidence, mask);
+    mvfilter::Mask keep(a[k].size(), 0);
+    for (std::size_t i = 0; i < keep.size() && !mask.empty(); ++i)
+      keep[i] = mask.at<unsigned char>(static_cast<int>(i));
+    return keep;
+  });
+}
+BENCHMARK(BM_OpenCV_USAC_MAGSAC_Scenes)->Apply(SceneSets);
+
 void BM_OpenCV_FindEssentialMat(benchmark::State& state) {
   cv::setNumThreads(1);
   const Scene& s = scene(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)));
