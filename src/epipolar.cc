@@ -148,13 +148,15 @@ std::vector<int> subsample(const Points2& x_a, const Points2& x_b, int max_point
 
 // The motion ranking, and PROSAC's rule with it, only where the global criterion draws many
 // samples: when at least this share of kRankingProbes random matches has no neighbour moving
-// with it (about the outlier ratio; at 55 % the global criterion asks for about 370 five-point
+// with it (about the outlier ratio; at 45 % the global criterion asks for about 140 five-point
 // samples). Below it, a ranking costs more than it saves (BM_Select/5000/10, fastest of three
-// alternated runs: 1.1 ms uniform, 1.9 ms ranked), and the rule can end on a model of the
-// ranking's dense top: on BM_Select/1000/50's scene (share 0.51) it stopped after 20 samples
-// with 410 epipolar inliers where the global criterion finds 500.
-constexpr double kRankingMinInconsistent = 0.55;
+// alternated runs: 1.1 ms uniform, 1.9 ms ranked).
+constexpr double kRankingMinInconsistent = 0.45;
 constexpr int kRankingProbes = 256;
+// Under the ranking RANSAC draws at least this many samples: PROSAC's rule can otherwise end on
+// a model of the ranking's dense top. On BM_Select/1000/50's scene it stopped after 20 samples
+// with 410 epipolar inliers where the global criterion finds 498; with the floor, 498.
+constexpr int kRankedMinSamples = 100;
 
 // Indices 0 .. n - 1 of the matches `chosen` (all when empty), best (smallest distance) first.
 std::vector<int> rank_by_distance(const std::vector<double>& distances,
@@ -216,6 +218,8 @@ EpipolarResult internal::estimate_epipolar_core(const Points2& x_a, const Points
              options.solver != MinimalSolver::kEightPoint) {
     order = internal::rank_when_inconsistent(r_a, r_b, options.ransac.seed, kRankingProbes,
                                              kRankingMinInconsistent);
+    if (!order.empty())
+      used.ransac.min_iterations = std::max(used.ransac.min_iterations, kRankedMinSamples);
   }
   if (!has_spread(r_a) || !has_spread(r_b)) {
     result.status = Status::kDegenerate;  // no spread in one of the images

@@ -157,8 +157,11 @@ TEST(Select, OutputsAreConsistent) {
 // consistency and stops by PROSAC's rule, after a few percent of the samples that uniform
 // sampling asks for (measured at 70 % mismatches, seeds 1-10: 99-194 samples against 2494-3493),
 // with the same pose quality. Random matches have no non-random top subset: the search runs to
-// the early give-up either way.
+// the early give-up either way. At 50 % mismatches the ranking is built too; the rule may stop
+// at the floor of 100 samples (measured seeds 1-5: 100 against 218-257 uniform).
 constexpr double kMaxProsacShareOfSamples = 0.15;
+constexpr double kMaxProsacShareAtHalf = 0.6;
+constexpr int kRankedFloor = 100;
 
 TEST(Select, ProsacRuleEndsAHardPairEarlyAndNeverARandomOne) {
   for (std::uint64_t seed = 1; seed <= 5; ++seed) {
@@ -177,6 +180,25 @@ TEST(Select, ProsacRuleEndsAHardPairEarlyAndNeverARandomOne) {
     EXPECT_LT(fast.ransac.iterations, kMaxProsacShareOfSamples * slow.ransac.iterations)
         << "seed " << seed;
     const ModeBounds bounds = mode_bounds().front();  // the default mode's
+    EXPECT_LT(rotation_error_deg(fast.R, scene.b_from_a.R), bounds.max_rot_err_deg) << seed;
+    EXPECT_GE(score(scene, fast).kept_precision, bounds.min_kept_precision) << "seed " << seed;
+  }
+  for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+    SceneOptions half;
+    half.num_points = 250;
+    half.noise_px = 0.5;
+    half.outlier_ratio = 0.5;
+    half.seed = seed;
+    const Scene scene = make_scene(half);
+    Options standard;
+    standard.epipolar.ransac.prosac_stop_share = 0.0;
+    const Selection fast = select(scene.x_a, scene.x_b, scene.K);
+    const Selection slow = select(scene.x_a, scene.x_b, scene.K, standard);
+    ASSERT_EQ(fast.status, Status::kOk) << "seed " << seed;
+    EXPECT_GE(fast.ransac.iterations, kRankedFloor) << "seed " << seed;
+    EXPECT_LT(fast.ransac.iterations, kMaxProsacShareAtHalf * slow.ransac.iterations)
+        << "seed " << seed;
+    const ModeBounds bounds = mode_bounds().front();
     EXPECT_LT(rotation_error_deg(fast.R, scene.b_from_a.R), bounds.max_rot_err_deg) << seed;
     EXPECT_GE(score(scene, fast).kept_precision, bounds.min_kept_precision) << "seed " << seed;
   }
