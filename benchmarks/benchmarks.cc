@@ -45,17 +45,27 @@ const Scene& scene(int matches, int outlier_pct) {
   return it->second;
 }
 
-// Inlier precision and recall of a keep mask against the truth.
-void report(benchmark::State& state, const Scene& s, const mvfilter::Mask& keep) {
+// Inlier precision and recall of keep masks against the truth, pooled over scenes.
+struct KeepCounts {
   long kept = 0, kept_good = 0, good = 0;
-  for (std::size_t i = 0; i < s.x_a.size(); ++i) {
-    const bool inlier = !s.is_outlier[i];
-    good += inlier;
-    kept += keep[i] != 0;
-    kept_good += inlier && keep[i];
+  void add(const Scene& s, const mvfilter::Mask& keep) {
+    for (std::size_t i = 0; i < keep.size(); ++i) {
+      const bool inlier = !s.is_outlier[i];
+      good += inlier;
+      kept += keep[i] != 0;
+      kept_good += inlier && keep[i];
+    }
   }
-  state.counters["precision"] = kept ? static_cast<double>(kept_good) / kept : 0.0;
-  state.counters["recall"] = good ? static_cast<double>(kept_good) / good : 0.0;
+  void report(benchmark::State& state) const {
+    state.counters["precision"] = kept ? static_cast<double>(kept_good) / kept : 0.0;
+    state.counters["recall"] = good ? static_cast<double>(kept_good) / good : 0.0;
+  }
+};
+
+void report(benchmark::State& state, const Scene& s, const mvfilter::Mask& keep) {
+  KeepCounts counts;
+  counts.add(s, keep);
+  counts.report(state);
 }
 
 std::vector<cv::Point2d> to_cv(const mvfilter::Points2& p) {
@@ -159,16 +169,9 @@ void run_scenes(benchmark::State& state, const std::vector<Scene>& set, Keep kee
     benchmark::DoNotOptimize(last[k].data());
     k = (k + 1) % set.size();
   }
-  long kept = 0, kept_good = 0, good = 0;
-  for (std::size_t j = 0; j < set.size(); ++j)
-    for (std::size_t i = 0; i < last[j].size(); ++i) {
-      const bool inlier = !set[j].is_outlier[i];
-      good += inlier;
-      kept += last[j][i] != 0;
-      kept_good += inlier && last[j][i];
-    }
-  state.counters["precision"] = kept ? static_cast<double>(kept_good) / kept : 0.0;
-  state.counters["recall"] = good ? static_cast<double>(kept_good) / good : 0.0;
+  KeepCounts counts;
+  for (std::size_t j = 0; j < set.size(); ++j) counts.add(set[j], last[j]);
+  counts.report(state);
 }
 
 void SceneSets(benchmark::internal::Benchmark* b) {

@@ -115,13 +115,7 @@ void run_ransac(const Estimator& est, const Points2& r_a, const Points2& r_b, co
   }
   // The model is scored on every match, whether RANSAC saw all of them or a subsample.
   result->F = F;
-  const double eps = options.epsilon_px;
-  result->num_inliers = 0;
-  internal::sampson_distances(F, x_a, x_b, result->sampson_px.data());
-  for (std::size_t i = 0; i < x_a.size(); ++i) {
-    result->inlier_mask[i] = result->sampson_px[i] < eps ? 1 : 0;
-    result->num_inliers += result->inlier_mask[i];
-  }
+  internal::score_epipolar(x_a, x_b, options.epsilon_px, result);
   result->status = Status::kOk;
 }
 
@@ -183,6 +177,18 @@ EpipolarResult estimate(const Points2& x_a, const Points2& x_b, const Eigen::Mat
 }
 
 }  // namespace
+
+void internal::score_epipolar(const Points2& x_a, const Points2& x_b, double epsilon_px,
+                              EpipolarResult* result) {
+  result->sampson_px.resize(x_a.size());
+  result->inlier_mask.resize(x_a.size());
+  internal::sampson_distances(result->F, x_a, x_b, result->sampson_px.data());
+  result->num_inliers = 0;
+  for (std::size_t i = 0; i < x_a.size(); ++i) {
+    result->inlier_mask[i] = result->sampson_px[i] < epsilon_px ? 1 : 0;
+    result->num_inliers += result->inlier_mask[i];
+  }
+}
 
 EpipolarResult internal::estimate_epipolar_core(const Points2& x_a, const Points2& x_b,
                                                 const Eigen::Matrix3d* K,

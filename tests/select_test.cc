@@ -164,44 +164,30 @@ constexpr double kMaxProsacShareAtHalf = 0.6;
 constexpr int kRankedFloor = 100;
 
 TEST(Select, ProsacRuleEndsAHardPairEarlyAndNeverARandomOne) {
-  for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+  // The fast (default) and the uniform-sampling run on one scene; returns the fast run's samples.
+  const auto run = [](double outlier_ratio, std::uint64_t seed, double max_share) {
     SceneOptions o;
     o.num_points = 250;
     o.noise_px = 0.5;
-    o.outlier_ratio = 0.7;
+    o.outlier_ratio = outlier_ratio;
     o.seed = seed;
     const Scene scene = make_scene(o);
     Options standard;
     standard.epipolar.ransac.prosac_stop_share = 0.0;
     const Selection fast = select(scene.x_a, scene.x_b, scene.K);
     const Selection slow = select(scene.x_a, scene.x_b, scene.K, standard);
-    ASSERT_EQ(fast.status, Status::kOk) << "seed " << seed;
-    ASSERT_EQ(slow.status, Status::kOk) << "seed " << seed;
-    EXPECT_LT(fast.ransac.iterations, kMaxProsacShareOfSamples * slow.ransac.iterations)
-        << "seed " << seed;
+    EXPECT_EQ(fast.status, Status::kOk) << "seed " << seed;
+    EXPECT_EQ(slow.status, Status::kOk) << "seed " << seed;
+    if (fast.status != Status::kOk || slow.status != Status::kOk) return 0;
+    EXPECT_LT(fast.ransac.iterations, max_share * slow.ransac.iterations) << "seed " << seed;
     const ModeBounds bounds = mode_bounds().front();  // the default mode's
     EXPECT_LT(rotation_error_deg(fast.R, scene.b_from_a.R), bounds.max_rot_err_deg) << seed;
     EXPECT_GE(score(scene, fast).kept_precision, bounds.min_kept_precision) << "seed " << seed;
-  }
-  for (std::uint64_t seed = 1; seed <= 5; ++seed) {
-    SceneOptions half;
-    half.num_points = 250;
-    half.noise_px = 0.5;
-    half.outlier_ratio = 0.5;
-    half.seed = seed;
-    const Scene scene = make_scene(half);
-    Options standard;
-    standard.epipolar.ransac.prosac_stop_share = 0.0;
-    const Selection fast = select(scene.x_a, scene.x_b, scene.K);
-    const Selection slow = select(scene.x_a, scene.x_b, scene.K, standard);
-    ASSERT_EQ(fast.status, Status::kOk) << "seed " << seed;
-    EXPECT_GE(fast.ransac.iterations, kRankedFloor) << "seed " << seed;
-    EXPECT_LT(fast.ransac.iterations, kMaxProsacShareAtHalf * slow.ransac.iterations)
-        << "seed " << seed;
-    const ModeBounds bounds = mode_bounds().front();
-    EXPECT_LT(rotation_error_deg(fast.R, scene.b_from_a.R), bounds.max_rot_err_deg) << seed;
-    EXPECT_GE(score(scene, fast).kept_precision, bounds.min_kept_precision) << "seed " << seed;
-  }
+    return fast.ransac.iterations;
+  };
+  for (std::uint64_t seed = 1; seed <= 5; ++seed) run(0.7, seed, kMaxProsacShareOfSamples);
+  for (std::uint64_t seed = 1; seed <= 5; ++seed)
+    EXPECT_GE(run(0.5, seed, kMaxProsacShareAtHalf), kRankedFloor) << "seed " << seed;
   SceneOptions o;
   o.num_points = 250;
   o.outlier_ratio = 1.0;

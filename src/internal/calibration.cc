@@ -3,7 +3,6 @@
 #include <algorithm>
 
 #include "internal/estimators.h"
-#include "internal/sampson.h"
 #include "internal/stages.h"
 #include "mvfilter/ransac.h"
 #include "mvfilter/solvers.h"
@@ -34,18 +33,6 @@ constexpr int kNearSetMinSamples = 200;
 // when it holds more of them.
 constexpr int kGrowthRounds = 2;
 
-// The F's epsilon-inliers among all matches, with their Sampson distances.
-void score_on_all(const Points2& x_a, const Points2& x_b, double eps, EpipolarResult* r) {
-  r->sampson_px.resize(x_a.size());
-  r->inlier_mask.assign(x_a.size(), 0);
-  sampson_distances(r->F, x_a, x_b, r->sampson_px.data());
-  r->num_inliers = 0;
-  for (std::size_t i = 0; i < x_a.size(); ++i) {
-    r->inlier_mask[i] = r->sampson_px[i] < eps ? 1 : 0;
-    r->num_inliers += r->inlier_mask[i];
-  }
-}
-
 // The F of the near set: RANSAC draws and scores on it, then the winner is counted on all matches
 // and grown by least-squares refits over its inliers.
 EpipolarResult near_set_f(const Points2& x_a, const Points2& x_b,
@@ -63,7 +50,7 @@ EpipolarResult near_set_f(const Points2& x_a, const Points2& x_b,
   f_options.ransac.min_iterations = std::max(f_options.ransac.min_iterations, kNearSetMinSamples);
   EpipolarResult f = estimate_epipolar_core(near_a, near_b, nullptr, f_options, near_distances);
   if (f.status != Status::kOk) return f;
-  score_on_all(x_a, x_b, eps, &f);
+  score_epipolar(x_a, x_b, eps, &f);
   for (int round = 0; round < kGrowthRounds; ++round) {
     Points2 in_a, in_b;
     for (std::size_t i = 0; i < x_a.size(); ++i)
@@ -71,7 +58,7 @@ EpipolarResult near_set_f(const Points2& x_a, const Points2& x_b,
     EpipolarResult grown = f;
     if (!eight_point(in_a, in_b, &grown.F)) break;
     grown.F /= grown.F.norm();
-    score_on_all(x_a, x_b, eps, &grown);
+    score_epipolar(x_a, x_b, eps, &grown);
     if (!(grown.num_inliers > f.num_inliers)) break;
     f = std::move(grown);
   }
@@ -99,9 +86,9 @@ CalibrationCheck check_calibration(const Points2& x_a, const Points2& x_b,
   const int samples = ransac_required_iterations(
       ratio, FundamentalEstimator::kSampleSize, options.ransac.confidence,
       options.ransac.min_iterations, options.ransac.max_iterations);
-  if (static_cast<long>(kSearchMargin) * samples <= kMaxFullSearchSamples) {
-    f_options.ransac.max_iterations =
-        std::min(kSearchMargin * samples, options.ransac.max_iterations);
+  const int budget = kSearchMargin * samples;
+  if (budget <= kMaxFullSearchSamples) {
+    f_options.ransac.max_iterations = std::min(budget, options.ransac.max_iterations);
     check.uncalibrated = estimate_epipolar_core(x_a, x_b, nullptr, f_options, distances);
   } else {
     check.uncalibrated = near_set_f(x_a, x_b, calibrated.sampson_px, f_options, distances);

@@ -26,6 +26,10 @@ EpipolarResult estimate_epipolar_core(const Points2& x_a, const Points2& x_b,
                                       const std::vector<double>& distances,
                                       const Eigen::Matrix3d* initial_F = nullptr);
 
+// Scores result->F on every match: its Sampson distances, and the inliers below epsilon_px.
+void score_epipolar(const Points2& x_a, const Points2& x_b, double epsilon_px,
+                    EpipolarResult* result);
+
 EssentialResult recover_pose_core(const Eigen::Matrix3d& F, const Eigen::Matrix3d& K,
                                   const Points2& x_a, const Points2& x_b, const Mask& inliers,
                                   const EssentialOptions& options);
