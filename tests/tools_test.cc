@@ -894,6 +894,87 @@ TEST_F(ToolsTest, TrackTruncatedVideoExitsTwoNamingTheFileAndTheFrame) {
   EXPECT_EQ(read_lines(dir_ / "f.jsonl").size(), static_cast<std::size_t>(frame));
 }
 
+// An MP4 whose index (moov) comes before its media data (mdat), as a recording made for
+// streaming has it: cut short, it still opens, and its decoder runs out of data part way. The
+// writer puts moov last, so the top-level boxes are reordered here and the chunk offsets (stco)
+// moved by the index's size.
+std::string index_first(const std::string& mp4) {
+  const auto u32 = [&](const std::string& b, std::size_t at) {
+    return static_cast<std::uint32_t>(static_cast<unsigned char>(b[at]) << 24 |
+                                      static_cast<unsigned char>(b[at + 1]) << 16 |
+                                      static_cast<unsigned char>(b[at + 2]) << 8 |
+                                      static_cast<unsigned char>(b[at + 3]));
+  };
+  std::string head, moov, rest;
+  for (std::size_t at = 0; at + 8 <= mp4.size();) {
+    const std::size_t size = u32(mp4, at);
+    if (size < 8 || at + size > mp4.size()) break;
+    const std::string type = mp4.substr(at + 4, 4);
+    const std::string box = mp4.substr(at, size);
+    (type == "moov" ? moov : type == "ftyp" ? head : rest) += box;
+    at += size;
+  }
+  EXPECT_FALSE(moov.empty());
+  const std::size_t stco = moov.find("stco");
+  EXPECT_NE(stco, std::string::npos);
+  const std::uint32_t entries = u32(moov, stco + 8);
+  for (std::uint32_t k = 0; k < entries; ++k) {
+    const std::size_t at = stco + 12 + 4 * k;
+    const std::uint32_t moved = u32(moov, at) + static_cast<std::uint32_t>(moov.size());
+    for (int b = 0; b < 4; ++b) moov[at + b] = static_cast<char>(moved >> (24 - 8 * b) & 0xff);
+  }
+  return head + moov + rest;
+}
+
+TEST_F(ToolsTest, TrackCutOffMp4ExitsTwoWithNoRecordPastTheLastDecodedFrame) {
+  const std::vector<cv::Mat> video = render_video(30, dir_ / "K.txt");
+  const fs::path mp4 = dir_ / "clip.mp4";
+  {
+    cv::VideoWriter writer(mp4.string(), cv::CAP_FFMPEG, cv::VideoWriter::fourcc('a', 'v', 'c', '1'),
+                           25.0, video[0].size(), false);
+    ASSERT_TRUE(writer.isOpened()) << "no H.264 encoder";
+    for (const cv::Mat& f : video) writer.write(f);
+  }
+  std::ifstream in(mp4, std::ios::binary);
+  const std::string streamable =
+      index_first(std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>()));
+  const fs::path whole = dir_ / "whole.mp4", cut = dir_ / "cut.mp4";
+  write(whole, streamable);
+  write(cut, streamable.substr(0, streamable.size() * 6 / 10));
+  // How many frames OpenCV itself decodes from the cut file.
+  int decodable = 0;
+  {
+    cv::VideoCapture capture(cut.string(), cv::CAP_FFMPEG);
+    ASSERT_TRUE(capture.isOpened());
+    ASSERT_EQ(static_cast<int>(capture.get(cv::CAP_PROP_FRAME_COUNT)), 30);
+    for (cv::Mat f; capture.read(f) && !f.empty();) ++decodable;
+  }
+  ASSERT_GT(decodable, 2);
+  ASSERT_LT(decodable, 30);
+
+  Ran r = run(std::string(MVFILTER_TRACK) + " " + q(whole) + " --K " + q(dir_ / "K.txt") +
+              " --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("30 frames (0 skipped), 29 pairs"), std::string::npos) << r.output;
+
+  r = run(std::string(MVFILTER_TRACK) + " " + q(cut) + " --K " + q(dir_ / "K.txt") + " --out " +
+          q(dir_ / "f.jsonl") + " --quiet");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  const std::string said = "cut.mp4: truncated: frame " + std::to_string(decodable) +
+                           " of the 30 its container announces cannot be decoded; the last frame "
+                           "decoded is " +
+                           std::to_string(decodable - 1);
+  EXPECT_NE(r.output.find(said), std::string::npos) << r.output;
+  // FFmpeg's complaints come as the one summary, not line by line.
+  std::size_t lines = 0;
+  for (char c : r.output) lines += c == '\n';
+  EXPECT_LE(lines, 1u) << r.output;
+  EXPECT_EQ(r.output.find("Invalid NAL"), r.output.rfind("Invalid NAL")) << r.output;
+  const std::vector<nlohmann::json> records = read_lines(dir_ / "f.jsonl");
+  ASSERT_EQ(records.size(), static_cast<std::size_t>(decodable));
+  for (std::size_t k = 0; k < records.size(); ++k) EXPECT_EQ(records[k]["frame"], k);
+}
+
 TEST_F(ToolsTest, TrackRefusesBadInputWithExitTwoNamingIt) {
   const fs::path frames = dir_ / "frames";
   fs::create_directories(frames);

@@ -5,12 +5,21 @@
 find_package(nlohmann_json 3.9 REQUIRED)
 find_package(CLI11 2.1 REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS videoio)
+# FFmpeg's libavutil (Debian: libavutil-dev), the library OpenCV's video backend logs through:
+# the frame reader counts its decoding errors and prints one line instead of hundreds.
+find_path(AVUTIL_INCLUDE_DIR libavutil/log.h)
+find_library(AVUTIL_LIBRARY avutil)
+if(NOT AVUTIL_INCLUDE_DIR OR NOT AVUTIL_LIBRARY)
+  message(FATAL_ERROR "the tools need FFmpeg's libavutil (Debian: libavutil-dev)")
+endif()
 add_library(mvfilter_tools STATIC annotated_pair.cc evaluation.cc drawing.cc cli.cc report.cc
                                   frames.cc gms.cc)
 target_include_directories(mvfilter_tools PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(mvfilter_tools PRIVATE ${AVUTIL_INCLUDE_DIR})
 target_link_libraries(mvfilter_tools PUBLIC mvfilter::mvfilter opencv_imgproc opencv_imgcodecs
                                             opencv_calib3d opencv_videoio nlohmann_json::nlohmann_json
                                             CLI11::CLI11)
+target_link_libraries(mvfilter_tools PRIVATE ${AVUTIL_LIBRARY})
 target_compile_options(mvfilter_tools PRIVATE -Wall -Wextra)
 
 foreach(tool evaluate match render select track)

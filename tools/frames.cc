@@ -1,9 +1,18 @@
 #include "frames.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cctype>
+#include <cstdarg>
+#include <cstdio>
+#include <cstdlib>
 #include <filesystem>
+#include <mutex>
 #include <opencv2/imgcodecs.hpp>
+
+extern "C" {
+#include <libavutil/log.h>
+}
 
 #include "annotated_pair.h"
 
@@ -23,7 +32,44 @@ std::string size_text(const cv::Size& s) {
   return std::to_string(s.width) + "x" + std::to_string(s.height);
 }
 
+// FFmpeg's own messages (a damaged stream gives hundreds of "Invalid NAL unit size" lines) are
+// counted here instead of printed; the first one is kept for the summary. FFmpeg calls this from
+// its decoding threads, and the log callback is global to the process.
+std::atomic<int> g_decoder_messages{0};
+std::mutex g_first_message_mutex;
+std::string g_first_message;
+
+void count_decoder_message(void* avcl, int level, const char* fmt, va_list args) {
+  if (level > AV_LOG_ERROR) return;  // what FFmpeg would print at OpenCV's level
+  if (g_decoder_messages.fetch_add(1) > 0) return;
+  char text[512];
+  std::vsnprintf(text, sizeof(text), fmt, args);
+  std::string message(text);
+  while (!message.empty() && (message.back() == '\n' || message.back() == ' ')) message.pop_back();
+  const AVClass* avc = avcl != nullptr ? *static_cast<AVClass**>(avcl) : nullptr;
+  const char* from = avc != nullptr && avc->item_name != nullptr ? avc->item_name(avcl) : nullptr;
+  if (from != nullptr && std::string(from) != "NULL") message = from + (": " + message);
+  std::lock_guard<std::mutex> lock(g_first_message_mutex);
+  g_first_message = message;
+}
+
+// Takes FFmpeg's log over, unless the user asked OpenCV for FFmpeg's messages.
+void count_decoder_messages() {
+  if (std::getenv("OPENCV_FFMPEG_DEBUG") != nullptr ||
+      std::getenv("OPENCV_FFMPEG_LOGLEVEL") != nullptr)
+    return;
+  av_log_set_callback(count_decoder_message);
+}
+
 }  // namespace
+
+std::string decoder_messages_summary() {
+  const int n = g_decoder_messages.load();
+  if (n == 0) return std::string();
+  std::lock_guard<std::mutex> lock(g_first_message_mutex);
+  return "FFmpeg reported " + std::to_string(n) + (n == 1 ? " error" : " errors") +
+         " while decoding (the first: \"" + g_first_message + "\")";
+}
 
 std::string lower_case_extension(const std::string& path) {
   std::string ext = fs::path(path).extension().string();
@@ -44,6 +90,7 @@ FrameReader::FrameReader(const std::string& path) : path_(path) {
     count_ = static_cast<int>(files_.size());
     return;
   }
+  count_decoder_messages();
   if (!video_.open(path, cv::CAP_FFMPEG) || !video_.isOpened())
     throw FormatError(path, 0, "cannot open the video at frame 0 (not a video, or corrupt)");
   count_ = static_cast<int>(video_.get(cv::CAP_PROP_FRAME_COUNT));
@@ -71,17 +118,17 @@ FrameReader::Outcome FrameReader::next(cv::Mat* frame, std::string* why) {
     ++index_;
     if (!video_.read(*frame) || frame->empty()) {
       if (index_ >= count_) return Outcome::kEnd;
-      // A frame the decoder cannot give: corrupt in the middle when a later one decodes,
-      // truncated when none does.
-      if (video_.set(cv::CAP_PROP_POS_FRAMES, index_ + 1) && video_.read(*frame) &&
-          !frame->empty()) {
-        *why = "frame " + std::to_string(index_) + " cannot be decoded";
-        video_.set(cv::CAP_PROP_POS_FRAMES, index_ + 1);
-        return Outcome::kSkipped;
-      }
+      // FFmpeg's decoder already steps over packets it cannot decode, so a read that fails
+      // before the announced count means the data ended: a truncated file. (Seeking past that
+      // point gives back the last decodable frames again, not the missing ones.)
+      const std::string last = index_ > 0 ? "the last frame decoded is " +
+                                                std::to_string(index_ - 1)
+                                          : "no frame decodes";
+      const std::string ffmpeg = decoder_messages_summary();
       throw FormatError(path_, 0,
                         "truncated: frame " + std::to_string(index_) + " of the " +
-                            std::to_string(count_) + " its container announces cannot be decoded");
+                            std::to_string(count_) + " its container announces cannot be decoded; " +
+                            last + (ffmpeg.empty() ? "" : "; " + ffmpeg));
     }
   }
   if (size_.empty()) size_ = frame->size();

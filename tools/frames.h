@@ -1,5 +1,6 @@
 // The frames of a video file (OpenCV videoio, FFmpeg backend) or of a folder of images in name
-// order, one at a time, with corrupt frames reported rather than fatal.
+// order, one at a time: a corrupt image of a folder is reported and skipped, a truncated video
+// ends with an error.
 #ifndef MVFILTER_TOOLS_FRAMES_H_
 #define MVFILTER_TOOLS_FRAMES_H_
 
@@ -10,6 +11,12 @@
 
 namespace mvfilter {
 namespace tools {
+
+// One line on FFmpeg's decoding errors since the first video was opened ("FFmpeg reported N
+// errors while decoding (the first: ...)"), which FFmpeg itself then does not print; empty when
+// there were none. With OPENCV_FFMPEG_DEBUG or OPENCV_FFMPEG_LOGLEVEL set, FFmpeg prints its
+// messages as OpenCV has it do, and they are not counted.
+std::string decoder_messages_summary();
 
 // The extension of `path` in lower case, with its dot (".png"); empty without one.
 std::string lower_case_extension(const std::string& path);
@@ -23,11 +30,13 @@ class FrameReader {
 
   enum class Outcome {
     kFrame,    // *frame holds the next frame (8-bit BGR or grey)
-    kSkipped,  // the next frame is corrupt or of another size; *why says so, reading goes on
+    kSkipped,  // the next image of a folder is corrupt or of another size (a video frame of
+               // another size too); *why says so, reading goes on
     kEnd,      // no frame left
   };
-  // The next frame. Throws FormatError, naming the file and the frame, when a video ends before
-  // the frame count its container announces (a truncated file).
+  // The next frame. Throws FormatError, naming the file, the frame and the last frame decoded,
+  // when a video ends before the frame count its container announces (a truncated file): no
+  // frame past the last decodable one is returned.
   Outcome next(cv::Mat* frame, std::string* why);
 
   int index() const { return index_; }  // the index of the frame last returned or skipped

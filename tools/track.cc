@@ -352,6 +352,8 @@ int run(int argc, char** argv) {
     if (ms_since(last_progress) > 500) progress(false), last_progress = Clock::now();
   }
   progress(true);
+  const std::string ffmpeg = decoder_messages_summary();
+  if (!ffmpeg.empty()) std::fprintf(stderr, "mvfilter_track: %s: %s\n", input.c_str(), ffmpeg.c_str());
   const double seconds = ms_since(start) / 1000.0;
   if (detect_only) {
     std::printf("%d frames read, scaled and detected in %.2f s: %.1f fps\n", done, seconds,
