@@ -50,6 +50,7 @@ OrbFeatures detect_orb(const cv::Mat& image, const MatchingOptions& options, con
         "detect_orb: the mask must be 8-bit single-channel and as large as the image");
   OrbFeatures features;
   features.scale_factor = options.scale_factor;
+  features.image_size = image.size();
   // ORB needs its 31 px patch plus a border at the finest level; a smaller image has no
   // features (and OpenCV's pyramid would shrink it to nothing).
   constexpr int kMinSidePx = 2 * 31 + 1;

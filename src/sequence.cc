@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <string>
 #include <utility>
 
 #include "internal/checks.h"
@@ -29,6 +30,10 @@ std::vector<int> candidate_ages(int last_age, int max_age, int available) {
   add(last_age + 1);
   for (int age = 2; age <= bound; age *= 2) add(age);
   return ages;
+}
+
+std::string size_text(const cv::Size& s) {
+  return std::to_string(s.width) + "x" + std::to_string(s.height);
 }
 
 // An older reference's search window: the radius times its age, up to this factor.
@@ -79,9 +84,9 @@ Sequence::Sequence(const Eigen::Matrix3d& K, const SequenceOptions& options, con
 FrameResult Sequence::add(const cv::Mat& frame) {
   if (frame.empty()) throw InvalidInput("Sequence::add: the frame is empty");
   if (!mask_.empty() && mask_.size() != frame.size())
-    throw InvalidInput("Sequence::add: the frame is " + std::to_string(frame.cols) + "x" +
-                       std::to_string(frame.rows) + " but the mask is " +
-                       std::to_string(mask_.cols) + "x" + std::to_string(mask_.rows));
+    throw InvalidInput("Sequence::add: the frame is " + size_text(frame.size()) +
+                       " but the mask is " + size_text(mask_.size()));
+  check_frame_size(frame.size());
   const auto start = std::chrono::steady_clock::now();
   OrbFeatures features = detect_orb(frame, options_.matching, mask_);
   const double detect_ms = ms_since(start);
@@ -115,7 +120,15 @@ Sequence::Candidate Sequence::try_reference(const Frame& reference, int age,
   return c;
 }
 
+void Sequence::check_frame_size(const cv::Size& size) const {
+  if (frame_size_.empty() || size.empty() || size == frame_size_) return;
+  throw InvalidInput("Sequence::add: the frame is " + size_text(size) + " but the first frame is " +
+                     size_text(frame_size_) + " (one Sequence per frame size: K belongs to one)");
+}
+
 FrameResult Sequence::add(OrbFeatures features) {
+  check_frame_size(features.image_size);
+  if (frame_size_.empty()) frame_size_ = features.image_size;
   FrameResult result;
   result.frame = next_index_++;
   result.num_keypoints = static_cast<int>(features.keypoints.size());

@@ -5,6 +5,7 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <opencv2/imgproc.hpp>
 #include <random>
 #include <vector>
 
@@ -265,6 +266,37 @@ TEST(Sequence, BadInputThrowsAndNamesTheProblem) {
   Sequence plain(K);
   EXPECT_THROW(plain.add(cv::Mat()), InvalidInput);
   EXPECT_EQ(plain.stats().frames, 0);  // a refused frame is not counted
+}
+
+TEST(Sequence, AFrameOfAnotherSizeThrowsNamingBothSizesAndChangesNothing) {
+  const SyntheticVideo video;
+  const cv::Mat first = video.render(camera(0, 0, 0));
+  const cv::Mat second = video.render(camera(0.08, 0, 0));
+  cv::Mat small;
+  cv::resize(second, small, cv::Size(), 0.5, 0.5, cv::INTER_AREA);
+  Sequence sequence(video.K());
+  sequence.add(first);
+  try {
+    sequence.add(small);
+    ADD_FAILURE() << "no exception";
+  } catch (const InvalidInput& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find(std::to_string(small.cols) + "x" + std::to_string(small.rows)),
+              std::string::npos)
+        << what;
+    EXPECT_NE(what.find(std::to_string(first.cols) + "x" + std::to_string(first.rows)),
+              std::string::npos)
+        << what;
+  }
+  // The caller's own features of another size are refused the same way.
+  EXPECT_THROW(sequence.add(detect_orb(small, sequence.options().matching)), InvalidInput);
+  EXPECT_EQ(sequence.stats().frames, 1);
+  // The refused frames left no trace: the next frame of the right size pairs with the first.
+  const FrameResult r = sequence.add(second);
+  EXPECT_EQ(r.frame, 1);
+  EXPECT_EQ(r.reference, 0);
+  EXPECT_EQ(r.selection.status, Status::kOk);
+  EXPECT_TRUE(r.motion_vector_tested);
 }
 
 }  // namespace

@@ -40,6 +40,7 @@ struct OrbFeatures {
   std::vector<cv::KeyPoint> keypoints;
   cv::Mat descriptors;        // CV_8U, one 32-byte row per keypoint
   float scale_factor = 1.2f;  // the pyramid step the keypoints' octaves refer to
+  cv::Size image_size;        // the image detected on (detect_orb sets it); empty = unknown
 };
 
 struct MatchResult {

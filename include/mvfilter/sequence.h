@@ -111,10 +111,13 @@ class Sequence {
                     const cv::Mat& mask = cv::Mat());
 
   // Detects ORB on the frame (grey or BGR, 8-bit, the size of the mask), chooses a reference,
-  // matches and selects. Throws InvalidInput on an empty frame or one the mask does not fit.
+  // matches and selects. Throws InvalidInput, and keeps the sequence as it was, on an empty
+  // frame, one the mask does not fit, or one of another size than the first frame's (K belongs
+  // to one frame size).
   FrameResult add(const cv::Mat& frame);
   // The same with the frame's features detected by the caller (e.g. detect_orb() on another
-  // thread), with the options' matching.
+  // thread), with the options' matching. Features whose image_size is set must come from frames
+  // of the first such frame's size (InvalidInput otherwise).
   FrameResult add(OrbFeatures features);
 
   const SequenceStats& stats() const { return stats_; }
@@ -132,12 +135,15 @@ class Sequence {
     MatchResult matches;
     Selection selection;
   };
+  // Throws InvalidInput when `size` (if known) differs from the first frame's.
+  void check_frame_size(const cv::Size& size) const;
   Candidate try_reference(const Frame& reference, int age, const OrbFeatures& current,
                           const Options& options, FrameResult* result) const;
 
   Eigen::Matrix3d K_;
   SequenceOptions options_;
   cv::Mat mask_;
+  cv::Size frame_size_;       // the first frame's, once known
   std::deque<Frame> window_;  // the newest max_reference_age frames, oldest first
   int next_index_ = 0;
   int last_reference_age_ = 1;
