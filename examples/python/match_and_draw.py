@@ -3,7 +3,9 @@
     python3 examples/python/match_and_draw.py A.png B.png K.txt [out.png]
 
 K.txt holds the 3x3 intrinsic matrix. The drawing shows each match as its motion vector on image
-B: kept green, epipolar rejections red, motion-vector rejections yellow, undetermined grey.
+B: kept green, epipolar rejections red, motion-vector rejections yellow, rejections of a spatially
+coherent group (coherent_motion) magenta, undetermined grey. Every verdict select() can give is
+drawn and counted.
 """
 import sys
 
@@ -13,13 +15,18 @@ import numpy as np
 import mvfilter
 
 COLOURS = {"kept": (0, 200, 0), "epipolar_outlier": (0, 0, 255),
-           "motion_vector_outlier": (0, 220, 255), "undetermined": (160, 160, 160)}
+           "motion_vector_outlier": (0, 220, 255), "coherent_motion": (200, 60, 200),
+           "undetermined": (160, 160, 160)}
 
 
 def draw(image_b, x_a, x_b, verdicts):
     canvas = image_b.copy() if image_b.ndim == 3 else cv2.cvtColor(image_b, cv2.COLOR_GRAY2BGR)
     # Kept matches first, so that the rejections stay visible on top of them.
-    for kind in ("kept", "undetermined", "motion_vector_outlier", "epipolar_outlier"):
+    unknown = set(verdicts) - set(COLOURS)
+    if unknown:
+        raise ValueError(f"verdicts without a colour: {sorted(unknown)}")
+    for kind in ("kept", "undetermined", "coherent_motion", "motion_vector_outlier",
+                 "epipolar_outlier"):
         for a, b in zip(x_a[verdicts == kind], x_b[verdicts == kind]):
             cv2.line(canvas, tuple(np.round(a).astype(int)), tuple(np.round(b).astype(int)),
                      COLOURS[kind], 1, cv2.LINE_AA)
@@ -39,9 +46,11 @@ def main(argv):
     m = mvfilter.match_orb(image_a, image_b)
     s = mvfilter.select(m.x_a, m.x_b, K, distances=m.distances,
                         noise_scales=m.noise_scales)
-    print(f"{len(m.x_a)} matches, status {s.status}, kept {s.counts.kept}, "
-          f"epipolar {s.counts.rejected_epipolar}, motion vector {s.counts.rejected_motion_vector}, "
-          f"sigma {s.sigma_px:.2f} px, {s.time_ms:.1f} ms")
+    c = s.counts
+    print(f"{len(m.x_a)} matches, status {s.status}, kept {c.kept} "
+          f"(of them undetermined {np.count_nonzero(s.inlier_mask & (s.verdicts == 'undetermined'))}), "
+          f"rejected: epipolar {c.rejected_epipolar}, motion vector {c.rejected_motion_vector}, "
+          f"coherent motion {c.rejected_coherent}; sigma {s.sigma_px:.2f} px, {s.time_ms:.1f} ms")
     out = argv[4] if len(argv) > 4 else "matches.png"
     cv2.imwrite(out, draw(image_b, m.x_a, m.x_b, s.verdicts))
     print(f"wrote {out}")

@@ -25,6 +25,7 @@ from ._core import (  # noqa: F401
     RansacScoring,
     RefineMethod,
     RefineOptions,
+    RivalGeometry,
     Selection,
     Sequence,
     SequenceOptions,
@@ -40,7 +41,7 @@ from ._core import (  # noqa: F401
 __all__ = [
     "Calibration", "DegeneracyOptions", "EpipolarOptions", "EssentialOptions", "InvalidInput", "LambdaPolicy",
     "MatchingOptions", "MatchResult", "MinimalSolver", "MotionVectorOptions", "Options",
-    "RansacOptions", "RansacScoring", "RefineMethod", "RefineOptions", "Selection",
+    "RansacOptions", "RansacScoring", "RefineMethod", "RefineOptions", "RivalGeometry", "Selection",
     "Sequence", "SequenceOptions", "SequenceStats", "FrameResult", "StageCounts", "Status", "Verdict", "match_orb", "select",
 ]
 

@@ -221,7 +221,7 @@ class SequenceOptions:
 
 class FrameResult:
     frame: int
-    reference: int
+    reference: Optional[int]
     references_tried: int
     num_keypoints: int
     matches: MatchResult

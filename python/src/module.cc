@@ -23,11 +23,26 @@ namespace {
 
 using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
 
-// Points from an (N, 2) array-like of any real dtype, or a list of pairs. The copy into
-// Eigen's point list is the only one.
+// An array-like of real numbers: NumPy's integer and floating dtypes (bool, complex, strings
+// and objects are refused, not converted), as doubles.
+Array to_real_array(const py::handle& obj, const std::string& name, const char* shape) {
+  const py::array raw = py::array::ensure(obj);
+  if (!raw) throw InvalidInput(name + " must be an array of numbers of shape " + shape);
+  const char kind = raw.dtype().kind();
+  if (kind != 'i' && kind != 'u' && kind != 'f')
+    throw InvalidInput(name + " must hold real numbers (an integer or floating dtype), got dtype " +
+                       std::string(py::str(raw.dtype())));
+  return Array::ensure(raw);
+}
+
+// Points from an (N, 2) array-like of any real dtype, or a list of pairs; an empty array or
+// list of any shape is zero points. The copy into Eigen's point list is the only one.
 Points2 to_points(const py::handle& obj, const char* name) {
-  const Array a = Array::ensure(obj);
-  if (!a) throw InvalidInput(std::string(name) + " must be an (N, 2) array of numbers");
+  const py::array raw = py::array::ensure(obj);
+  if (raw && raw.size() == 0 && raw.ndim() <= 2 && (raw.ndim() < 2 || raw.shape(1) == 2 ||
+                                                    raw.shape(1) == 0))
+    return {};  // a matcher that found nothing: [], np.float32([]), zeros((0, 2))
+  const Array a = to_real_array(obj, name, "(N, 2)");
   if (a.ndim() != 2 || a.shape(1) != 2)
     throw InvalidInput(std::string(name) + " must have shape (N, 2), got " +
                        std::string(py::str(a.attr("shape"))));
@@ -37,9 +52,19 @@ Points2 to_points(const py::handle& obj, const char* name) {
   return points;
 }
 
+// options=None gives T's defaults; anything but a T is a TypeError naming the class.
+template <typename T>
+T to_options(const py::object& obj, const char* class_name) {
+  if (obj.is_none()) return T();
+  if (!py::isinstance<T>(obj))
+    throw py::type_error(std::string("options must be an mvfilter.") + class_name + " or None, got " +
+                         std::string(py::str(py::type::of(obj).attr("__name__"))));
+  return obj.cast<T>();
+}
+
 Eigen::Matrix3d to_intrinsics(const py::handle& obj) {
-  const Array a = Array::ensure(obj);
-  if (!a || a.ndim() != 2 || a.shape(0) != 3 || a.shape(1) != 3)
+  const Array a = to_real_array(obj, "K", "(3, 3)");
+  if (a.ndim() != 2 || a.shape(0) != 3 || a.shape(1) != 3)
     throw InvalidInput("K must be a 3x3 array of numbers");
   Eigen::Matrix3d K;
   for (int r = 0; r < 3; ++r)
@@ -49,8 +74,8 @@ Eigen::Matrix3d to_intrinsics(const py::handle& obj) {
 
 std::vector<double> to_vector(const py::handle& obj, const char* name) {
   if (obj.is_none()) return {};
-  const Array a = Array::ensure(obj);
-  if (!a || a.ndim() != 1) throw InvalidInput(std::string(name) + " must be a 1-D array");
+  const Array a = to_real_array(obj, name, "(N,)");
+  if (a.ndim() != 1) throw InvalidInput(std::string(name) + " must be a 1-D array");
   return std::vector<double>(a.data(), a.data() + a.shape(0));
 }
 
@@ -106,9 +131,9 @@ std::optional<Pose> to_pose(const py::object& obj) {
   const char* contract = "prior_pose must be None or a pair (R, t): a 3x3 array and 3 numbers";
   if (!py::isinstance<py::sequence>(obj) || py::len(obj) != 2) throw InvalidInput(contract);
   const py::sequence pair = obj.cast<py::sequence>();
-  const Array R = Array::ensure(pair[0]), t = Array::ensure(pair[1]);
-  if (!R || R.ndim() != 2 || R.shape(0) != 3 || R.shape(1) != 3 || !t || t.ndim() != 1 ||
-      t.shape(0) != 3)
+  const Array R = to_real_array(pair[0], "prior_pose's R", "(3, 3)");
+  const Array t = to_real_array(pair[1], "prior_pose's t", "(3,)");
+  if (R.ndim() != 2 || R.shape(0) != 3 || R.shape(1) != 3 || t.ndim() != 1 || t.shape(0) != 3)
     throw InvalidInput(contract);
   Pose pose;
   for (int r = 0; r < 3; ++r) {
@@ -123,7 +148,7 @@ Selection run_select(const py::handle& x_a, const py::handle& x_b, const py::han
                      const py::object& noise_scales, const py::object& prior_pose) {
   const Points2 a = to_points(x_a, "x_a"), b = to_points(x_b, "x_b");
   const Eigen::Matrix3d K_e = to_intrinsics(K);
-  const Options o = options.is_none() ? Options() : options.cast<Options>();
+  const Options o = to_options<Options>(options, "Options");
   MatchPriors priors;
   priors.distances = to_vector(distances, "distances");
   priors.noise_scales = to_vector(noise_scales, "noise_scales");
@@ -138,7 +163,7 @@ MatchResult run_match_orb(const py::handle& image_a, const py::handle& image_b,
   const cv::Mat a = to_image(image_a, "image_a"), b = to_image(image_b, "image_b");
   const cv::Mat ma = to_image(mask_a, "mask_a"), mb = to_image(mask_b, "mask_b");
   if (a.empty() || b.empty()) throw InvalidInput("match_orb: the images must not be empty");
-  const MatchingOptions o = options.is_none() ? MatchingOptions() : options.cast<MatchingOptions>();
+  const MatchingOptions o = to_options<MatchingOptions>(options, "MatchingOptions");
   py::gil_scoped_release release;
   return match_orb(a, b, o, ma, mb);
 }
@@ -229,14 +254,23 @@ PYBIND11_MODULE(_core, m) {
 
   py::class_<EpipolarOptions> epipolar(m, "EpipolarOptions", "Stage 2: RANSAC F and epsilon.");
   epipolar.def(py::init<>())
-      .def_readwrite("epsilon_px", &EpipolarOptions::epsilon_px)
-      .def_readwrite("solver", &EpipolarOptions::solver)
-      .def_readwrite("ransac", &EpipolarOptions::ransac)
-      .def_readwrite("max_ransac_points", &EpipolarOptions::max_ransac_points)
-      .def_readwrite("prosac", &EpipolarOptions::prosac)
-      .def_readwrite("motion_ranking", &EpipolarOptions::motion_ranking)
+      .def_readwrite("epsilon_px", &EpipolarOptions::epsilon_px,
+                     "Sampson-distance threshold epsilon of Eq. 1, pixels")
+      .def_readwrite("solver", &EpipolarOptions::solver, "the minimal solver inside RANSAC")
+      .def_readwrite("ransac", &EpipolarOptions::ransac, "RANSAC's iteration control and seed")
+      .def_readwrite("max_ransac_points", &EpipolarOptions::max_ransac_points,
+                     "RANSAC samples and scores a seeded uniform subsample of at most this many\n"
+                     "matches (0 = all); the winning model is scored on all")
+      .def_readwrite("prosac", &EpipolarOptions::prosac,
+                     "with distances given, sample PROSAC-style by them; False = uniform")
+      .def_readwrite("motion_ranking", &EpipolarOptions::motion_ranking,
+                     "without distances, the five- and seven-point solvers sample PROSAC-style by\n"
+                     "how many of each match's neighbours move with it (needs prosac)")
       .def_readwrite("structureless_give_up_iterations",
-                     &EpipolarOptions::structureless_give_up_iterations);
+                     &EpipolarOptions::structureless_give_up_iterations,
+                     "with at least 250 matches, give up after this many samples when no model\n"
+                     "beats chance and the matches show no local structure (status\n"
+                     "no_structure); 0 = the full give-up always");
   add_validate(epipolar);
 
   py::class_<DegeneracyOptions> degeneracy(m, "DegeneracyOptions",
@@ -257,15 +291,24 @@ PYBIND11_MODULE(_core, m) {
 
   py::class_<MotionVectorOptions> mv(m, "MotionVectorOptions", "Stage 5: the motion-vector test.");
   mv.def(py::init<>())
-      .def_readwrite("lambda_policy", &MotionVectorOptions::lambda_policy)
-      .def_readwrite("lambda_", &MotionVectorOptions::lambda)
-      .def_readwrite("calibrated_lambda", &MotionVectorOptions::calibrated_lambda)
-      .def_readwrite("min_motion_px", &MotionVectorOptions::min_motion_px)
-      .def_readwrite("min_epipole_distance_px", &MotionVectorOptions::min_epipole_distance_px)
-      .def_readwrite("keep_undetermined", &MotionVectorOptions::keep_undetermined)
-      .def_readwrite("noise_k", &MotionVectorOptions::noise_k)
-      .def_readwrite("noise_floor_px", &MotionVectorOptions::noise_floor_px)
-      .def_readwrite("signed_direction", &MotionVectorOptions::signed_direction);
+      .def_readwrite("lambda_policy", &MotionVectorOptions::lambda_policy,
+                     "how the |cos alpha| threshold is set")
+      .def_readwrite("lambda_", &MotionVectorOptions::lambda,
+                     "threshold on |cos alpha| for LambdaPolicy.fixed, in [0, 1]")
+      .def_readwrite("calibrated_lambda", &MotionVectorOptions::calibrated_lambda,
+                     "threshold for LambdaPolicy.calibrated, in [0, 1]; -1 = not calibrated")
+      .def_readwrite("min_motion_px", &MotionVectorOptions::min_motion_px,
+                     "a motion vector shorter than this is undetermined, pixels (>= 0)")
+      .def_readwrite("min_epipole_distance_px", &MotionVectorOptions::min_epipole_distance_px,
+                     "x_b this close to a finite epipole is undetermined, pixels")
+      .def_readwrite("keep_undetermined", &MotionVectorOptions::keep_undetermined,
+                     "keep the matches that cannot be tested")
+      .def_readwrite("noise_k", &MotionVectorOptions::noise_k,
+                     "LambdaPolicy.noise_calibrated: offsets beyond k sigma are outliers")
+      .def_readwrite("noise_floor_px", &MotionVectorOptions::noise_floor_px,
+                     "LambdaPolicy.noise_calibrated: sigma never below this, pixels")
+      .def_readwrite("signed_direction", &MotionVectorOptions::signed_direction,
+                     "LambdaPolicy.noise_calibrated: also reject backward motion vectors");
   add_validate(mv);
 
   py::class_<RefineOptions> refine(m, "RefineOptions", "Stage 6: the refinement.");
@@ -283,19 +326,31 @@ PYBIND11_MODULE(_core, m) {
                               "The options of select(); Options() is the default mode, "
                               "Options.paper() the published method.");
   options.def(py::init<>())
-      .def_readwrite("degeneracy", &Options::degeneracy)
-      .def_readwrite("epipolar", &Options::epipolar)
-      .def_readwrite("essential", &Options::essential)
-      .def_readwrite("motion_vector", &Options::motion_vector)
-      .def_readwrite("refine", &Options::refine)
-      .def_readwrite("refine_rounds", &Options::refine_rounds)
-      .def_readwrite("use_noise_scales", &Options::use_noise_scales)
+      .def_readwrite("degeneracy", &Options::degeneracy, "checks before any estimation")
+      .def_readwrite("epipolar", &Options::epipolar,
+                     "stage 2: RANSAC F and epsilon (without RANSAC's final refit: stage 6 refits)")
+      .def_readwrite("essential", &Options::essential, "stage 3: cheirality")
+      .def_readwrite("motion_vector", &Options::motion_vector,
+                     "stage 5: lambda policy and undetermined matches")
+      .def_readwrite("refine", &Options::refine, "stage 6: the robust refinement")
+      .def_readwrite("refine_rounds", &Options::refine_rounds,
+                     "refine, re-score with an updated noise sigma, and repeat while more than\n"
+                     "1 % of the verdicts change, at most this many times (>= 1)")
+      .def_readwrite("use_noise_scales", &Options::use_noise_scales,
+                     "use noise_scales when given: match i's noise is sigma * s_i")
       .def_readwrite("rival_share", &Options::rival_share,
                      "> 0: search for a second geometry (Selection.rival); 0 = no search")
-      .def_readwrite("adaptive_epsilon", &Options::adaptive_epsilon)
-      .def_readwrite("epsilon_sigmas", &Options::epsilon_sigmas)
-      .def_readwrite("check_calibration", &Options::check_calibration)
-      .def_readwrite("calibrated_share", &Options::calibrated_share)
+      .def_readwrite("adaptive_epsilon", &Options::adaptive_epsilon,
+                     "the final passes' gate is max(epipolar.epsilon_px, epsilon_sigmas sigma),\n"
+                     "at most 4 epipolar.epsilon_px; False = a fixed gate")
+      .def_readwrite("epsilon_sigmas", &Options::epsilon_sigmas,
+                     "the adaptive gate in noise sigmas")
+      .def_readwrite("check_calibration", &Options::check_calibration,
+                     "check that K fits the matches; when it does not, return the uncalibrated F\n"
+                     "and judge by the epipolar test alone (Selection.calibration)")
+      .def_readwrite("calibrated_share", &Options::calibrated_share,
+                     "K fits when the calibrated model holds at least this share of the inliers\n"
+                     "of an F fitted without K (0.95 suits rigid scenes under a nominal K)")
       .def_readwrite("label_coherent_motion", &Options::label_coherent_motion,
                      "label rejections of a spatially coherent group coherent_motion")
       .def_static("paper", &Options::paper, "The paper's pipeline as published.");
@@ -314,18 +369,31 @@ PYBIND11_MODULE(_core, m) {
   add_validate(matching);
 
   py::class_<StageCounts>(m, "StageCounts", "How many matches each stage kept.")
-      .def_readonly("matches", &StageCounts::matches)
-      .def_readonly("epipolar_inliers", &StageCounts::epipolar_inliers)
-      .def_readonly("in_front", &StageCounts::in_front)
-      .def_readonly("motion_vector_kept", &StageCounts::motion_vector_kept)
-      .def_readonly("refined_points", &StageCounts::refined_points)
-      .def_readonly("final_epipolar", &StageCounts::final_epipolar)
-      .def_readonly("kept", &StageCounts::kept)
-      .def_readonly("rejected_epipolar", &StageCounts::rejected_epipolar)
-      .def_readonly("rejected_motion_vector", &StageCounts::rejected_motion_vector)
-      .def_readonly("undetermined", &StageCounts::undetermined)
-      .def_readonly("rejected_coherent", &StageCounts::rejected_coherent)
-      .def_readonly("rejected_backward", &StageCounts::rejected_backward);
+      .def_readonly("matches", &StageCounts::matches, "input size N")
+      .def_readonly("epipolar_inliers", &StageCounts::epipolar_inliers,
+                    "stage 2: Sampson < epsilon under the RANSAC F")
+      .def_readonly("in_front", &StageCounts::in_front,
+                    "stage 3: epipolar inliers in front of both cameras")
+      .def_readonly("motion_vector_kept", &StageCounts::motion_vector_kept,
+                    "stage 5, first pass: kept by the motion-vector test")
+      .def_readonly("refined_points", &StageCounts::refined_points,
+                    "stage 6: matches in the refinement problem")
+      .def_readonly("final_epipolar", &StageCounts::final_epipolar,
+                    "final pass: Sampson < epsilon under the refined F")
+      .def_readonly("kept", &StageCounts::kept,
+                    "final pass: matches kept, undetermined ones included when\n"
+                    "MotionVectorOptions.keep_undetermined is set")
+      .def_readonly("rejected_epipolar", &StageCounts::rejected_epipolar,
+                    "final verdicts epipolar_outlier")
+      .def_readonly("rejected_motion_vector", &StageCounts::rejected_motion_vector,
+                    "final verdicts motion_vector_outlier")
+      .def_readonly("undetermined", &StageCounts::undetermined,
+                    "final verdicts undetermined, kept or not (no geometry: all N)")
+      .def_readonly("rejected_coherent", &StageCounts::rejected_coherent,
+                    "final verdicts coherent_motion (in neither of the two rejection counts)")
+      .def_readonly("rejected_backward", &StageCounts::rejected_backward,
+                    "motion vectors pointing backwards, among the motion-vector test's\n"
+                    "rejections before any is relabelled coherent_motion");
 
   py::class_<RivalGeometry>(m, "RivalGeometry",
                             "A second geometry among the matches outside the epipolar gate.")
@@ -418,19 +486,34 @@ PYBIND11_MODULE(_core, m) {
   py::class_<SequenceOptions> sequence_options(
       m, "SequenceOptions", "The sequence front end: matching, select()'s options, the window.");
   sequence_options.def(py::init<>())
-      .def_readwrite("matching", &SequenceOptions::matching)
-      .def_readwrite("select", &SequenceOptions::select)
-      .def_readwrite("max_reference_age", &SequenceOptions::max_reference_age)
-      .def_readwrite("min_windowed_matches", &SequenceOptions::min_windowed_matches)
-      .def_readwrite("calibration_confirmations", &SequenceOptions::calibration_confirmations)
-      .def_readwrite("calibration_recheck_interval", &SequenceOptions::calibration_recheck_interval)
-      .def_readwrite("warm_start", &SequenceOptions::warm_start);
+      .def_readwrite("matching", &SequenceOptions::matching,
+                     "ORB and the matcher; the search is a window of search_radius_px (16) around\n"
+                     "each feature's position in the reference, times min(age, 4)")
+      .def_readwrite("select", &SequenceOptions::select, "select()'s options for every pair")
+      .def_readwrite("max_reference_age", &SequenceOptions::max_reference_age,
+                     "the oldest frame a frame may be compared with, in frames back (>= 1)")
+      .def_readwrite("min_windowed_matches", &SequenceOptions::min_windowed_matches,
+                     "a windowed match that leaves fewer matches is matched again over all of\n"
+                     "the reference's features")
+      .def_readwrite("calibration_confirmations", &SequenceOptions::calibration_confirmations,
+                     "once K has fit on this many consecutive pairs, the calibration check runs\n"
+                     "on every calibration_recheck_interval-th pair only")
+      .def_readwrite("calibration_recheck_interval",
+                     &SequenceOptions::calibration_recheck_interval,
+                     "see calibration_confirmations; 0 = check every pair")
+      .def_readwrite("warm_start", &SequenceOptions::warm_start,
+                     "start each pair's RANSAC from the previous pair's pose when the pairs have\n"
+                     "the same age");
   add_validate(sequence_options);
 
   py::class_<FrameResult>(m, "FrameResult", "One frame's result from Sequence.add().")
       .def_readonly("frame", &FrameResult::frame, "index of this frame, from 0")
-      .def_readonly("reference", &FrameResult::reference,
-                    "index of the frame it was compared with; -1 for the first frame")
+      .def_property_readonly(
+          "reference",
+          [](const FrameResult& r) -> py::object {
+            return r.reference < 0 ? py::object(py::none()) : py::object(py::int_(r.reference));
+          },
+          "index of the frame it was compared with; None for the first frame")
       .def_readonly("references_tried", &FrameResult::references_tried)
       .def_readonly("num_keypoints", &FrameResult::num_keypoints)
       .def_readonly("matches", &FrameResult::matches, "A = the reference frame, B = this frame")
@@ -457,8 +540,7 @@ PYBIND11_MODULE(_core, m) {
                        "newest frame in a window whose pair runs the motion-vector test. Not\n"
                        "thread-safe: one Sequence per video.")
       .def(py::init([](const py::handle& K, const py::object& options, const py::object& mask) {
-             const SequenceOptions o =
-                 options.is_none() ? SequenceOptions() : options.cast<SequenceOptions>();
+             const SequenceOptions o = to_options<SequenceOptions>(options, "SequenceOptions");
              return Sequence(to_intrinsics(K), o, to_image(mask, "mask"));
            }),
            py::arg("K"), py::arg("options") = py::none(), py::arg("mask") = py::none(),

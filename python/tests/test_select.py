@@ -1,6 +1,7 @@
 """The binding against the C++ library: results, dtypes and shapes, contract errors, the GIL."""
 import os
 import subprocess
+import sys
 import tempfile
 import threading
 import time
@@ -201,6 +202,53 @@ def test_too_few_matches_is_a_status(scene):
     assert s.inlier_mask.shape == (5,) and not s.inlier_mask.any()
 
 
+@pytest.mark.parametrize("empty", [[], np.float32([]), np.zeros((0, 2)), np.zeros((0, 2), np.int32)])
+def test_no_matches_is_too_few_matches(empty):
+    s = mvfilter.select(empty, empty, K)
+    assert s.status == mvfilter.Status.too_few_matches
+    assert s.inlier_mask.shape == (0,) and s.verdicts.shape == (0,)
+
+
+@pytest.mark.parametrize("dtype", ["U8", np.complex128, np.bool_, object])
+def test_coordinates_that_are_not_real_numbers_raise(scene, dtype):
+    x_a, x_b, _, _, _ = scene
+    with pytest.raises(mvfilter.InvalidInput, match="real numbers"):
+        mvfilter.select(x_a.astype(dtype), x_b, K)
+    with pytest.raises(mvfilter.InvalidInput, match="real numbers"):
+        mvfilter.select(x_a, x_b, K.astype(dtype))
+
+
+def test_options_of_the_wrong_type_raise_a_type_error_naming_the_class(scene):
+    x_a, x_b, _, _, _ = scene
+    with pytest.raises(TypeError, match="mvfilter.Options"):
+        mvfilter.select(x_a, x_b, K, "paper")
+    with pytest.raises(TypeError, match="mvfilter.MatchingOptions"):
+        mvfilter.match_orb(np.zeros((64, 64), np.uint8), np.zeros((64, 64), np.uint8),
+                           mvfilter.Options())
+    with pytest.raises(TypeError, match="mvfilter.SequenceOptions"):
+        mvfilter.Sequence(K, mvfilter.Options())
+
+
+def test_every_option_and_count_field_has_a_docstring():
+    for cls in (mvfilter.Options, mvfilter.EpipolarOptions, mvfilter.MotionVectorOptions,
+                mvfilter.SequenceOptions, mvfilter.StageCounts):
+        for name, value in vars(cls).items():
+            if isinstance(value, property) and not name.startswith("_"):
+                assert value.__doc__ and value.__doc__.strip(), f"{cls.__name__}.{name}"
+
+
+def test_the_stub_declares_what_the_module_has():
+    """Every class and function the stub declares is in the package, and the reverse."""
+    stub = os.path.join(os.path.dirname(mvfilter.__file__), "__init__.pyi")
+    with open(stub) as f:
+        text = f.read()
+    import re
+    declared = set(re.findall(r"^(?:class|def) (\w+)", text, re.M))
+    assert declared == set(mvfilter.__all__), declared ^ set(mvfilter.__all__)
+    for name in declared:
+        assert hasattr(mvfilter, name), name
+
+
 def test_random_matches_are_a_status():
     # 400 uniformly random pairs of points: no geometry and no local structure.
     rng = np.random.default_rng(5)
@@ -301,7 +349,7 @@ def test_sequence_feeds_frames_and_reports_references():
     frames = layered_frames(4)
     seq = mvfilter.Sequence(K)
     results = [seq.add(f) for f in frames]
-    assert results[0].reference == -1 and results[0].num_keypoints > 1000
+    assert results[0].reference is None and results[0].num_keypoints > 1000
     for k in range(1, 4):
         r = results[k]
         assert r.frame == k and r.reference == k - 1
@@ -332,3 +380,33 @@ def test_sequence_contract_errors():
     with pytest.raises(mvfilter.InvalidInput, match="empty"):
         seq.add(np.zeros((0, 640), np.uint8))
     assert seq.stats.frames == 0
+    frames = layered_frames(2)
+    seq.add(frames[0])
+    with pytest.raises(mvfilter.InvalidInput, match="320x240 but the first frame is 640x480"):
+        seq.add(np.ascontiguousarray(frames[1][::2, ::2]))
+    assert seq.stats.frames == 1
+    assert seq.add(frames[1]).reference == 0
+
+
+def test_the_drawing_example_counts_and_draws_every_verdict(tmp_path):
+    """examples/python/match_and_draw.py on a bundled rendered pair: its printed counts are the
+    selection's, coherent_motion included, and the picture is written."""
+    examples = os.environ.get("MVFILTER_EXAMPLES",
+                              os.path.join(os.path.dirname(__file__), "..", "..", "examples"))
+    pair = os.path.join(examples, "data", "pair_000")
+    script = os.path.join(examples, "python", "match_and_draw.py")
+    out = tmp_path / "m.png"
+    ran = subprocess.run([sys.executable, script, os.path.join(pair, "a.jpg"),
+                          os.path.join(pair, "b.jpg"), os.path.join(pair, "K.txt"), str(out)],
+                         capture_output=True, text=True, env=dict(os.environ))
+    assert ran.returncode == 0, ran.stderr
+    import cv2
+    a, b = cv2.imread(os.path.join(pair, "a.jpg")), cv2.imread(os.path.join(pair, "b.jpg"))
+    m = mvfilter.match_orb(a, b)
+    s = mvfilter.select(m.x_a, m.x_b, np.loadtxt(os.path.join(pair, "K.txt")),
+                        distances=m.distances, noise_scales=m.noise_scales)
+    c = s.counts
+    assert c.rejected_coherent > 0  # the pair has a deforming region: the case that matters
+    assert f"coherent motion {c.rejected_coherent};" in ran.stdout, ran.stdout
+    assert f"kept {c.kept} " in ran.stdout, ran.stdout
+    assert cv2.imread(str(out)).shape == b.shape
