@@ -153,6 +153,62 @@ TEST(Select, OutputsAreConsistent) {
   EXPECT_TRUE(s.refine.success);
 }
 
+// The counts against the verdicts. `kept` counts the kept matches, and undetermined matches are
+// kept under keep_undetermined (the default), so then kept + the three rejection counts = N; with
+// keep_undetermined off, kept + the three rejections + undetermined = N.
+void expect_counts_match_verdicts(const Selection& s, bool keep_undetermined,
+                                  const std::string& where) {
+  int verdict_kept = 0, epipolar = 0, motion_vector = 0, coherent = 0, undetermined = 0;
+  int kept_undetermined = 0, masked = 0;
+  for (std::size_t i = 0; i < s.verdicts.size(); ++i) {
+    masked += s.inlier_mask[i];
+    switch (s.verdicts[i]) {
+      case Verdict::kKept: ++verdict_kept; break;
+      case Verdict::kEpipolarOutlier: ++epipolar; break;
+      case Verdict::kMotionVectorOutlier: ++motion_vector; break;
+      case Verdict::kCoherentMotion: ++coherent; break;
+      case Verdict::kUndetermined:
+        ++undetermined;
+        kept_undetermined += s.inlier_mask[i];
+        break;
+    }
+  }
+  const StageCounts& c = s.counts;
+  EXPECT_EQ(c.kept, masked) << where;
+  EXPECT_EQ(c.kept, verdict_kept + kept_undetermined) << where;
+  EXPECT_EQ(kept_undetermined, keep_undetermined ? undetermined : 0) << where;
+  EXPECT_EQ(c.rejected_epipolar, epipolar) << where;
+  EXPECT_EQ(c.rejected_motion_vector, motion_vector) << where;
+  EXPECT_EQ(c.rejected_coherent, coherent) << where;
+  EXPECT_EQ(c.undetermined, undetermined) << where;
+  const int rejected = c.rejected_epipolar + c.rejected_motion_vector + c.rejected_coherent;
+  EXPECT_EQ(c.kept + rejected + (keep_undetermined ? 0 : c.undetermined), c.matches) << where;
+}
+
+// Forward motion, and the matches within 60 px of the epipole held undetermined (their motion
+// vectors point nowhere in particular there): the counts add up under both settings of
+// keep_undetermined.
+constexpr int kMinUndetermined = 10;
+constexpr double kNearEpipolePx = 60.0;
+TEST(Select, CountsAddUpWhenSomeMatchesAreUndetermined) {
+  SceneOptions o;
+  o.num_points = 800;
+  o.noise_px = 0.3;
+  o.outlier_ratio = 0.2;
+  o.translation = Eigen::Vector3d(0.05, 0.0, 0.3);  // the epipole inside the image
+  const Scene scene = make_scene(o);
+  for (bool keep : {true, false}) {
+    Options options;
+    options.motion_vector.keep_undetermined = keep;
+    options.motion_vector.min_epipole_distance_px = kNearEpipolePx;
+    const Selection s = select(scene.x_a, scene.x_b, scene.K, options);
+    const std::string where = keep ? "keep_undetermined" : "drop undetermined";
+    ASSERT_EQ(s.status, Status::kOk) << where;
+    EXPECT_GE(s.counts.undetermined, kMinUndetermined) << where;
+    expect_counts_match_verdicts(s, keep, where);
+  }
+}
+
 // Few matches, most of them wrong: without distances the calibrated RANSAC samples by motion
 // consistency and stops by PROSAC's rule, after a few percent of the samples that uniform
 // sampling asks for (measured at 70 % mismatches, seeds 1-10: 99-194 samples against 2494-3493),
@@ -595,10 +651,7 @@ TEST(Select, ACoherentGroupOffItsEpipolarLinesIsLabelledCoherentMotion) {
     EXPECT_GE(group_labelled, kMinGroupLabelled * group_rejected) << where;
     EXPECT_LE(mismatch_labelled, kMaxMismatchLabelled * mismatch_rejected) << where;
     EXPECT_EQ(s.counts.rejected_coherent, labelled) << where;
-    EXPECT_EQ(s.counts.kept + s.counts.rejected_epipolar + s.counts.rejected_motion_vector +
-                  s.counts.rejected_coherent + s.counts.undetermined,
-              static_cast<int>(scene.x_a.size()))
-        << where;
+    expect_counts_match_verdicts(s, Options().motion_vector.keep_undetermined, where);
     // The label changes no decision.
     Options off;
     off.label_coherent_motion = false;

@@ -820,10 +820,12 @@ TEST_F(ToolsTest, TrackWritesARecordPerFrameAndAVideo) {
     EXPECT_EQ(j["motion_vector_test"], true);
     const int n = j["N"], kept = j["kept"];
     EXPECT_GT(n, 500);
-    EXPECT_EQ(
-        kept + j["rejected"]["epipolar"].get<int>() + j["rejected"]["motion_vector"].get<int>() +
-            j["rejected"]["coherent_motion"].get<int>() + j["rejected"]["undetermined"].get<int>(),
-        n);
+    // Undetermined matches are kept by default: they are among `kept`.
+    EXPECT_EQ(kept + j["rejected"]["epipolar"].get<int>() +
+                  j["rejected"]["motion_vector"].get<int>() +
+                  j["rejected"]["coherent_motion"].get<int>(),
+              n);
+    EXPECT_LE(j["rejected"]["undetermined"].get<int>(), kept);
     EXPECT_GT(kept, 0.9 * n);  // a rigid scene
     EXPECT_EQ(j["R"].size(), 9u);
     EXPECT_EQ(j["t"].size(), 3u);
