@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -17,6 +18,8 @@
 #include <string>
 
 #include "annotated_pair.h"
+#include "mvfilter/epipolar.h"
+#include "mvfilter/essential.h"
 #include "drawing.h"
 #include "evaluation.h"
 #include "gms.h"
@@ -176,6 +179,9 @@ TEST(AnnotatedPairFormat, RefusesBadIntrinsics) {
   expect_bad("500 0 320 0 nan 240 0 0 1", "not a finite number");
 }
 
+// make_pair()'s matches are noise-free, written to 6 digits: the pose comes back to that.
+constexpr double kNoiseFreeMaxDeg = 0.01;
+
 TEST_F(ToolsTest, EvaluateWritesOneVerdictPerRowAndTheTable) {
   make_pair("p1");
   make_pair("p2");
@@ -199,7 +205,19 @@ TEST_F(ToolsTest, EvaluateWritesOneVerdictPerRowAndTheTable) {
     EXPECT_EQ(pair.at("verdict")[60], "epipolar_outlier");
     EXPECT_EQ(pair.at("F").size(), 9u);
     EXPECT_EQ(pair.at("K").size(), 9u);
+    // Noise-free rigid matches: none rejected, and the pose is the true one.
     EXPECT_EQ(pair.at("labels").at("tp"), 2);
+    EXPECT_EQ(pair.at("labels").at("fp"), 0);
+    EXPECT_EQ(pair.at("labels").at("tn"), 60);
+    const std::vector<double> R = pair.at("R").get<std::vector<double>>();
+    const std::vector<double> t = pair.at("t").get<std::vector<double>>();
+    ASSERT_EQ(R.size(), 9u);
+    ASSERT_EQ(t.size(), 3u);
+    const Eigen::Matrix3d R_est = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(R.data());
+    EXPECT_LT(synthetic::rotation_error_deg(R_est, Eigen::Matrix3d::Identity()), kNoiseFreeMaxDeg);
+    EXPECT_LT(synthetic::direction_error_deg(Eigen::Vector3d(t[0], t[1], t[2]),
+                                             Eigen::Vector3d(0.3, 0.05, 0.0)),
+              kNoiseFreeMaxDeg);
   }
   EXPECT_EQ(j.at("schema_version"), 2);
   EXPECT_EQ(j.at("tool"), "mvfilter_evaluate");
@@ -420,6 +438,7 @@ TEST_F(ToolsTest, MatchWritesAnnotatedMatchesJsonAndDrawings) {
   EXPECT_EQ(j.at("outlier").size(), p.x_a.size());
   EXPECT_EQ(j.at("R").size(), 9u);  // row-major
   EXPECT_EQ(j.at("status"), "ok");
+
   EXPECT_FALSE(cv::imread(png.string()).empty());
   EXPECT_FALSE(cv::imread((dir_ / "m_cos_hist.png").string()).empty());
   // The shared schema.
@@ -773,16 +792,40 @@ Pose sideways(double tx, double pitch_deg) {
   return p;
 }
 
+// The synthetic video's camera turns by this much a frame, about its x axis.
+constexpr double kVideoTurnDeg = 0.5;
+
 // `n` frames of the synthetic video, the camera moving sideways, and their K.
 std::vector<cv::Mat> render_video(int n, const fs::path& k_path) {
   const synthetic::SyntheticVideo video;
   std::vector<cv::Mat> frames;
-  for (int k = 0; k < n; ++k) frames.push_back(video.render(sideways(0.05 * k, 0.1 * k)));
+  for (int k = 0; k < n; ++k) frames.push_back(video.render(sideways(0.05 * k, kVideoTurnDeg * k)));
   std::ofstream k_file(k_path);
   k_file << std::setprecision(17) << video.K()(0, 0) << " 0 " << video.K()(0, 2) << "\n0 "
          << video.K()(1, 1) << " " << video.K()(1, 2) << "\n0 0 1\n";
   return frames;
 }
+
+// The pose of a JSON record: R row-major, t.
+Pose json_pose(const nlohmann::json& j) {
+  const std::vector<double> R = j.at("R").get<std::vector<double>>();
+  const std::vector<double> t = j.at("t").get<std::vector<double>>();
+  Pose p;
+  p.R = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(R.data());
+  p.t = Eigen::Vector3d(t[0], t[1], t[2]);
+  return p;
+}
+
+// The true pose between frames `a` and `b` of render_video().
+Pose render_video_pose(int a, int b) {
+  return synthetic::relative_pose(sideways(0.05 * a, kVideoTurnDeg * a),
+                                  sideways(0.05 * b, kVideoTurnDeg * b));
+}
+
+// The track test's five pairs come within 0.01-0.07 degrees of the truth and 0.7-4.6 degrees in
+// direction (measured); the identity pose is kVideoTurnDeg off, and has no direction.
+constexpr double kVideoMaxRotationErrorDeg = 0.15;
+constexpr double kVideoMaxDirectionErrorDeg = 8.0;
 
 std::vector<nlohmann::json> read_lines(const fs::path& p) {
   std::vector<nlohmann::json> lines;
@@ -790,6 +833,57 @@ std::vector<nlohmann::json> read_lines(const fs::path& p) {
   std::string line;
   while (std::getline(in, line)) lines.push_back(nlohmann::json::parse(line));
   return lines;
+}
+
+// Two rendered frames with a known pose: the tool keeps the matches that lie on their true
+// epipolar lines, drops those far off them, and finds the pose.
+constexpr double kRigidWithinPx = 1.0;     // true Sampson distance of a rigid match
+constexpr double kMismatchBeyondPx = 5.0;  // true Sampson distance of a clear mismatch
+constexpr double kMinRigidKept = 0.97;
+constexpr double kMinMismatchRejected = 0.9;
+
+TEST_F(ToolsTest, MatchKeepsTheRigidMatchesOfARenderedPairAndFindsItsPose) {
+  const std::vector<cv::Mat> video = render_video(3, dir_ / "K.txt");
+  cv::imwrite((dir_ / "a.png").string(), video[0]);
+  cv::imwrite((dir_ / "b.png").string(), video[2]);
+  const fs::path csv = dir_ / "m.csv", json = dir_ / "m.json";
+  const Ran r = run(std::string(MVFILTER_MATCH) + " " + q(dir_ / "a.png") + " " +
+                    q(dir_ / "b.png") + " --K " + q(dir_ / "K.txt") + " --out " + q(csv) +
+                    " --json " + q(json));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  AnnotatedPair p;
+  std::ifstream in(csv);
+  parse_matches_csv(in, csv.string(), &p);
+  std::ifstream json_in(json);
+  const nlohmann::json j = nlohmann::json::parse(json_in);
+  ASSERT_EQ(j.at("status"), "ok");
+  const std::vector<int> outlier = j.at("outlier").get<std::vector<int>>();
+  ASSERT_EQ(outlier.size(), p.x_a.size());
+  ASSERT_GT(p.x_a.size(), 300u);
+
+  const synthetic::SyntheticVideo renderer;
+  const Pose truth = render_video_pose(0, 2);
+  const Eigen::Matrix3d F = fundamental_from_essential(essential_from_pose(truth), renderer.K());
+  int rigid = 0, rigid_kept = 0, far = 0, far_rejected = 0;
+  for (std::size_t i = 0; i < p.x_a.size(); ++i) {
+    const double d = sampson_distance(F, p.x_a[i], p.x_b[i]);
+    if (d < kRigidWithinPx) {
+      ++rigid;
+      rigid_kept += outlier[i] == 0;
+    } else if (d > kMismatchBeyondPx) {
+      ++far;
+      far_rejected += outlier[i] == 1;
+    }
+  }
+  ASSERT_GT(rigid, 300);
+  EXPECT_GE(rigid_kept, kMinRigidKept * rigid) << rigid_kept << " of " << rigid;
+  EXPECT_EQ(j.at("counts").at("kept").get<int>(),
+            static_cast<int>(std::count(outlier.begin(), outlier.end(), 0)));
+  ASSERT_GE(far, 3);  // ORB's own mismatches: 4 in this pair
+  EXPECT_GE(far_rejected, kMinMismatchRejected * far) << far_rejected << " of " << far;
+  const Pose estimate = json_pose(j);
+  EXPECT_LT(synthetic::rotation_error_deg(estimate.R, truth.R), kVideoMaxRotationErrorDeg);
+  EXPECT_LT(synthetic::direction_error_deg(estimate.t, truth.t), kVideoMaxDirectionErrorDeg);
 }
 
 TEST_F(ToolsTest, TrackWritesARecordPerFrameAndAVideo) {
@@ -827,6 +921,10 @@ TEST_F(ToolsTest, TrackWritesARecordPerFrameAndAVideo) {
               n);
     EXPECT_LE(j["rejected"]["undetermined"].get<int>(), kept);
     EXPECT_GT(kept, 0.9 * n);  // a rigid scene
+    const Pose estimate = json_pose(j), truth = render_video_pose(k - 1, k);
+    EXPECT_LT(synthetic::rotation_error_deg(estimate.R, truth.R), kVideoMaxRotationErrorDeg) << k;
+    EXPECT_LT(synthetic::direction_error_deg(estimate.t, truth.t), kVideoMaxDirectionErrorDeg)
+        << k;
     EXPECT_EQ(j["R"].size(), 9u);
     EXPECT_EQ(j["t"].size(), 3u);
     EXPECT_GT(j["sigma_px"].get<double>(), 0.0);

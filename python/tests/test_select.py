@@ -17,6 +17,8 @@ from conftest import K, make_scene
 MIN_RIGID_KEPT = 0.97
 MIN_MISMATCHES_FLAGGED = 0.97
 MAX_ROTATION_ERROR_DEG = 0.3
+PAPER_RIGID_KEPT = (0.6, 0.85)
+MAX_SLIDE_DIRECTION_ERROR_DEG = 5.0
 
 
 def rotation_error_deg(A, B):
@@ -42,11 +44,15 @@ def test_keeps_the_rigid_matches_and_flags_the_mismatches(scene):
 
 
 def test_paper_mode_float32_and_lists(scene):
-    x_a, x_b, outlier, _, _ = scene
+    x_a, x_b, outlier, R, _ = scene
     paper = mvfilter.select(x_a.astype(np.float32), x_b.astype(np.float32), K.astype(np.float32),
                             mvfilter.Options.paper())
     assert paper.status == mvfilter.Status.ok
     assert (~paper.inlier_mask[outlier]).mean() >= MIN_MISMATCHES_FLAGGED
+    # lambda = the pair's mean |cos alpha| rejects the rigid matches below the mean: 70-72 % of
+    # them are kept on seeds 1-3 (keep-all would keep 100 %).
+    assert PAPER_RIGID_KEPT[0] <= paper.inlier_mask[~outlier].mean() <= PAPER_RIGID_KEPT[1]
+    assert rotation_error_deg(paper.R, R) < MAX_ROTATION_ERROR_DEG
     as_lists = mvfilter.select(x_a.tolist(), x_b.tolist(), K.tolist())
     as_arrays = mvfilter.select(x_a, x_b, K)
     assert np.array_equal(as_lists.inlier_mask, as_arrays.inlier_mask)
@@ -358,6 +364,9 @@ def test_sequence_feeds_frames_and_reports_references():
         assert r.selection.status == mvfilter.Status.ok
         assert r.motion_vector_tested
         assert r.selection.counts.kept > 0.9 * r.selection.counts.matches  # a rigid scene
+        # The camera slides along x without turning.
+        assert rotation_error_deg(r.selection.R, np.eye(3)) < MAX_ROTATION_ERROR_DEG
+        assert abs(r.selection.t[0]) > np.cos(np.radians(MAX_SLIDE_DIRECTION_ERROR_DEG))
     assert results[2].tracked > 300 and 0 <= results[2].flipped <= results[2].tracked
     stats = seq.stats
     assert (stats.frames, stats.pairs, stats.motion_vector_pairs) == (4, 3, 3)
