@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <opencv2/imgproc.hpp>
 #include <random>
 #include <set>
@@ -87,15 +89,50 @@ TEST(MatchOrb, OctavesAndNoiseScales) {
   EXPECT_THROW(match_features(fa, fb, o), InvalidInput);
 }
 
-TEST(MatchOrb, CrossCheckKeepsASubset) {
+// The cross check by its definition: the cross-checked matches are the plain ones whose B
+// feature has no A feature nearer than the match's own (among those in `window_px` of it, when
+// given; ties may go either way). Checked by brute force over the descriptors.
+void expect_cross_check_by_definition(const OrbFeatures& a, const OrbFeatures& b,
+                                      const MatchResult& plain, const MatchResult& checked,
+                                      double window_px) {
+  std::set<std::pair<int, int>> kept;
+  for (std::size_t i = 0; i < checked.index_a.size(); ++i)
+    kept.insert({checked.index_a[i], checked.index_b[i]});
+  std::set<std::pair<int, int>> plain_pairs;
+  for (std::size_t i = 0; i < plain.index_a.size(); ++i)
+    plain_pairs.insert({plain.index_a[i], plain.index_b[i]});
+  for (const auto& m : kept) EXPECT_TRUE(plain_pairs.count(m)) << m.first << " " << m.second;
+  const auto hamming = [&](int i, int j) {
+    return static_cast<int>(cv::norm(a.descriptors.row(i), b.descriptors.row(j), cv::NORM_HAMMING));
+  };
+  for (const auto& [i, j] : plain_pairs) {
+    const int own = hamming(i, j);
+    int nearest_other = std::numeric_limits<int>::max();
+    for (int k = 0; k < a.descriptors.rows; ++k) {
+      if (k == i) continue;
+      if (window_px > 0 && cv::norm(a.keypoints[static_cast<std::size_t>(k)].pt -
+                                    b.keypoints[static_cast<std::size_t>(j)].pt) > window_px)
+        continue;
+      nearest_other = std::min(nearest_other, hamming(k, j));
+    }
+    if (nearest_other < own) EXPECT_FALSE(kept.count({i, j})) << i << " " << j;
+    if (nearest_other > own) EXPECT_TRUE(kept.count({i, j})) << i << " " << j;
+  }
+}
+
+TEST(MatchOrb, CrossCheckKeepsTheMutualNearestNeighbours) {
   const cv::Mat a = texture(320, 240, 5);
   cv::Mat b;
   const cv::Mat M = (cv::Mat_<double>(2, 3) << 1, 0, 4, 0, 1, 3);
   cv::warpAffine(a, b, M, a.size());
   MatchingOptions o;
-  const std::size_t plain = match_orb(a, b, o).x_a.size();
+  const OrbFeatures fa = detect_orb(a, o), fb = detect_orb(b, o);
+  const MatchResult plain = match_features(fa, fb, o);
   o.cross_check = true;
-  EXPECT_LE(match_orb(a, b, o).x_a.size(), plain);
+  const MatchResult checked = match_features(fa, fb, o);
+  EXPECT_LT(checked.x_a.size(), plain.x_a.size());  // this pair has non-mutual matches
+  expect_cross_check_by_definition(fa, fb, plain, checked, 0.0);
+  EXPECT_EQ(match_orb(a, b, o).x_a.size(), checked.x_a.size());
 }
 
 // The windowed search (video) finds the same shift, only within its radius, and keeps nearly
@@ -129,7 +166,9 @@ TEST(MatchFeatures, WindowedSearchMatchesBruteForceOnSmallMotion) {
   EXPECT_GT(static_cast<double>(correct(near)) / near.x_a.size(),
             brute_precision - kMaxPrecisionLoss);
   windowed.cross_check = true;
-  EXPECT_LE(match_features(fa, fb, windowed).x_a.size(), near.x_a.size());
+  const MatchResult near_checked = match_features(fa, fb, windowed);
+  EXPECT_LT(near_checked.x_a.size(), near.x_a.size());
+  expect_cross_check_by_definition(fa, fb, near, near_checked, kWindowPx);
   windowed.search_radius_px = -1.0;
   EXPECT_THROW(match_features(fa, fb, windowed), InvalidInput);
 }

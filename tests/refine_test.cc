@@ -25,6 +25,15 @@ Pose perturbed(const Pose& truth) {
   return p;
 }
 
+// Per method, what the refinement must achieve from perturbed() over seeds 1-5.
+// - kSampson and kTwoViewBundle move the points with the pose: within kRefinedRotDeg and
+//   kRefinedDirDeg of the truth (measured: 0.02-0.09 deg, 0.2-1.0 deg).
+// - kPoseOnly (the paper's Eq. 5) holds the points triangulated under the starting pose fixed,
+//   and they anchor the pose near that start: the rotation error shrinks only a little (0.617 ->
+//   0.575-0.583 deg, measured) and the direction error about by half (2.56 -> 0.87-1.23 deg).
+constexpr double kPoseOnlyMaxRotShare = 0.97;  // of the starting rotation error
+constexpr double kPoseOnlyMaxDirShare = 0.6;   // of the starting direction error
+
 class RefineTest : public ::testing::TestWithParam<RefineMethod> {};
 
 TEST_P(RefineTest, LowersTheCostAndMovesTowardsTheTruth) {
@@ -44,22 +53,69 @@ TEST_P(RefineTest, LowersTheCostAndMovesTowardsTheTruth) {
     EXPECT_LT(r.final_cost, r.initial_cost) << "seed " << seed;
     EXPECT_EQ(r.num_points + r.num_rejected, 300);
     EXPECT_LT(r.num_rejected, 40) << "seed " << seed;  // the perturbed start costs a few points
+    EXPECT_NEAR(r.b_from_a.t.norm(), 1.0, 1e-12);
     const double rot_before = rotation_error_deg(start.R, scene.b_from_a.R);
     const double rot_after = rotation_error_deg(r.b_from_a.R, scene.b_from_a.R);
-    EXPECT_NEAR(r.b_from_a.t.norm(), 1.0, 1e-12);
-    if (GetParam() == RefineMethod::kTwoViewBundle) {
-      // Bundle adjustment re-estimates the points, so it can leave the starting pose's basin.
+    const double dir_before = direction_error_deg(start.t, scene.b_from_a.t);
+    const double dir_after = direction_error_deg(r.b_from_a.t, scene.b_from_a.t);
+    if (GetParam() == RefineMethod::kPoseOnly) {
+      EXPECT_LT(rot_after, kPoseOnlyMaxRotShare * rot_before) << "seed " << seed;
+      EXPECT_LT(dir_after, kPoseOnlyMaxDirShare * dir_before) << "seed " << seed;
+    } else {
       EXPECT_LT(rot_after, kRefinedRotDeg) << "seed " << seed << " before " << rot_before;
-      EXPECT_LT(direction_error_deg(r.b_from_a.t, scene.b_from_a.t), kRefinedDirDeg)
-          << "seed " << seed;
+      EXPECT_LT(dir_after, kRefinedDirDeg) << "seed " << seed << " before " << dir_before;
     }
   }
 }
 
 INSTANTIATE_TEST_SUITE_P(Methods, RefineTest,
-                         ::testing::Values(RefineMethod::kTwoViewBundle, RefineMethod::kPoseOnly));
+                         ::testing::Values(RefineMethod::kSampson, RefineMethod::kTwoViewBundle,
+                                           RefineMethod::kPoseOnly));
 
-TEST(Refine, HuberLimitsTheInfluenceOfGrossOutliers) {
+// 10 % gross outliers (at least 3 px off their lines) among 300 matches, one round (no
+// rejection, which would remove the outliers for either cost): Huber's linear tails keep the
+// pose near the truth, least squares (a delta no residual reaches) is pulled away. Measured over
+// seeds 1-8, rotation error, Huber against least squares: kSampson 0.06-0.45 deg against
+// 0.70-4.0, kTwoViewBundle 0.17-2.3 against 0.69-5.1. The pose-only cost, with its points fixed,
+// is anchored by them either way, and the two losses come within a few tenths of a degree.
+constexpr double kHuberMaxShareOfL2 = 0.5;  // mean rotation error over the seeds
+constexpr double kL2Delta = 1e9;            // pixels: every residual in the quadratic part
+
+TEST(Refine, HuberBeatsLeastSquaresUnderGrossOutliers) {
+  for (RefineMethod method : {RefineMethod::kSampson, RefineMethod::kTwoViewBundle}) {
+    double huber_sum = 0, l2_sum = 0;
+    for (std::uint64_t seed = 1; seed <= 8; ++seed) {
+      SceneOptions o;
+      o.num_points = 300;
+      o.noise_px = 0.5;
+      o.outlier_ratio = 0.1;
+      o.min_outlier_px = 3.0;
+      o.seed = seed;
+      const auto scene = make_scene(o);
+      double error[2];
+      for (int l2 = 0; l2 < 2; ++l2) {
+        RefineOptions ro;
+        ro.method = method;
+        ro.max_iterations = 30;
+        ro.rejection_px = 0.0;
+        if (l2) ro.huber_delta_px = kL2Delta;
+        const RefineResult r = refine_pose(scene.x_a, scene.x_b, Mask(scene.x_a.size(), 1),
+                                           scene.K, perturbed(scene.b_from_a), ro);
+        ASSERT_TRUE(r.success) << "seed " << seed;
+        error[l2] = rotation_error_deg(r.b_from_a.R, scene.b_from_a.R);
+      }
+      if (method == RefineMethod::kSampson) EXPECT_LT(error[0], error[1]) << "seed " << seed;
+      huber_sum += error[0];
+      l2_sum += error[1];
+    }
+    EXPECT_LT(huber_sum, kHuberMaxShareOfL2 * l2_sum)
+        << "method " << static_cast<int>(method) << ": Huber " << huber_sum / 8 << " deg, L2 "
+        << l2_sum / 8 << " deg";
+  }
+}
+
+// The default two-round scheme on the same kind of scene: within twice the outlier-free bound.
+TEST(Refine, HuberWithRejectionRecoversThePoseUnderOutliers) {
   SceneOptions o;
   o.num_points = 300;
   o.noise_px = 0.5;

@@ -271,6 +271,9 @@ TEST(Select, SameSeedSameMask) {
   EXPECT_EQ(s1.ransac.iterations, s2.ransac.iterations);
 }
 
+constexpr double kMaxScaledSigmaShare = 0.9;
+constexpr double kMinScaledSigmaShare = 1.0 / 1.4;  // no keypoint's scale is above 1.4
+
 TEST(Select, OpenCvOverloadMatchesEigenOverload) {
   SceneOptions o;
   o.noise_px = 0.5;
@@ -298,7 +301,14 @@ TEST(Select, OpenCvOverloadMatchesEigenOverload) {
   const Selection with_eigen = select(a_rounded, b_rounded, K, Options{}, priors);
   EXPECT_EQ(with_cv.inlier_mask, with_eigen.inlier_mask);
   EXPECT_EQ(with_cv.ransac.iterations, with_eigen.ransac.iterations);
-  EXPECT_NE(with_cv.sigma_px, select(a, b, K_cv).sigma_px);  // the noise scales are used
+  // The noise scales are used: sigma is the noise of a scale-1 keypoint, and this scene's noise
+  // does not grow with the scales given (1, 1.2, 1.4), so it comes out below the sigma measured
+  // with the same distances and no scales (0.82 of it, measured; below 0.9 is required).
+  MatchPriors distances_only = priors;
+  distances_only.noise_scales.clear();
+  const double unscaled = select(a, b, K_cv, Options{}, distances_only).sigma_px;
+  EXPECT_LT(with_cv.sigma_px, kMaxScaledSigmaShare * unscaled) << unscaled;
+  EXPECT_GT(with_cv.sigma_px, kMinScaledSigmaShare * unscaled) << unscaled;
 }
 
 TEST(Select, ContractViolationsThrowWithAMessage) {
