@@ -23,7 +23,7 @@ if(MVFILTER_BUILD_TESTS)
   add_test(NAME python_tests
            COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider
                    ${CMAKE_CURRENT_SOURCE_DIR}/tests)
-  # RUN_SERIAL: the GIL test needs a core for each of its two threads.
+  # RUN_SERIAL: the GIL test wants its main thread to wake while the other is inside select().
   set_tests_properties(python_tests PROPERTIES RUN_SERIAL TRUE ENVIRONMENT
     "PYTHONPATH=${PROJECT_BINARY_DIR}/python;MVFILTER_SELECT_REFERENCE=$<TARGET_FILE:mvfilter_select_reference>;MVFILTER_EXAMPLES=${PROJECT_SOURCE_DIR}/examples")
 endif()

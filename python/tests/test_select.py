@@ -280,36 +280,37 @@ def test_options_expose_every_field_and_read_well():
 
 
 def test_select_releases_the_gil():
-    """Another Python thread runs while select() works. Held through the call, the GIL would leave
-    the other thread without a single step for as long as the C++ part takes; released, the other
-    thread's steps cover the call with gaps far shorter than that. (ctest runs this test
-    alone, so that both threads have a core; two of six calls must show it.)"""
+    """Another Python thread runs while select() works, shown by order, not by time. With a
+    switch interval of an hour, CPython never takes the GIL from a running thread: another thread
+    gets it only where the holder lets go of it. The worker marks itself inside select() and
+    calls it, and the main thread, which waits for the GIL meanwhile, gets it while the mark is
+    still set only if select() let go. Held through the call, the GIL passes on only after the
+    mark is cleared. (A call of tens of milliseconds leaves the main thread ample time to wake.)"""
     x_a, x_b, _, _, _ = make_scene(n=20000, seed=2)
-    rng = np.random.default_rng(4)  # five times the scene, jittered: calls of tens of ms
+    rng = np.random.default_rng(4)  # five times the scene, jittered
     x_a = np.tile(x_a, (5, 1)) + rng.normal(0, 0.1, (5 * len(x_a), 2))
     x_b = np.tile(x_b, (5, 1)) + rng.normal(0, 0.1, (5 * len(x_b), 2))
-    stamps, stop = [], threading.Event()
+    state = {"inside": False, "status": None}
+    ready = threading.Event()
 
-    def spin():
-        while not stop.is_set():
-            stamps.append(time.perf_counter())
+    def work():
+        ready.set()  # wakes the main thread, which then waits for the GIL
+        state["inside"] = True
+        state["status"] = mvfilter.select(x_a, x_b, K).status
+        state["inside"] = False
 
-    worker = threading.Thread(target=spin)
-    worker.start()
-    time.sleep(0.01)
-    covered = 0
-    for _ in range(6):
-        t0 = time.perf_counter()
-        s = mvfilter.select(x_a, x_b, K)
-        t1 = time.perf_counter()
-        assert s.status == mvfilter.Status.ok
-        inside = [t0] + [t for t in stamps if t0 < t < t1] + [t1]
-        longest_gap = max(b - a for a, b in zip(inside, inside[1:]))
-        # The C++ part alone takes s.time_ms: held through it, the GIL leaves a gap that long.
-        covered += longest_gap < 0.5e-3 * s.time_ms
-    stop.set()
-    worker.join()
-    assert covered >= 2
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(3600.0)
+    try:
+        worker = threading.Thread(target=work)
+        worker.start()
+        ready.wait()
+        seen_inside = state["inside"]
+        worker.join()
+    finally:
+        sys.setswitchinterval(interval)
+    assert state["status"] == mvfilter.Status.ok
+    assert seen_inside
 
 
 def test_match_orb_on_images_as_cv2_reads_them():
