@@ -691,6 +691,37 @@ TEST_F(ToolsTest, RendererWritesPairsThatEvaluate) {
   }
 }
 
+// An OUT_DIR that cannot be a folder is bad input: exit 2 naming it, before any pair.
+TEST_F(ToolsTest, RendererRefusesAnOutputFolderThatCannotBeWithExitTwo) {
+  write(dir_ / "a_file", "not a folder");
+  for (const fs::path& out : {dir_ / "a_file", dir_ / "a_file" / "below"}) {
+    const Ran r = run(std::string(MVFILTER_RENDER) + " " + q(out) + " --pairs 1");
+    EXPECT_EQ(r.exit_code, 2) << r.output;
+    EXPECT_NE(r.output.find("OUT_DIR: " + (dir_ / "a_file").string() + " is a file, not a folder"),
+              std::string::npos)
+        << r.output;
+  }
+  EXPECT_EQ(read_text(dir_ / "a_file"), "not a folder");
+}
+
+// An internal error exits 1, distinct from bad input's 2: a write that fails after the checks
+// (/dev/full accepts the open and fails the write). A device is written in place, never replaced
+// by a renamed file, and /dev/stdout takes the document too.
+TEST_F(ToolsTest, AWriteThatFailsAfterTheChecksExitsOneAndDevicesStayDevices) {
+  make_pair("p1");
+  if (!fs::is_character_file("/dev/full")) GTEST_SKIP() << "no /dev/full";
+  const std::string select = std::string(MVFILTER_SELECT) + " " +
+                             q(dir_ / "data" / "p1" / "matches.csv") + " --K " +
+                             q(dir_ / "data" / "p1" / "K.txt");
+  const Ran full = run(select + " --json /dev/full");
+  EXPECT_EQ(full.exit_code, 1) << full.output;
+  EXPECT_NE(full.output.find("/dev/full: cannot write"), std::string::npos) << full.output;
+  EXPECT_TRUE(fs::is_character_file("/dev/full"));
+  const Ran out = run(select + " --json /dev/stdout");
+  EXPECT_EQ(out.exit_code, 0) << out.output;
+  EXPECT_NE(out.output.find("\"tool\": \"mvfilter_select\""), std::string::npos) << out.output;
+}
+
 // The renderer's deformation cases on the pairs of seed 3: "large" moves a share of the matches
 // that a coherent region holding a third to a half of the view gives (measured 0.30 and 0.23),
 // "spread" many small regions that move a few (0.08 and 0.11); "mixed" is the default's output

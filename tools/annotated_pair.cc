@@ -263,8 +263,30 @@ std::string format_intrinsics(const Eigen::Matrix3d& K) {
   return out.str();
 }
 
+namespace {
+
+// Writes `content` straight into `path` (a device or a pipe), checking every step.
+void write_in_place(const std::string& path, const std::string& content) {
+  errno = 0;
+  std::ofstream out(path, std::ios::binary);
+  if (!out)
+    throw std::runtime_error(path + ": cannot write: " +
+                             (errno ? std::strerror(errno) : "cannot open the file"));
+  out.write(content.data(), static_cast<std::streamsize>(content.size()));
+  out.close();
+  if (!out) throw std::runtime_error(path + ": cannot write: " + (errno ? std::strerror(errno) : "write failed"));
+}
+
+}  // namespace
+
 void write_file_atomic(const std::string& path, const std::string& content) {
   const fs::path target(path);
+  // A rename would put a regular file where a device or pipe is (--json /dev/stdout): those are
+  // written in place.
+  std::error_code status_ec;
+  const fs::file_status status = fs::status(target, status_ec);
+  if (!status_ec && fs::exists(status) && !fs::is_regular_file(status) && !fs::is_directory(status))
+    return write_in_place(path, content);
   const fs::path tmp = target.parent_path() / ("." + target.filename().string() + ".tmp");
   {
     errno = 0;

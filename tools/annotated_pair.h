@@ -66,7 +66,8 @@ std::string format_matches_csv(const AnnotatedPair& pair);
 std::string format_intrinsics(const Eigen::Matrix3d& K);
 
 // Writes `content` to `path` through a temporary file in the same folder and a rename, so that
-// a failure leaves no partial file. Throws std::runtime_error naming the path.
+// a failure leaves no partial file; a path that names a device or a pipe (/dev/stdout) is written
+// in place. Throws std::runtime_error naming the path.
 void write_file_atomic(const std::string& path, const std::string& content);
 
 }  // namespace tools

@@ -32,6 +32,7 @@
 #include "drawing.h"
 #include "mvfilter/essential.h"
 #include "mvfilter/matching.h"
+#include "report.h"
 
 namespace mvfilter {
 namespace tools {
@@ -421,7 +422,7 @@ int run(int argc, char** argv) {
                                       : deformation_name == "spread" ? DeformationCase::kSpread
                                                                      : DeformationCase::kMixed;
   const fs::path out(out_dir);
-  fs::create_directories(out);
+  make_output_folder(out_dir, "OUT_DIR");
   for (int i = 0; i < pairs; ++i) {
     const std::uint64_t pair_seed =
         static_cast<std::uint64_t>(seed) * 1000003ull + static_cast<std::uint64_t>(i);

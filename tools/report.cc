@@ -143,6 +143,11 @@ void check_output_path(const std::string& path, const std::string& what) {
   if (path.empty()) throw FormatError(what, 0, "empty path");
   std::error_code ec;
   if (fs::is_directory(p, ec)) throw FormatError(path, 0, what + ": is a folder, not a file");
+  if (fs::exists(p, ec) && !fs::is_regular_file(p, ec)) {  // a device or pipe, written in place
+    if (::access(p.c_str(), W_OK) != 0)
+      throw FormatError(path, 0, what + ": cannot write: " + std::strerror(errno));
+    return;
+  }
   const fs::path dir = p.parent_path().empty() ? fs::path(".") : p.parent_path();
   if (!fs::exists(dir, ec))
     throw FormatError(path, 0, what + ": cannot write: folder " + dir.string() + " does not exist");
@@ -153,6 +158,22 @@ void check_output_path(const std::string& path, const std::string& what) {
                       what + ": cannot write in " + dir.string() + ": " + std::strerror(errno));
   if (fs::exists(p, ec) && ::access(p.c_str(), W_OK) != 0)
     throw FormatError(path, 0, what + ": cannot write: " + std::strerror(errno));
+}
+
+void make_output_folder(const std::string& path, const std::string& what) {
+  if (path.empty()) throw FormatError(what, 0, "empty path");
+  std::error_code ec;
+  // The nearest part of the path that exists must be a folder that can be written in.
+  fs::path existing = fs::absolute(fs::path(path), ec);
+  while (!existing.empty() && !fs::exists(existing, ec) && existing != existing.parent_path())
+    existing = existing.parent_path();
+  if (!fs::is_directory(existing, ec))
+    throw FormatError(path, 0, what + ": " + existing.string() + " is a file, not a folder");
+  if (::access(existing.c_str(), W_OK | X_OK) != 0)
+    throw FormatError(path, 0,
+                      what + ": cannot write in " + existing.string() + ": " + std::strerror(errno));
+  fs::create_directories(path, ec);
+  if (ec) throw FormatError(path, 0, what + ": cannot create the folder: " + ec.message());
 }
 
 void check_image_output_path(const std::string& path, const std::string& what) {
