@@ -234,6 +234,13 @@ TEST_F(ToolsTest, EvaluateWritesOneVerdictPerRowAndTheTable) {
   EXPECT_NE(all.output.find("| OpenCV FM_RANSAC "), std::string::npos) << all.output;
   EXPECT_EQ(all.output.find("mvfilter paper"), std::string::npos) << all.output;
   EXPECT_EQ(all.output.find("[1/2]"), std::string::npos) << all.output;
+  // Targets that are not met (these pairs have no non-rigid match to recall) give exit 3,
+  // after the table and the JSON.
+  const Ran targets = run(std::string(MVFILTER_EVALUATE) + " " + q(dir_ / "data") +
+                          " --quiet --targets --json " + q(dir_ / "t.json"));
+  EXPECT_EQ(targets.exit_code, 3) << targets.output;
+  EXPECT_NE(targets.output.find("| non-rigid recall | nan |"), std::string::npos) << targets.output;
+  EXPECT_TRUE(fs::exists(dir_ / "t.json"));
   const Ran bogus =
       run(std::string(MVFILTER_EVALUATE) + " " + q(dir_ / "data") + " --compare magsac,fast");
   EXPECT_EQ(bogus.exit_code, 2);

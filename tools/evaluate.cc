@@ -185,7 +185,8 @@ int run(int argc, char** argv) {
       "Runs select() on each pair and prints the paper's Table 1 per pair, then the compared\n"
       "methods on the same matches and threshold (positive = outlier). Pairs without labels are\n"
       "scored by gt_matches.csv and pose.txt where present.\n"
-      "Exit codes: 0 done, 2 bad input or argument, 1 an internal error.",
+      "Exit codes: 0 done, 2 bad input or argument, 1 an internal error, 3 (with --targets) a\n"
+      "target was not met (the JSON is written first).",
       "mvfilter_evaluate");
   std::string dataset, json_path, draw_dir, view = "auto";
   std::vector<std::string> compare = {"default", "paper", "epipolar", "magsac"};
@@ -211,7 +212,7 @@ int run(int argc, char** argv) {
   app.add_flag("--quiet", quiet, "no progress lines on stderr");
   app.add_flag("--targets", targets,
                "also print the default mode's accuracy targets with PASS or FAIL, beside the "
-               "two-view limit at a 1 % FP rate (needs epi_offset)");
+               "two-view limit at a 1 % FP rate (needs epi_offset); exit 3 when one is missed");
   parse(app, argc, argv);
   const std::string mode = flags.mode;
   const Options options = options_from_flags(flags);
@@ -406,6 +407,7 @@ int run(int argc, char** argv) {
   if (any_offset) print_recall_by_offset(summaries);
   print_coherent_labels(summaries);
 
+  bool target_missed = false;
   if (targets) {
     // summaries[0] is the --mode method; the rotation target needs OpenCV USAC_MAGSAC's row.
     const MethodSummary& m = summaries[0];
@@ -441,6 +443,7 @@ int run(int argc, char** argv) {
         100 * kTargetFpRate);
     for (const Target& t : targets) {
       const bool pass = t.at_least ? t.value >= t.bound : t.value <= t.bound;
+      target_missed |= !pass;  // a figure that cannot be measured (NaN) misses its target too
       std::printf("| %s | %.3f | %s %.3f | %s | %s |\n", t.name, t.value,
                   t.at_least ? ">=" : "<=", t.bound,
                   std::isnan(t.value) ? "n/a"
@@ -489,7 +492,7 @@ int run(int argc, char** argv) {
     j["summary"]["methods"] = std::move(rows);
     write_json_atomic(json_path, j);
   }
-  return kExitOk;
+  return target_missed ? kExitTargetMissed : kExitOk;
 }
 
 }  // namespace
