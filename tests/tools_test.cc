@@ -633,6 +633,21 @@ TEST(Drawing, CosHistogramRangeFitsTheDataAndLambda) {
   EXPECT_LE(spread.lo, 0.1);
   const cv::Mat image = draw_cos_histogram(cos, {}, 0.998, "pair_7");
   EXPECT_FALSE(image.empty());
+  // Per-match thresholds: a band spans them, tinted where the single-lambda picture is white.
+  const std::vector<double> lambda_i(cos.size(), 0.9985);
+  std::vector<double> varying = lambda_i;
+  for (std::size_t i = 0; i < varying.size(); ++i) varying[i] = 0.9982 + 0.0006 * (i % 7) / 6.0;
+  const cv::Mat same = draw_cos_histogram(cos, {}, 0.9985, "pair_7", lambda_i);
+  const cv::Mat banded = draw_cos_histogram(cos, {}, 0.9985, "pair_7", varying);
+  const auto tinted = [](const cv::Mat& m) {
+    int n = 0;
+    for (int r = 0; r < m.rows; ++r)
+      for (int c = 0; c < m.cols; ++c) n += m.at<cv::Vec3b>(r, c) == cv::Vec3b(200, 200, 255);
+    return n;
+  };
+  EXPECT_EQ(tinted(image), 0);
+  EXPECT_EQ(tinted(same), 0);  // equal thresholds: one lambda, no band
+  EXPECT_GT(tinted(banded), 1000);
 }
 
 TEST_F(ToolsTest, MatchBadImagesExitTwoBlankImagesGiveAStatus) {

@@ -202,8 +202,17 @@ HistogramRange cos_histogram_range(const std::vector<double>& abs_cos, double la
 }
 
 cv::Mat draw_cos_histogram(const std::vector<double>& abs_cos, const std::vector<std::string>& kind,
-                           double lambda, const std::string& title) {
+                           double lambda, const std::string& title,
+                           const std::vector<double>& lambda_i) {
   constexpr int kBins = 50, kW = 640, kH = 380, kLeft = 50, kBottom = 40, kTop = 56;
+  std::vector<double> thresholds;
+  for (double l : lambda_i)
+    if (std::isfinite(l)) thresholds.push_back(l);
+  std::sort(thresholds.begin(), thresholds.end());
+  const bool per_match = !thresholds.empty() && thresholds.back() > thresholds.front();
+  const auto percentile = [&](double q) {
+    return thresholds[static_cast<std::size_t>(q * static_cast<double>(thresholds.size() - 1))];
+  };
   const HistogramRange range = cos_histogram_range(abs_cos, lambda);
   const double lo = range.lo;
   const bool has_lambda = lambda > 0 && lambda < 1;
@@ -212,7 +221,7 @@ cv::Mat draw_cos_histogram(const std::vector<double>& abs_cos, const std::vector
   std::map<std::string, std::vector<int>> counts;
   for (std::size_t i = 0; i < abs_cos.size(); ++i) {
     if (std::isnan(abs_cos[i])) continue;
-    const std::string k = kind.size() == abs_cos.size() ? kind[i] : "match";
+    const std::string k = kind.size() == abs_cos.size() ? kind[i] : "tested matches";
     auto& c = counts[k];
     c.resize(kBins, 0);
     const int bin = static_cast<int>((abs_cos[i] - lo) / span * kBins);
@@ -256,13 +265,28 @@ cv::Mat draw_cos_histogram(const std::vector<double>& abs_cos, const std::vector
     cv::putText(img, cv::format("(the first bin holds everything below %g)", lo),
                 cv::Point(kLeft, kH - 6), cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(0, 0, 0), 1,
                 cv::LINE_AA);
+  if (per_match) {
+    // The band of the per-match thresholds, under the bars' outlines.
+    const int x0 = std::max(kLeft, x_of(percentile(0.05))), x1 = std::max(x0 + 1, x_of(percentile(0.95)));
+    cv::Mat band = img(cv::Rect(x0, kTop + 8, std::min(x1, kW - 10) - x0, kH - kBottom - kTop - 8));
+    cv::Mat tint(band.size(), band.type(), cv::Scalar(200, 200, 255));
+    cv::min(band, tint, band);
+  }
   if (has_lambda) {
     const int x = x_of(lambda);
     cv::line(img, cv::Point(x, kTop + 8), cv::Point(x, kH - kBottom), cv::Scalar(0, 0, 200), 1);
-    cv::putText(img, cv::format("lambda %.4f", lambda),
-                cv::Point(std::clamp(x - 45, kLeft, kW - 110), kTop + 4), cv::FONT_HERSHEY_SIMPLEX,
-                0.4, cv::Scalar(0, 0, 200), 1, cv::LINE_AA);
+    const std::string text = per_match ? cv::format("median lambda_i %.4f", lambda)
+                                       : cv::format("lambda %.4f", lambda);
+    cv::putText(img, text, cv::Point(std::clamp(x + 4, kLeft, kW - 170), kTop + 22),
+                cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(0, 0, 200), 1, cv::LINE_AA);
   }
+  if (per_match)
+    cv::putText(img,
+                cv::format("each match is judged by its own lambda_i; shaded: 5-95 %% of them, "
+                           "%.4f-%.4f",
+                           percentile(0.05), percentile(0.95)),
+                cv::Point(10, kTop - 4), cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(0, 0, 200), 1,
+                cv::LINE_AA);
   cv::putText(img, title + "  |cos alpha| (bar height ~ sqrt(count))", cv::Point(10, 18),
               cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
   return img;

@@ -57,10 +57,14 @@ struct HistogramRange {
 };
 HistogramRange cos_histogram_range(const std::vector<double>& abs_cos, double lambda);
 
-// Histogram of |cos alpha|, one colour per kind (all "match" when kinds are empty), over
-// cos_histogram_range (anything lower falls in the first bin), with lambda marked.
+// Histogram of |cos alpha| of the tested matches, one colour per kind (one series, "tested
+// matches", when kinds are empty), over cos_histogram_range (anything lower falls in the first
+// bin), with lambda marked. When the per-match thresholds lambda_i differ (the default mode's
+// noise-calibrated test), the line is their median and a band spans their 5th to 95th
+// percentile, and the picture says that each match is judged by its own lambda_i.
 cv::Mat draw_cos_histogram(const std::vector<double>& abs_cos, const std::vector<std::string>& kind,
-                           double lambda, const std::string& title);
+                           double lambda, const std::string& title,
+                           const std::vector<double>& lambda_i = {});
 
 // Encodes by the path's extension (".png", ".jpg" at quality 90, ...) and writes through a
 // temporary file and a rename.

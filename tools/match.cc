@@ -161,7 +161,7 @@ int run(int argc, char** argv) {
         draw_matches(colour_a, colour_b, m.x_a, m.x_b, by_verdict(s.verdicts, s.inlier_mask),
                      name + ", mvfilter " + flags.mode, parse_draw_view(view)));
     write_image_atomic(histogram_path(draw_path),
-                       draw_cos_histogram(s.abs_cos_alpha, {}, s.lambda, name));
+                       draw_cos_histogram(s.abs_cos_alpha, {}, s.lambda, name, s.lambda_i));
   }
   return kExitOk;
 }
