@@ -115,8 +115,11 @@ void expect_cross_check_by_definition(const OrbFeatures& a, const OrbFeatures& b
         continue;
       nearest_other = std::min(nearest_other, hamming(k, j));
     }
-    if (nearest_other < own) EXPECT_FALSE(kept.count({i, j})) << i << " " << j;
-    if (nearest_other > own) EXPECT_TRUE(kept.count({i, j})) << i << " " << j;
+    if (nearest_other < own) {
+      EXPECT_FALSE(kept.count({i, j})) << i << " " << j;
+    } else if (nearest_other > own) {
+      EXPECT_TRUE(kept.count({i, j})) << i << " " << j;
+    }
   }
 }
 

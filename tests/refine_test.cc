@@ -104,7 +104,9 @@ TEST(Refine, HuberBeatsLeastSquaresUnderGrossOutliers) {
         ASSERT_TRUE(r.success) << "seed " << seed;
         error[l2] = rotation_error_deg(r.b_from_a.R, scene.b_from_a.R);
       }
-      if (method == RefineMethod::kSampson) EXPECT_LT(error[0], error[1]) << "seed " << seed;
+      if (method == RefineMethod::kSampson) {
+        EXPECT_LT(error[0], error[1]) << "seed " << seed;
+      }
       huber_sum += error[0];
       l2_sum += error[1];
     }
