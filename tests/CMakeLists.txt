@@ -21,6 +21,16 @@ add_executable(mvfilter_tests
 target_link_libraries(mvfilter_tests PRIVATE mvfilter::mvfilter mvfilter_synthetic GTest::gtest GTest::gtest_main
                                              opencv_imgproc)
 target_compile_options(mvfilter_tests PRIVATE -Wall -Wextra)
+
+# The README's C++ snippet, extracted from README.md at build time and run by readme_test.cc.
+set(readme_snippet ${CMAKE_CURRENT_BINARY_DIR}/readme_snippet.cc)
+add_custom_command(OUTPUT ${readme_snippet}
+                   COMMAND ${CMAKE_COMMAND} -DREADME=${PROJECT_SOURCE_DIR}/README.md
+                           -DOUT=${readme_snippet}
+                           -P ${CMAKE_CURRENT_SOURCE_DIR}/readme/extract_cpp.cmake
+                   DEPENDS ${PROJECT_SOURCE_DIR}/README.md readme/extract_cpp.cmake
+                   COMMENT "Extracting the README's C++ snippet")
+target_sources(mvfilter_tests PRIVATE readme/readme_test.cc ${readme_snippet})
 # Tests of the internal machinery (RANSAC, SPRT, samplers, estimators, kernels) include src/.
 target_include_directories(mvfilter_tests PRIVATE ${PROJECT_SOURCE_DIR}/src)
 gtest_discover_tests(mvfilter_tests DISCOVERY_TIMEOUT 60)

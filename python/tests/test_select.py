@@ -420,3 +420,26 @@ def test_the_drawing_example_counts_and_draws_every_verdict(tmp_path):
     assert f"coherent motion {c.rejected_coherent};" in ran.stdout, ran.stdout
     assert f"kept {c.kept} " in ran.stdout, ran.stdout
     assert cv2.imread(str(out)).shape == b.shape
+
+
+def test_the_readme_python_snippet_runs_as_shown(tmp_path, monkeypatch):
+    """README.md's Python block, read from the README itself and run on a rendered pair (as
+    a.png and b.png) with that pair's K and the conftest scene as x_a, x_b."""
+    readme = os.path.join(os.path.dirname(__file__), "..", "..", "README.md")
+    with open(readme) as f:
+        text = f.read()
+    start = text.index("```python\n") + len("```python\n")
+    snippet = text[start:text.index("```", start)]
+    import cv2
+    examples = os.environ.get("MVFILTER_EXAMPLES",
+                              os.path.join(os.path.dirname(__file__), "..", "..", "examples"))
+    pair = os.path.join(examples, "data", "pair_000")
+    for name in ("a", "b"):
+        cv2.imwrite(str(tmp_path / f"{name}.png"), cv2.imread(os.path.join(pair, f"{name}.jpg")))
+    monkeypatch.chdir(tmp_path)
+    x_a, x_b, outlier, _, _ = make_scene()
+    namespace = {"K": np.loadtxt(os.path.join(pair, "K.txt")), "x_a": x_a, "x_b": x_b}
+    exec(compile(snippet, "README.md", "exec"), namespace)
+    assert namespace["s"].status == mvfilter.Status.ok
+    assert namespace["s"].counts.matches > 300
+    assert namespace["p"].status == mvfilter.Status.ok
