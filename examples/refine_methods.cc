@@ -70,8 +70,11 @@ int main(int argc, char** argv) {
       errors[m].time_ms.push_back(s.time_ms);
     }
   }
-  std::printf("%d scenes (1000 matches, 1 px noise, 30 %% mismatches, 10 %% non-rigid)\n\n", scenes);
-  std::printf("| refinement | mean rotation error | median | mean t error | mean time per select() | not ok |\n");
+  std::printf("%d scenes (1000 matches, 1 px noise, 30 %% mismatches, 10 %% non-rigid)\n\n",
+              scenes);
+  std::printf(
+      "| refinement | mean rotation error | median | mean t error | mean time per select() | not "
+      "ok |\n");
   std::printf("|---|---|---|---|---|---|\n");
   for (int m = 0; m < 3; ++m)
     std::printf("| %s | %.3f° | %.3f° | %.2f° | %.1f ms | %d |\n", names[m],

@@ -99,8 +99,8 @@ TEST(Refine, HuberBeatsLeastSquaresUnderGrossOutliers) {
         ro.max_iterations = 30;
         ro.rejection_px = 0.0;
         if (l2) ro.huber_delta_px = kL2Delta;
-        const RefineResult r = refine_pose(scene.x_a, scene.x_b, Mask(scene.x_a.size(), 1),
-                                           scene.K, perturbed(scene.b_from_a), ro);
+        const RefineResult r = refine_pose(scene.x_a, scene.x_b, Mask(scene.x_a.size(), 1), scene.K,
+                                           perturbed(scene.b_from_a), ro);
         ASSERT_TRUE(r.success) << "seed " << seed;
         error[l2] = rotation_error_deg(r.b_from_a.R, scene.b_from_a.R);
       }

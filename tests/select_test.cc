@@ -163,10 +163,18 @@ void expect_counts_match_verdicts(const Selection& s, bool keep_undetermined,
   for (std::size_t i = 0; i < s.verdicts.size(); ++i) {
     masked += s.inlier_mask[i];
     switch (s.verdicts[i]) {
-      case Verdict::kKept: ++verdict_kept; break;
-      case Verdict::kEpipolarOutlier: ++epipolar; break;
-      case Verdict::kMotionVectorOutlier: ++motion_vector; break;
-      case Verdict::kCoherentMotion: ++coherent; break;
+      case Verdict::kKept:
+        ++verdict_kept;
+        break;
+      case Verdict::kEpipolarOutlier:
+        ++epipolar;
+        break;
+      case Verdict::kMotionVectorOutlier:
+        ++motion_vector;
+        break;
+      case Verdict::kCoherentMotion:
+        ++coherent;
+        break;
       case Verdict::kUndetermined:
         ++undetermined;
         kept_undetermined += s.inlier_mask[i];

@@ -18,11 +18,11 @@
 #include <string>
 
 #include "annotated_pair.h"
-#include "mvfilter/epipolar.h"
-#include "mvfilter/essential.h"
 #include "drawing.h"
 #include "evaluation.h"
 #include "gms.h"
+#include "mvfilter/epipolar.h"
+#include "mvfilter/essential.h"
 #include "synthetic.h"
 #include "video.h"
 
@@ -213,7 +213,8 @@ TEST_F(ToolsTest, EvaluateWritesOneVerdictPerRowAndTheTable) {
     const std::vector<double> t = pair.at("t").get<std::vector<double>>();
     ASSERT_EQ(R.size(), 9u);
     ASSERT_EQ(t.size(), 3u);
-    const Eigen::Matrix3d R_est = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(R.data());
+    const Eigen::Matrix3d R_est =
+        Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(R.data());
     EXPECT_LT(synthetic::rotation_error_deg(R_est, Eigen::Matrix3d::Identity()), kNoiseFreeMaxDeg);
     EXPECT_LT(synthetic::direction_error_deg(Eigen::Vector3d(t[0], t[1], t[2]),
                                              Eigen::Vector3d(0.3, 0.05, 0.0)),
@@ -449,9 +450,9 @@ TEST_F(ToolsTest, MatchWritesAnnotatedMatchesJsonAndDrawings) {
   EXPECT_FALSE(cv::imread(png.string()).empty());
   EXPECT_FALSE(cv::imread((dir_ / "m_cos_hist.png").string()).empty());
   // The shared schema.
-  for (const char* field : {"schema_version", "tool", "mode", "seed", "K", "F", "E", "epipole",
-                            "sigma_px", "counts", "time_ms", "matching_ms", "verdict",
-                            "group_offset_px"})
+  for (const char* field :
+       {"schema_version", "tool", "mode", "seed", "K", "F", "E", "epipole", "sigma_px", "counts",
+        "time_ms", "matching_ms", "verdict", "group_offset_px"})
     EXPECT_TRUE(j.contains(field)) << field;
   EXPECT_EQ(j.at("verdict").size(), p.x_a.size());
   EXPECT_EQ(j.at("group_offset_px").size(), p.x_a.size());
@@ -900,9 +901,9 @@ TEST_F(ToolsTest, MatchKeepsTheRigidMatchesOfARenderedPairAndFindsItsPose) {
   cv::imwrite((dir_ / "a.png").string(), video[0]);
   cv::imwrite((dir_ / "b.png").string(), video[2]);
   const fs::path csv = dir_ / "m.csv", json = dir_ / "m.json";
-  const Ran r = run(std::string(MVFILTER_MATCH) + " " + q(dir_ / "a.png") + " " +
-                    q(dir_ / "b.png") + " --K " + q(dir_ / "K.txt") + " --out " + q(csv) +
-                    " --json " + q(json));
+  const Ran r =
+      run(std::string(MVFILTER_MATCH) + " " + q(dir_ / "a.png") + " " + q(dir_ / "b.png") +
+          " --K " + q(dir_ / "K.txt") + " --out " + q(csv) + " --json " + q(json));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   AnnotatedPair p;
   std::ifstream in(csv);
@@ -976,8 +977,7 @@ TEST_F(ToolsTest, TrackWritesARecordPerFrameAndAVideo) {
     EXPECT_GT(kept, 0.9 * n);  // a rigid scene
     const Pose estimate = json_pose(j), truth = render_video_pose(k - 1, k);
     EXPECT_LT(synthetic::rotation_error_deg(estimate.R, truth.R), kVideoMaxRotationErrorDeg) << k;
-    EXPECT_LT(synthetic::direction_error_deg(estimate.t, truth.t), kVideoMaxDirectionErrorDeg)
-        << k;
+    EXPECT_LT(synthetic::direction_error_deg(estimate.t, truth.t), kVideoMaxDirectionErrorDeg) << k;
     EXPECT_EQ(j["R"].size(), 9u);
     EXPECT_EQ(j["t"].size(), 3u);
     EXPECT_GT(j["sigma_px"].get<double>(), 0.0);
@@ -1053,10 +1053,9 @@ TEST_F(ToolsTest, TrackTruncatedVideoExitsTwoNamingTheFileAndTheFrame) {
 // moved by the index's size.
 std::string index_first(const std::string& mp4) {
   const auto u32 = [&](const std::string& b, std::size_t at) {
-    return static_cast<std::uint32_t>(static_cast<unsigned char>(b[at]) << 24 |
-                                      static_cast<unsigned char>(b[at + 1]) << 16 |
-                                      static_cast<unsigned char>(b[at + 2]) << 8 |
-                                      static_cast<unsigned char>(b[at + 3]));
+    return static_cast<std::uint32_t>(
+        static_cast<unsigned char>(b[at]) << 24 | static_cast<unsigned char>(b[at + 1]) << 16 |
+        static_cast<unsigned char>(b[at + 2]) << 8 | static_cast<unsigned char>(b[at + 3]));
   };
   std::string head, moov, rest;
   for (std::size_t at = 0; at + 8 <= mp4.size();) {
@@ -1083,14 +1082,15 @@ TEST_F(ToolsTest, TrackCutOffMp4ExitsTwoWithNoRecordPastTheLastDecodedFrame) {
   const std::vector<cv::Mat> video = render_video(30, dir_ / "K.txt");
   const fs::path mp4 = dir_ / "clip.mp4";
   {
-    cv::VideoWriter writer(mp4.string(), cv::CAP_FFMPEG, cv::VideoWriter::fourcc('a', 'v', 'c', '1'),
-                           25.0, video[0].size(), false);
+    cv::VideoWriter writer(mp4.string(), cv::CAP_FFMPEG,
+                           cv::VideoWriter::fourcc('a', 'v', 'c', '1'), 25.0, video[0].size(),
+                           false);
     ASSERT_TRUE(writer.isOpened()) << "no H.264 encoder";
     for (const cv::Mat& f : video) writer.write(f);
   }
   std::ifstream in(mp4, std::ios::binary);
-  const std::string streamable =
-      index_first(std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>()));
+  const std::string streamable = index_first(
+      std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>()));
   const fs::path whole = dir_ / "whole.mp4", cut = dir_ / "cut.mp4";
   write(whole, streamable);
   write(cut, streamable.substr(0, streamable.size() * 6 / 10));
@@ -1105,8 +1105,8 @@ TEST_F(ToolsTest, TrackCutOffMp4ExitsTwoWithNoRecordPastTheLastDecodedFrame) {
   ASSERT_GT(decodable, 2);
   ASSERT_LT(decodable, 30);
 
-  Ran r = run(std::string(MVFILTER_TRACK) + " " + q(whole) + " --K " + q(dir_ / "K.txt") +
-              " --quiet");
+  Ran r =
+      run(std::string(MVFILTER_TRACK) + " " + q(whole) + " --K " + q(dir_ / "K.txt") + " --quiet");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("30 frames (0 skipped), 29 pairs"), std::string::npos) << r.output;
 

@@ -270,11 +270,13 @@ void write_in_place(const std::string& path, const std::string& content) {
   errno = 0;
   std::ofstream out(path, std::ios::binary);
   if (!out)
-    throw std::runtime_error(path + ": cannot write: " +
-                             (errno ? std::strerror(errno) : "cannot open the file"));
+    throw std::runtime_error(
+        path + ": cannot write: " + (errno ? std::strerror(errno) : "cannot open the file"));
   out.write(content.data(), static_cast<std::streamsize>(content.size()));
   out.close();
-  if (!out) throw std::runtime_error(path + ": cannot write: " + (errno ? std::strerror(errno) : "write failed"));
+  if (!out)
+    throw std::runtime_error(path +
+                             ": cannot write: " + (errno ? std::strerror(errno) : "write failed"));
 }
 
 }  // namespace

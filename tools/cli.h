@@ -16,8 +16,8 @@ namespace mvfilter {
 namespace tools {
 
 constexpr int kExitOk = 0;
-constexpr int kExitFailure = 1;   // an unexpected internal error
-constexpr int kExitBadInput = 2;  // a bad file or argument; the message names it
+constexpr int kExitFailure = 1;       // an unexpected internal error
+constexpr int kExitBadInput = 2;      // a bad file or argument; the message names it
 constexpr int kExitTargetMissed = 3;  // mvfilter_evaluate --targets: a target was not met
 
 // A usage error: exit 2 with the message and a pointer to --help.

@@ -267,7 +267,8 @@ cv::Mat draw_cos_histogram(const std::vector<double>& abs_cos, const std::vector
                 cv::LINE_AA);
   if (per_match) {
     // The band of the per-match thresholds, under the bars' outlines.
-    const int x0 = std::max(kLeft, x_of(percentile(0.05))), x1 = std::max(x0 + 1, x_of(percentile(0.95)));
+    const int x0 = std::max(kLeft, x_of(percentile(0.05))),
+              x1 = std::max(x0 + 1, x_of(percentile(0.95)));
     cv::Mat band = img(cv::Rect(x0, kTop + 8, std::min(x1, kW - 10) - x0, kH - kBottom - kTop - 8));
     cv::Mat tint(band.size(), band.type(), cv::Scalar(200, 200, 255));
     cv::min(band, tint, band);
@@ -275,8 +276,8 @@ cv::Mat draw_cos_histogram(const std::vector<double>& abs_cos, const std::vector
   if (has_lambda) {
     const int x = x_of(lambda);
     cv::line(img, cv::Point(x, kTop + 8), cv::Point(x, kH - kBottom), cv::Scalar(0, 0, 200), 1);
-    const std::string text = per_match ? cv::format("median lambda_i %.4f", lambda)
-                                       : cv::format("lambda %.4f", lambda);
+    const std::string text =
+        per_match ? cv::format("median lambda_i %.4f", lambda) : cv::format("lambda %.4f", lambda);
     cv::putText(img, text, cv::Point(std::clamp(x + 4, kLeft, kW - 170), kTop + 22),
                 cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(0, 0, 200), 1, cv::LINE_AA);
   }

@@ -313,10 +313,9 @@ int run(int argc, char** argv) {
                                       pair.name + ", mvfilter " + mode, draw_view));
       write_image_atomic(
           (dir / (pair.name + "_cos_hist.png")).string(),
-          draw_cos_histogram(selection.abs_cos_alpha,
-                             pair.has_labels ? pair.kind : std::vector<std::string>{},
-                             selection.lambda, pair.name + ", mvfilter " + mode,
-                             selection.lambda_i));
+          draw_cos_histogram(
+              selection.abs_cos_alpha, pair.has_labels ? pair.kind : std::vector<std::string>{},
+              selection.lambda, pair.name + ", mvfilter " + mode, selection.lambda_i));
     }
   }
   auto mean_of = [&](int k) { return mean_n[k] > 0 ? mean[k] / mean_n[k] : std::nan(""); };

@@ -121,14 +121,15 @@ FrameReader::Outcome FrameReader::next(cv::Mat* frame, std::string* why) {
       // FFmpeg's decoder already steps over packets it cannot decode, so a read that fails
       // before the announced count means the data ended: a truncated file. (Seeking past that
       // point gives back the last decodable frames again, not the missing ones.)
-      const std::string last = index_ > 0 ? "the last frame decoded is " +
-                                                std::to_string(index_ - 1)
-                                          : "no frame decodes";
+      const std::string last = index_ > 0
+                                   ? "the last frame decoded is " + std::to_string(index_ - 1)
+                                   : "no frame decodes";
       const std::string ffmpeg = decoder_messages_summary();
       throw FormatError(path_, 0,
                         "truncated: frame " + std::to_string(index_) + " of the " +
-                            std::to_string(count_) + " its container announces cannot be decoded; " +
-                            last + (ffmpeg.empty() ? "" : "; " + ffmpeg));
+                            std::to_string(count_) +
+                            " its container announces cannot be decoded; " + last +
+                            (ffmpeg.empty() ? "" : "; " + ffmpeg));
     }
   }
   if (size_.empty()) size_ = frame->size();

@@ -170,8 +170,8 @@ void make_output_folder(const std::string& path, const std::string& what) {
   if (!fs::is_directory(existing, ec))
     throw FormatError(path, 0, what + ": " + existing.string() + " is a file, not a folder");
   if (::access(existing.c_str(), W_OK | X_OK) != 0)
-    throw FormatError(path, 0,
-                      what + ": cannot write in " + existing.string() + ": " + std::strerror(errno));
+    throw FormatError(
+        path, 0, what + ": cannot write in " + existing.string() + ": " + std::strerror(errno));
   fs::create_directories(path, ec);
   if (ec) throw FormatError(path, 0, what + ": cannot create the folder: " + ec.message());
 }

@@ -47,7 +47,8 @@ AnnotatedPair verdicts_as_pair(const Points2& x_a, const Points2& x_b, const Sel
                                const MatchPriors& priors);
 
 // Throws FormatError (exit 2) unless a file can be created at `path`: its folder exists and is
-// writable, and `path` is not a folder; or `path` is a device or pipe that can be written. `what` names the option, e.g. "--json".
+// writable, and `path` is not a folder; or `path` is a device or pipe that can be written. `what`
+// names the option, e.g. "--json".
 void check_output_path(const std::string& path, const std::string& what);
 // Creates the folder `path` (and its parents) for writing into, or throws FormatError naming
 // `what` and the problem: a file where a folder must be, a folder that cannot be written.

@@ -353,7 +353,8 @@ int run(int argc, char** argv) {
   }
   progress(true);
   const std::string ffmpeg = decoder_messages_summary();
-  if (!ffmpeg.empty()) std::fprintf(stderr, "mvfilter_track: %s: %s\n", input.c_str(), ffmpeg.c_str());
+  if (!ffmpeg.empty())
+    std::fprintf(stderr, "mvfilter_track: %s: %s\n", input.c_str(), ffmpeg.c_str());
   const double seconds = ms_since(start) / 1000.0;
   if (detect_only) {
     std::printf("%d frames read, scaled and detected in %.2f s: %.1f fps\n", done, seconds,

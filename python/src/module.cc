@@ -39,8 +39,8 @@ Array to_real_array(const py::handle& obj, const std::string& name, const char* 
 // list of any shape is zero points. The copy into Eigen's point list is the only one.
 Points2 to_points(const py::handle& obj, const char* name) {
   const py::array raw = py::array::ensure(obj);
-  if (raw && raw.size() == 0 && raw.ndim() <= 2 && (raw.ndim() < 2 || raw.shape(1) == 2 ||
-                                                    raw.shape(1) == 0))
+  if (raw && raw.size() == 0 && raw.ndim() <= 2 &&
+      (raw.ndim() < 2 || raw.shape(1) == 2 || raw.shape(1) == 0))
     return {};  // a matcher that found nothing: [], np.float32([]), zeros((0, 2))
   const Array a = to_real_array(obj, name, "(N, 2)");
   if (a.ndim() != 2 || a.shape(1) != 2)
@@ -57,7 +57,8 @@ template <typename T>
 T to_options(const py::object& obj, const char* class_name) {
   if (obj.is_none()) return T();
   if (!py::isinstance<T>(obj))
-    throw py::type_error(std::string("options must be an mvfilter.") + class_name + " or None, got " +
+    throw py::type_error(std::string("options must be an mvfilter.") + class_name +
+                         " or None, got " +
                          std::string(py::str(py::type::of(obj).attr("__name__"))));
   return obj.cast<T>();
 }
@@ -498,8 +499,7 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("calibration_confirmations", &SequenceOptions::calibration_confirmations,
                      "once K has fit on this many consecutive pairs, the calibration check runs\n"
                      "on every calibration_recheck_interval-th pair only")
-      .def_readwrite("calibration_recheck_interval",
-                     &SequenceOptions::calibration_recheck_interval,
+      .def_readwrite("calibration_recheck_interval", &SequenceOptions::calibration_recheck_interval,
                      "see calibration_confirmations; 0 = check every pair")
       .def_readwrite("warm_start", &SequenceOptions::warm_start,
                      "start each pair's RANSAC from the previous pair's pose when the pairs have\n"
