@@ -547,8 +547,9 @@ PYBIND11_MODULE(_core, m) {
            "Sequence(K, options=None, mask=None): K in the pixels of the frames fed; mask\n"
            "(uint8, the frames' size) limits detection to its non-zero pixels.")
       .def("add", &run_sequence_add, py::arg("frame"),
-           "add(frame) -> FrameResult: a uint8 frame, grey (H, W) or BGR (H, W, 3). Releases\n"
-           "the GIL while it runs.")
+           "add(frame) -> FrameResult: a uint8 frame, grey (H, W) or BGR (H, W, 3), of the first\n"
+           "frame's size (InvalidInput naming both sizes otherwise, the sequence unchanged).\n"
+           "Releases the GIL while it runs.")
       .def_property_readonly("stats", &Sequence::stats);
 
   m.def("select", &run_select, py::arg("x_a"), py::arg("x_b"), py::arg("K"),
