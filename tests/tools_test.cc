@@ -3,6 +3,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -179,6 +180,23 @@ TEST(AnnotatedPairFormat, RefusesBadIntrinsics) {
   expect_bad("500 0 320 0 nan 240 0 0 1", "not a finite number");
 }
 
+// The pose of a JSON record: R row-major, t. A record without a full pose fails the test and
+// gives NaNs, which fail every bound after it.
+Pose json_pose(const nlohmann::json& j) {
+  const std::vector<double> R = j.at("R").get<std::vector<double>>();
+  const std::vector<double> t = j.at("t").get<std::vector<double>>();
+  Pose p;
+  if (R.size() != 9 || t.size() != 3) {
+    ADD_FAILURE() << "R has " << R.size() << " numbers and t " << t.size();
+    p.R.setConstant(std::nan(""));
+    p.t.setConstant(std::nan(""));
+    return p;
+  }
+  p.R = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(R.data());
+  p.t = Eigen::Vector3d(t[0], t[1], t[2]);
+  return p;
+}
+
 // make_pair()'s matches are noise-free, written to 6 digits: the pose comes back to that.
 constexpr double kNoiseFreeMaxDeg = 0.01;
 
@@ -209,15 +227,9 @@ TEST_F(ToolsTest, EvaluateWritesOneVerdictPerRowAndTheTable) {
     EXPECT_EQ(pair.at("labels").at("tp"), 2);
     EXPECT_EQ(pair.at("labels").at("fp"), 0);
     EXPECT_EQ(pair.at("labels").at("tn"), 60);
-    const std::vector<double> R = pair.at("R").get<std::vector<double>>();
-    const std::vector<double> t = pair.at("t").get<std::vector<double>>();
-    ASSERT_EQ(R.size(), 9u);
-    ASSERT_EQ(t.size(), 3u);
-    const Eigen::Matrix3d R_est =
-        Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(R.data());
-    EXPECT_LT(synthetic::rotation_error_deg(R_est, Eigen::Matrix3d::Identity()), kNoiseFreeMaxDeg);
-    EXPECT_LT(synthetic::direction_error_deg(Eigen::Vector3d(t[0], t[1], t[2]),
-                                             Eigen::Vector3d(0.3, 0.05, 0.0)),
+    const Pose pose = json_pose(pair);
+    EXPECT_LT(synthetic::rotation_error_deg(pose.R, Eigen::Matrix3d::Identity()), kNoiseFreeMaxDeg);
+    EXPECT_LT(synthetic::direction_error_deg(pose.t, Eigen::Vector3d(0.3, 0.05, 0.0)),
               kNoiseFreeMaxDeg);
   }
   EXPECT_EQ(j.at("schema_version"), 2);
@@ -858,16 +870,6 @@ std::vector<cv::Mat> render_video(int n, const fs::path& k_path) {
   k_file << std::setprecision(17) << video.K()(0, 0) << " 0 " << video.K()(0, 2) << "\n0 "
          << video.K()(1, 1) << " " << video.K()(1, 2) << "\n0 0 1\n";
   return frames;
-}
-
-// The pose of a JSON record: R row-major, t.
-Pose json_pose(const nlohmann::json& j) {
-  const std::vector<double> R = j.at("R").get<std::vector<double>>();
-  const std::vector<double> t = j.at("t").get<std::vector<double>>();
-  Pose p;
-  p.R = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(R.data());
-  p.t = Eigen::Vector3d(t[0], t[1], t[2]);
-  return p;
 }
 
 // The true pose between frames `a` and `b` of render_video().

@@ -265,18 +265,15 @@ std::string format_intrinsics(const Eigen::Matrix3d& K) {
 
 namespace {
 
-// Writes `content` straight into `path` (a device or a pipe), checking every step.
-void write_in_place(const std::string& path, const std::string& content) {
+// Writes `content` into `file` and closes it; empty on success, otherwise why it failed.
+std::string write_all(const fs::path& file, const std::string& content) {
   errno = 0;
-  std::ofstream out(path, std::ios::binary);
-  if (!out)
-    throw std::runtime_error(
-        path + ": cannot write: " + (errno ? std::strerror(errno) : "cannot open the file"));
+  std::ofstream out(file, std::ios::binary | std::ios::trunc);
+  if (!out) return errno ? std::strerror(errno) : "cannot create the file";
   out.write(content.data(), static_cast<std::streamsize>(content.size()));
   out.close();
-  if (!out)
-    throw std::runtime_error(path +
-                             ": cannot write: " + (errno ? std::strerror(errno) : "write failed"));
+  if (!out) return errno ? std::strerror(errno) : "write failed";
+  return std::string();
 }
 
 }  // namespace
@@ -287,30 +284,24 @@ void write_file_atomic(const std::string& path, const std::string& content) {
   // written in place.
   std::error_code status_ec;
   const fs::file_status status = fs::status(target, status_ec);
-  if (!status_ec && fs::exists(status) && !fs::is_regular_file(status) && !fs::is_directory(status))
-    return write_in_place(path, content);
-  const fs::path tmp = target.parent_path() / ("." + target.filename().string() + ".tmp");
-  {
-    errno = 0;
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out)
-      throw std::runtime_error(
-          path + ": cannot write: " + (errno ? std::strerror(errno) : "cannot create the file"));
-    out.write(content.data(), static_cast<std::streamsize>(content.size()));
-    out.close();
-    if (!out) {
-      const std::string why = errno ? std::strerror(errno) : "write failed";
-      std::error_code ec;
-      fs::remove(tmp, ec);
-      throw std::runtime_error(path + ": cannot write: " + why);
-    }
+  if (!status_ec && fs::exists(status) && !fs::is_regular_file(status) &&
+      !fs::is_directory(status)) {
+    const std::string why = write_all(target, content);
+    if (!why.empty()) throw std::runtime_error(path + ": cannot write: " + why);
+    return;
   }
+  const fs::path tmp = target.parent_path() / ("." + target.filename().string() + ".tmp");
   std::error_code ec;
+  const std::string why = write_all(tmp, content);
+  if (!why.empty()) {
+    fs::remove(tmp, ec);
+    throw std::runtime_error(path + ": cannot write: " + why);
+  }
   fs::rename(tmp, target, ec);
   if (ec) {
-    const std::string why = ec.message();
+    const std::string reason = ec.message();
     fs::remove(tmp, ec);
-    throw std::runtime_error(path + ": cannot move the temporary file into place: " + why);
+    throw std::runtime_error(path + ": cannot move the temporary file into place: " + reason);
   }
 }
 

@@ -124,7 +124,7 @@ struct StageCounts {
   int motion_vector_kept = 0;  // stage 5, first pass
   int refined_points = 0;      // stage 6, matches in the refinement problem
   int final_epipolar = 0;      // final pass, Sampson < epsilon under the refined F
-  int kept = 0;                // final pass, kept
+  int kept = 0;                // final pass, kept (the undetermined ones that are kept included)
   int rejected_epipolar = 0;   // final verdict counts (no geometry: all N undetermined)
   int rejected_motion_vector = 0;
   int undetermined = 0;

@@ -42,7 +42,7 @@ Points2 to_points(const py::handle& obj, const char* name) {
   if (raw && raw.size() == 0 && raw.ndim() <= 2 &&
       (raw.ndim() < 2 || raw.shape(1) == 2 || raw.shape(1) == 0))
     return {};  // a matcher that found nothing: [], np.float32([]), zeros((0, 2))
-  const Array a = to_real_array(obj, name, "(N, 2)");
+  const Array a = to_real_array(raw ? py::handle(raw) : obj, name, "(N, 2)");
   if (a.ndim() != 2 || a.shape(1) != 2)
     throw InvalidInput(std::string(name) + " must have shape (N, 2), got " +
                        std::string(py::str(a.attr("shape"))));
