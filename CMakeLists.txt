@@ -55,6 +55,7 @@ add_library(mvfilter
   src/internal/real_eigenvalues.cc
   src/internal/sturm.cc
   src/internal/sampson_fit.cc
+  src/internal/scratch.cc
   src/solvers/eight_point.cc
   src/solvers/five_point.cc
   src/solvers/seven_point.cc

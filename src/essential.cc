@@ -8,6 +8,7 @@
 
 #include "internal/checks.h"
 #include "internal/geometry.h"
+#include "internal/scratch.h"
 #include "internal/stages.h"
 
 namespace mvfilter {
@@ -101,7 +102,7 @@ EssentialResult internal::recover_pose_core(const Eigen::Matrix3d& F, const Eige
   // the loop (no per-call copies of them).
   const double max_depth_sq = options.max_depth * options.max_depth;
   const std::size_t n = x_a.size();
-  std::vector<std::uint8_t> side(n * 2, 0);  // per match and rotation: 1 = +t, 2 = -t
+  internal::ScratchVector<std::uint8_t> side(n * 2, 0);  // per match and rotation: 1 = +t, 2 = -t
   const internal::MidpointTriangulator triangulate[2] = {
       internal::MidpointTriangulator(candidates[0]), internal::MidpointTriangulator(candidates[2])};
   // Votes of the matches from `begin` on (inliers only) under the rotations in [r0, r1); stops

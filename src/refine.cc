@@ -12,6 +12,7 @@
 #include "internal/geometry.h"
 #include "internal/sampson.h"
 #include "internal/sampson_fit.h"
+#include "internal/scratch.h"
 #include "internal/stages.h"
 
 namespace mvfilter {
@@ -92,9 +93,9 @@ double huber_cost(double s, double delta) {
 // The default method: Huber-robust Sampson distances on the essential manifold, two rounds with
 // the rejection of ORB-SLAM's scheme in between. result->b_from_a holds the start on entry.
 void refine_sampson(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K_inv,
-                    const std::vector<std::size_t>& chosen, const RefineOptions& options,
-                    RefineResult* result) {
-  std::vector<int> index(chosen.begin(), chosen.end());
+                    const internal::ScratchVector<std::size_t>& chosen,
+                    const RefineOptions& options, RefineResult* result) {
+  internal::ScratchVector<int> index(chosen.begin(), chosen.end());
   internal::SampsonFitOptions fit;
   fit.huber_delta_px = options.huber_delta_px;
   fit.max_iterations = options.max_iterations;
@@ -106,7 +107,7 @@ void refine_sampson(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3
   if (options.rejection_px > 0.0) {
     const Eigen::Matrix3d F = internal::pixel_fundamental(r.pose, K_inv);
     const double limit_sq = options.rejection_px * options.rejection_px;
-    std::vector<int> kept;
+    internal::ScratchVector<int> kept;
     kept.reserve(index.size());
     for (int i : index)
       if (internal::sampson_squared(F, x_a[i], x_b[i]) <= limit_sq) kept.push_back(i);
@@ -167,7 +168,8 @@ RefineResult internal::refine_pose_core(const Points2& x_a, const Points2& x_b, 
   const Intrinsics k{K(0, 0), K(1, 1), K(0, 1), K(0, 2), K(1, 2)};
   const Eigen::Matrix3d K_inv = K.inverse();
 
-  std::vector<std::size_t> candidates;
+  internal::ScratchVector<std::size_t> candidates;
+  candidates.reserve(use.size());
   for (std::size_t i = 0; i < use.size(); ++i)
     if (use[i]) candidates.push_back(i);
   const std::size_t stride =
@@ -176,9 +178,10 @@ RefineResult internal::refine_pose_core(const Points2& x_a, const Points2& x_b, 
           : 1;
 
   // Triangulate the chosen matches; points behind a camera carry no usable depth.
-  std::vector<Eigen::Vector3d> points;  // (u, v, rho) per point
-  std::vector<std::size_t> index;
+  internal::ScratchVector<Eigen::Vector3d> points;  // (u, v, rho) per point
+  internal::ScratchVector<std::size_t> index;
   points.reserve(candidates.size() / stride + 1);
+  index.reserve(points.capacity());
   const internal::MidpointTriangulator triangulate(initial);
   for (std::size_t k_i = 0; k_i < candidates.size(); k_i += stride) {
     const std::size_t i = candidates[k_i];
@@ -203,7 +206,7 @@ RefineResult internal::refine_pose_core(const Points2& x_a, const Points2& x_b, 
   q.normalize();
   Eigen::Vector3d t = initial.t.normalized();
   const bool pose_only = options.method == RefineMethod::kPoseOnly;
-  const std::vector<Eigen::Vector3d> initial_points = points;
+  const internal::ScratchVector<Eigen::Vector3d> initial_points = points;
   std::vector<std::uint8_t> active(points.size(), 1);
 
   // Round 1 over all points; then, as ORB-SLAM does, drop the points whose reprojection error

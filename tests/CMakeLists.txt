@@ -16,6 +16,7 @@ add_executable(mvfilter_tests
   matching_test.cc
   thread_test.cc
   internal_test.cc
+  scratch_test.cc
   degenerate_test.cc
 )
 target_link_libraries(mvfilter_tests PRIVATE mvfilter::mvfilter mvfilter_synthetic GTest::gtest GTest::gtest_main

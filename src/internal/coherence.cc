@@ -5,6 +5,8 @@
 #include <cmath>
 #include <limits>
 
+#include "internal/scratch.h"
+
 namespace mvfilter {
 namespace internal {
 namespace {
@@ -24,14 +26,14 @@ class BlockGrid {
     cols_ = cells((hi.x() - lo_.x()) / cell_);
     rows_ = cells((hi.y() - lo_.y()) / cell_);
     start_.assign(static_cast<std::size_t>(cols_ * rows_) + 1, 0);
-    std::vector<int> cell_of(points.size());
+    ScratchVector<int> cell_of(points.size());
     for (std::size_t j = 0; j < points.size(); ++j) {
       cell_of[j] = row(points[j].y()) * cols_ + col(points[j].x());
       ++start_[static_cast<std::size_t>(cell_of[j]) + 1];
     }
     for (std::size_t c = 1; c < start_.size(); ++c) start_[c] += start_[c - 1];
     order_.resize(points.size());
-    std::vector<int> fill(start_.begin(), start_.end() - 1);
+    ScratchVector<int> fill(start_.begin(), start_.end() - 1);
     for (std::size_t j = 0; j < points.size(); ++j)
       order_[static_cast<std::size_t>(fill[static_cast<std::size_t>(cell_of[j])]++)] =
           static_cast<int>(j);
@@ -72,7 +74,7 @@ class BlockGrid {
   Point2 lo_;
   double cell_ = 1.0;
   int cols_ = 1, rows_ = 1;
-  std::vector<int> start_, order_;
+  ScratchVector<int> start_, order_;
 };
 
 }  // namespace
@@ -86,7 +88,7 @@ Relabelled label_coherent_motion(const Points2& x_a, const Points2& x_b, const E
   if (n <= static_cast<std::size_t>(kCoherenceMinNeighbours) || !(sigma_px > 0.0) ||
       !std::isfinite(sigma_px))
     return {};
-  std::vector<double> offset(n), sigma(n);
+  ScratchVector<double> offset(n), sigma(n);
   Point2 lo = x_a[0], hi = x_a[0];
   for (std::size_t i = 0; i < n; ++i) {
     // The side of the epipolar line: the sign of x_b^T F x_a.
@@ -105,7 +107,7 @@ Relabelled label_coherent_motion(const Points2& x_a, const Points2& x_b, const E
   if (!(cell > 0.0) || !std::isfinite(cell)) return {};  // coordinates too far apart to grid
   const BlockGrid grid(x_a, cell);
   // Relabelled only after every test, so that each match is judged on the first verdicts.
-  std::vector<std::size_t> coherent;
+  ScratchVector<std::size_t> coherent;
   for (std::size_t i = 0; i < n; ++i) {
     const Verdict v = (*verdicts)[i];
     if (v != Verdict::kEpipolarOutlier && v != Verdict::kMotionVectorOutlier) continue;

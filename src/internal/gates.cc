@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "internal/estimators.h"
+#include "internal/scratch.h"
 #include "internal/statistics.h"
 
 namespace mvfilter {
@@ -73,7 +74,7 @@ double min_ray_spread(const Points2& x, const Eigen::Matrix3d& K, std::size_t st
 }
 
 double median_motion(const Points2& x_a, const Points2& x_b, std::size_t stride) {
-  std::vector<double> d;
+  ScratchVector<double> d;
   d.reserve(x_a.size() / stride + 1);
   for (std::size_t i = 0; i < x_a.size(); i += stride) d.push_back((x_b[i] - x_a[i]).norm());
   return median_in_place(&d, 0.0);

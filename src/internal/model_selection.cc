@@ -9,6 +9,7 @@
 #include "internal/estimators.h"
 #include "internal/geometry.h"
 #include "internal/sampson.h"
+#include "internal/scratch.h"
 #include "internal/stages.h"
 #include "mvfilter/essential.h"
 #include "mvfilter/homography.h"
@@ -71,7 +72,8 @@ constexpr double kCandidateFraction = 0.5;
 HomographyResult homography_on_support(const Points2& x_a, const Points2& x_b,
                                        const Eigen::Matrix3d& K, const Mask& support,
                                        const Options& options) {
-  std::vector<int> chosen;
+  ScratchVector<int> chosen;
+  chosen.reserve(support.size());
   for (std::size_t i = 0; i < support.size(); ++i)
     if (support[i]) chosen.push_back(static_cast<int>(i));
   const std::size_t stride = (chosen.size() + kModelSelectionPoints - 1) / kModelSelectionPoints;

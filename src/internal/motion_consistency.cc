@@ -4,6 +4,8 @@
 #include <cmath>
 #include <random>
 
+#include "internal/scratch.h"
+
 namespace mvfilter {
 namespace internal {
 namespace {
@@ -50,7 +52,7 @@ class MotionGrid {
     for (std::size_t c = 1; c < start_.size(); ++c) start_[c] += start_[c - 1];
     sorted_.resize(n_);
     slot_.resize(n_);
-    std::vector<int> fill(start_.begin(), start_.end() - 1);
+    ScratchVector<int> fill(start_.begin(), start_.end() - 1);
     for (std::size_t i = 0; i < n_; ++i) {
       slot_[i] = fill[static_cast<std::size_t>(cell_[i])]++;
       const Point2 d = x_b[i] - x_a[i];
@@ -121,8 +123,8 @@ class MotionGrid {
   std::size_t n_;
   float r_sq_ = 0.0f;
   int cols_ = 1, rows_ = 1;
-  std::vector<int> start_, cell_, slot_;
-  std::vector<Entry> sorted_;
+  ScratchVector<int> start_, cell_, slot_;
+  ScratchVector<Entry> sorted_;
 };
 
 // Of max_queries matches drawn from `seed` (all of them when there are fewer), the share with less
@@ -143,12 +145,12 @@ double inconsistent_share(const MotionGrid& grid, std::size_t n, int max_queries
 
 // The ranking from the grid's supports (see rank_by_motion_consistency).
 std::vector<int> rank(const MotionGrid& grid, std::size_t n, std::uint64_t seed) {
-  std::vector<int> support(n, 0);
+  ScratchVector<int> support(n, 0);
   if (grid.usable())
     for (std::size_t i = 0; i < n; ++i) support[i] = grid.support(i);
   // A seeded random order first, so that within one support the order carries no structure of
   // the input (a list sorted by position or by detector response).
-  std::vector<int> shuffled(n);
+  ScratchVector<int> shuffled(n);
   for (std::size_t k = 0; k < n; ++k) shuffled[k] = static_cast<int>(k);
   std::mt19937_64 rng(seed);
   std::shuffle(shuffled.begin(), shuffled.end(), rng);

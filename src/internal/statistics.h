@@ -48,8 +48,9 @@ inline double kth_smallest(double* a, std::size_t n, std::size_t k) {
   return a[k];
 }
 
-// The upper median of v (v reordered); `empty` when v is empty.
-inline double median_in_place(std::vector<double>* v, double empty) {
+// The upper median of v (v reordered); `empty` when v is empty. Any vector of doubles.
+template <typename Vector>
+double median_in_place(Vector* v, double empty) {
   if (v->empty()) return empty;
   return kth_smallest(v->data(), v->size(), v->size() / 2);
 }
