@@ -14,6 +14,7 @@
 #include "internal/motion_consistency.h"
 #include "internal/ransac_impl.h"
 #include "internal/sampson.h"
+#include "internal/scratch.h"
 #include "internal/stages.h"
 
 namespace mvfilter {
@@ -122,7 +123,7 @@ void run_ransac(const Estimator& est, const Points2& r_a, const Points2& r_b, co
 // A uniform random subsample of max_points of the matches (seeded), for RANSAC on huge inputs.
 std::vector<int> subsample(const Points2& x_a, const Points2& x_b, int max_points,
                            std::uint64_t seed, Points2* sub_a, Points2* sub_b) {
-  std::vector<int> index(x_a.size());
+  internal::ScratchVector<int> index(x_a.size());
   for (std::size_t i = 0; i < index.size(); ++i) index[i] = static_cast<int>(i);
   std::mt19937_64 rng(seed ^ 0x9e3779b97f4a7c15ULL);
   for (int k = 0; k < max_points; ++k) {  // partial Fisher-Yates
@@ -136,8 +137,7 @@ std::vector<int> subsample(const Points2& x_a, const Points2& x_b, int max_point
     (*sub_a)[static_cast<std::size_t>(k)] = x_a[static_cast<std::size_t>(index[k])];
     (*sub_b)[static_cast<std::size_t>(k)] = x_b[static_cast<std::size_t>(index[k])];
   }
-  index.resize(static_cast<std::size_t>(max_points));
-  return index;
+  return std::vector<int>(index.begin(), index.begin() + max_points);
 }
 
 // The motion ranking, and PROSAC's rule with it, only where the global criterion draws many
@@ -196,11 +196,26 @@ EpipolarResult internal::estimate_epipolar_core(const Points2& x_a, const Points
                                                 const std::vector<double>& distances,
                                                 const Eigen::Matrix3d* initial_F) {
   EpipolarResult result;
+  estimate_epipolar_core(x_a, x_b, K, options, distances, initial_F, &result);
+  return result;
+}
+
+void internal::estimate_epipolar_core(const Points2& x_a, const Points2& x_b,
+                                      const Eigen::Matrix3d* K, const EpipolarOptions& options,
+                                      const std::vector<double>& distances,
+                                      const Eigen::Matrix3d* initial_F, EpipolarResult* out) {
+  {
+    EpipolarResult fresh;  // every field reset, the per-match storage kept
+    fresh.inlier_mask.swap(out->inlier_mask);
+    fresh.sampson_px.swap(out->sampson_px);
+    *out = std::move(fresh);
+  }
+  EpipolarResult& result = *out;
   result.inlier_mask.assign(x_a.size(), 0);
   result.sampson_px.assign(x_a.size(), std::numeric_limits<double>::infinity());
   if (x_a.size() < static_cast<std::size_t>(internal::FundamentalEstimator::kSampleSize)) {
     result.status = Status::kTooFewMatches;
-    return result;
+    return;
   }
   // RANSAC draws and scores on at most max_ransac_points matches, so its time does not grow
   // with N; the winner is then scored on all of them.
@@ -229,7 +244,7 @@ EpipolarResult internal::estimate_epipolar_core(const Points2& x_a, const Points
   }
   if (!has_spread(r_a) || !has_spread(r_b)) {
     result.status = Status::kDegenerate;  // no spread in one of the images
-    return result;
+    return;
   }
   if (K && options.solver == MinimalSolver::kFivePoint)
     run_ransac(internal::EssentialEstimator(r_a, r_b, *K), r_a, r_b, x_a, x_b, used, order,
@@ -240,7 +255,6 @@ EpipolarResult internal::estimate_epipolar_core(const Points2& x_a, const Points
   else
     run_ransac(internal::FundamentalEstimator(r_a, r_b), r_a, r_b, x_a, x_b, used, order, initial_F,
                &result);
-  return result;
 }
 
 EpipolarResult estimate_epipolar(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,

@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "internal/checks.h"
+#include "internal/scratch.h"
 #include "internal/stages.h"
 #include "internal/statistics.h"
 
@@ -79,7 +80,7 @@ bool abs_cos_alpha(const Point2& x_a_rotated, const Point2& x_b, const Eigen::Ve
 double estimate_noise_sigma(const std::vector<double>& sampson_px, double window_px,
                             double floor_px, const std::vector<double>& noise_scales) {
   internal::check_noise_scales(noise_scales, sampson_px.size(), "estimate_noise_sigma");
-  std::vector<double> d;
+  internal::ScratchVector<double> d;
   d.reserve(sampson_px.size());
   for (std::size_t i = 0; i < sampson_px.size(); ++i) {
     const double v = sampson_px[i] / internal::noise_scale(noise_scales, i);
@@ -142,26 +143,36 @@ MotionVectorResult motion_vector_test(const CompensationResult& compensated, con
   if (options.lambda_policy == LambdaPolicy::kNoiseCalibrated &&
       (!(sigma_px > 0.0) || !std::isfinite(sigma_px)))
     throw InvalidInput("motion_vector_test: kNoiseCalibrated needs a finite sigma_px > 0");
-  return internal::motion_vector_core(compensated, x_b, epipole, candidates, options, sigma_px,
-                                      noise_scales);
+  MotionVectorResult result;
+  internal::motion_vector_core(compensated, x_b, epipole, candidates, options, sigma_px,
+                               noise_scales, false, &result);
+  return result;
 }
 
-namespace {
-
-// The test; with verdicts_only under kNoiseCalibrated, only verdicts, keep and the counts are
-// filled (the other policies need every |cos alpha| for lambda and fill all outputs).
-MotionVectorResult run_test(const CompensationResult& compensated, const Points2& x_b,
-                            const Eigen::Vector3d& epipole, const Mask& candidates,
-                            const MotionVectorOptions& options, double sigma_px,
-                            const std::vector<double>& noise_scales, bool verdicts_only) {
+void internal::motion_vector_core(const CompensationResult& compensated, const Points2& x_b,
+                                  const Eigen::Vector3d& epipole, const Mask& candidates,
+                                  const MotionVectorOptions& options, double sigma_px,
+                                  const std::vector<double>& noise_scales, bool verdicts_only,
+                                  MotionVectorResult* result) {
   const std::size_t n = x_b.size();
   const bool calibrated = options.lambda_policy == LambdaPolicy::kNoiseCalibrated;
   // Only the calibrated verdicts can do without |cos alpha| (the other policies' lambda is made
   // of them).
   const bool lean = verdicts_only && calibrated;
 
-  MotionVectorResult r;
-  if (!lean) {
+  MotionVectorResult& r = *result;
+  {
+    MotionVectorResult fresh;  // every field reset, the per-match storage kept
+    fresh.abs_cos_alpha.swap(r.abs_cos_alpha);
+    fresh.verdicts.swap(r.verdicts);
+    fresh.keep.swap(r.keep);
+    fresh.lambda_i.swap(r.lambda_i);
+    r = std::move(fresh);
+  }
+  if (lean) {
+    r.abs_cos_alpha.clear();
+    r.lambda_i.clear();
+  } else {
     r.abs_cos_alpha.assign(n, std::numeric_limits<double>::quiet_NaN());
     r.lambda_i.assign(n, std::numeric_limits<double>::quiet_NaN());
   }
@@ -170,7 +181,7 @@ MotionVectorResult run_test(const CompensationResult& compensated, const Points2
   r.sigma_px = calibrated ? sigma_px : 0.0;
   double sum = 0.0;
   int determined = 0;
-  std::vector<double> lambdas;
+  internal::ScratchVector<double> lambdas;
   lambdas.reserve(calibrated && !lean ? n : 0);
   for (std::size_t i = 0; i < n; ++i) {
     if (!candidates.empty() && !candidates[i]) continue;
@@ -249,25 +260,6 @@ MotionVectorResult run_test(const CompensationResult& compensated, const Points2
     }
   }
   for (std::uint8_t k : r.keep) r.num_kept += k;
-  return r;
-}
-
-}  // namespace
-
-MotionVectorResult internal::motion_vector_core(const CompensationResult& compensated,
-                                                const Points2& x_b, const Eigen::Vector3d& epipole,
-                                                const Mask& candidates,
-                                                const MotionVectorOptions& options, double sigma_px,
-                                                const std::vector<double>& noise_scales) {
-  return run_test(compensated, x_b, epipole, candidates, options, sigma_px, noise_scales, false);
-}
-
-Mask internal::motion_vector_survivors(const CompensationResult& compensated, const Points2& x_b,
-                                       const Eigen::Vector3d& epipole, const Mask& candidates,
-                                       const MotionVectorOptions& options, double sigma_px,
-                                       const std::vector<double>& noise_scales) {
-  return run_test(compensated, x_b, epipole, candidates, options, sigma_px, noise_scales, true)
-      .keep;
 }
 
 }  // namespace mvfilter

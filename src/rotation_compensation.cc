@@ -24,23 +24,23 @@ CompensationResult compensate_rotation(const Points2& x_a, const Eigen::Matrix3d
                                        const Eigen::Matrix3d& R) {
   internal::check_matches(x_a, x_a);
   internal::check_intrinsics(K);
-  return internal::compensate_rotation_core(x_a, K, R);
+  CompensationResult result;
+  internal::compensate_rotation_core(x_a, K, R, &result);
+  return result;
 }
 
-CompensationResult internal::compensate_rotation_core(const Points2& x_a, const Eigen::Matrix3d& K,
-                                                      const Eigen::Matrix3d& R) {
+void internal::compensate_rotation_core(const Points2& x_a, const Eigen::Matrix3d& K,
+                                        const Eigen::Matrix3d& R, CompensationResult* result) {
   // 1e-6: orthonormality that a rotation estimate in double precision meets with room to spare.
   constexpr double kRotationTolerance = 1e-6;
   if (!R.allFinite() || !(R.transpose() * R).isIdentity(kRotationTolerance) ||
       !(R.determinant() > 0.0))
     throw InvalidInput("compensate_rotation: R is not a rotation matrix");
   const Eigen::Matrix3d H = K * R * K.inverse();
-  CompensationResult result;
-  result.x_a_rotated.assign(x_a.size(), Point2::Zero());
-  result.valid.assign(x_a.size(), 0);
+  result->x_a_rotated.assign(x_a.size(), Point2::Zero());
+  result->valid.assign(x_a.size(), 0);
   for (std::size_t i = 0; i < x_a.size(); ++i)
-    result.valid[i] = rotate_point(H, x_a[i], &result.x_a_rotated[i]) ? 1 : 0;
-  return result;
+    result->valid[i] = rotate_point(H, x_a[i], &result->x_a_rotated[i]) ? 1 : 0;
 }
 
 }  // namespace mvfilter

@@ -12,6 +12,7 @@
 #include "internal/model_selection.h"
 #include "internal/rival.h"
 #include "internal/sampson.h"
+#include "internal/scratch.h"
 #include "internal/stages.h"
 
 namespace mvfilter {
@@ -51,12 +52,52 @@ PairNoise pair_noise(const std::vector<double>& sampson_px, const Options& optio
 }
 
 // The epsilon test (Eq. 1): Sampson distance below epsilon times the match's noise scale.
-Mask epsilon_gate(const std::vector<double>& sampson_px, double epsilon_px,
-                  const std::vector<double>& scales) {
-  Mask gate(sampson_px.size(), 0);
-  for (std::size_t i = 0; i < gate.size(); ++i)
-    gate[i] = sampson_px[i] < epsilon_px * internal::noise_scale(scales, i);
-  return gate;
+void epsilon_gate(const std::vector<double>& sampson_px, double epsilon_px,
+                  const std::vector<double>& scales, Mask* gate) {
+  gate->resize(sampson_px.size());
+  for (std::size_t i = 0; i < gate->size(); ++i)
+    (*gate)[i] = sampson_px[i] < epsilon_px * internal::noise_scale(scales, i);
+}
+
+// select()'s per-match working results. Each thread keeps its own from call to call, and the
+// stages write into them, so that a call reuses the storage of the one before instead of faulting
+// fresh pages in (internal/scratch.h says why that matters). For a call on far fewer matches than
+// the last, release_surplus() hands the rest back first.
+struct Workspace {
+  EpipolarResult epipolar;                 // stage 2 under K
+  internal::CalibrationCheck calibration;  // stage 2 without K, when K may not fit
+  CompensationResult compensated;          // stage 4
+  MotionVectorResult motion_vector;        // stage 5
+  std::vector<double> sampson_px;          // under the refined pose
+  Mask gate, keep;                         // the epsilon gate; the matches the refinement uses
+
+  void release_surplus(std::size_t n) {
+    release(&epipolar.inlier_mask, n);
+    release(&epipolar.sampson_px, n);
+    release(&calibration.uncalibrated.inlier_mask, n);
+    release(&calibration.uncalibrated.sampson_px, n);
+    release(&compensated.x_a_rotated, n);
+    release(&compensated.valid, n);
+    release(&motion_vector.abs_cos_alpha, n);
+    release(&motion_vector.verdicts, n);
+    release(&motion_vector.keep, n);
+    release(&motion_vector.lambda_i, n);
+    release(&sampson_px, n);
+    release(&gate, n);
+    release(&keep, n);
+  }
+  // Storage for more than twice n elements, and more than a small buffer's worth, is released.
+  template <typename Vector>
+  static void release(Vector* v, std::size_t n) {
+    const std::size_t bytes = v->capacity() * sizeof(typename Vector::value_type);
+    if (v->capacity() > 2 * n && bytes >= internal::kMinScratchBytes) Vector().swap(*v);
+  }
+};
+
+Workspace& thread_workspace(std::size_t n) {
+  thread_local Workspace workspace;
+  workspace.release_surplus(n);
+  return workspace;
 }
 
 // Stages 2 and 3 with the RANSAC F, behind the gates and with model selection. The input is
@@ -67,15 +108,15 @@ struct FirstPass {
   // What RANSAC ran with: options.epipolar with the pair's give-up (a calibration check's F
   // RANSAC uses the same).
   EpipolarOptions epipolar_options;
-  EpipolarResult epipolar;
-  EssentialResult essential;
+  EssentialResult essential;  // the RANSAC F's result is in the workspace's `epipolar`
   Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();  // kPureRotation: the rotation
 };
 
 FirstPass first_pass(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
                      const Options& options, const std::vector<double>& distances,
-                     const std::vector<double>& scales, const Pose* prior = nullptr) {
+                     const std::vector<double>& scales, const Pose* prior, Workspace* ws) {
   FirstPass pass;
+  EpipolarResult& fitted = ws->epipolar;
   pass.status = internal::check_pair(x_a, x_b, K, options.degeneracy);
   if (pass.status != Status::kOk) return pass;
 
@@ -96,26 +137,26 @@ FirstPass first_pass(const Points2& x_a, const Points2& x_b, const Eigen::Matrix
     prior_F /= prior_F.norm();
   }
   pass.epipolar_options = epipolar;
-  pass.epipolar = internal::estimate_epipolar_core(x_a, x_b, &K, epipolar, distances,
-                                                   prior ? &prior_F : nullptr);  // Eq. 1
-  pass.status = pass.epipolar.status;
+  internal::estimate_epipolar_core(x_a, x_b, &K, epipolar, distances, prior ? &prior_F : nullptr,
+                                   &fitted);  // Eq. 1
+  pass.status = fitted.status;
   if (pass.status != Status::kOk) return pass;
   // The first pass keeps the given epsilon: under the unrefined RANSAC F the residuals hold
   // model error besides the noise, and a gate widened on them admits matches that pull the pose.
   // The final passes measure the gate under the refined pose (score_pose).
-  pass.sigma_px = pair_noise(pass.epipolar.sampson_px, options, scales, false).sigma_px;
-  if (significance && !(pass.epipolar.num_inliers > chance)) {
+  pass.sigma_px = pair_noise(fitted.sampson_px, options, scales, false).sigma_px;
+  if (significance && !(fitted.num_inliers > chance)) {
     pass.status = Status::kEstimationFailed;  // random matches: no geometry to speak of
     return pass;
   }
 
-  pass.essential = internal::recover_pose_core(pass.epipolar.F, K, x_a, x_b,
-                                               pass.epipolar.inlier_mask, options.essential);
+  pass.essential =
+      internal::recover_pose_core(fitted.F, K, x_a, x_b, fitted.inlier_mask, options.essential);
   pass.status = pass.essential.status;
   if (pass.status != Status::kOk || !options.degeneracy.model_selection) return pass;
 
   const internal::ModelSelection model =
-      internal::select_model(x_a, x_b, K, pass.epipolar, pass.essential.b_from_a, options);
+      internal::select_model(x_a, x_b, K, fitted, pass.essential.b_from_a, options);
   if (model.scene == internal::Scene::kPureRotation) {
     pass.status = Status::kPureRotation;
     pass.rotation = model.rotation;
@@ -127,40 +168,38 @@ FirstPass first_pass(const Points2& x_a, const Points2& x_b, const Eigen::Matrix
 }
 
 // Stages 4 and 5 under a pose: rotation compensation (Eq. 2) and the motion-vector test (Eq. 3)
-// on the matches in `candidates`.
-MotionVectorResult test_motion_vectors(const Points2& x_a, const Points2& x_b,
-                                       const Eigen::Matrix3d& K, const Pose& pose,
-                                       const Mask& candidates, double sigma_px,
-                                       const Options& options, const std::vector<double>& scales) {
-  const CompensationResult compensated = internal::compensate_rotation_core(x_a, K, pose.R);
-  return internal::motion_vector_core(compensated, x_b, K * pose.t, candidates,
-                                      options.motion_vector, sigma_px, scales);
+// on the matches in `candidates`, into ws->motion_vector.
+void test_motion_vectors(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
+                         const Pose& pose, const Mask& candidates, double sigma_px,
+                         const Options& options, const std::vector<double>& scales,
+                         bool verdicts_only, Workspace* ws) {
+  internal::compensate_rotation_core(x_a, K, pose.R, &ws->compensated);
+  internal::motion_vector_core(ws->compensated, x_b, K * pose.t, candidates, options.motion_vector,
+                               sigma_px, scales, verdicts_only, &ws->motion_vector);
 }
 
-// The final pass under a refined pose: Sampson distances to F(R, t), the epsilon gate (Eq. 1),
-// sigma re-estimated, then stages 4 and 5.
+// The final pass under a refined pose: Sampson distances to F(R, t) (into ws->sampson_px), the
+// epsilon gate (Eq. 1), sigma re-estimated, then stages 4 and 5 (into ws->motion_vector).
 struct PosePass {
   Eigen::Matrix3d E, F;
   double epsilon_px = 0;
-  std::vector<double> sampson_px;
   double sigma_px = 0;
-  MotionVectorResult motion_vector;
 };
 
 PosePass score_pose(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
-                    const Pose& pose, const Options& options, const std::vector<double>& scales) {
+                    const Pose& pose, const Options& options, const std::vector<double>& scales,
+                    Workspace* ws) {
   PosePass p;
-  const std::size_t n = x_a.size();
   p.E = essential_from_pose(pose);
   p.F = fundamental_from_essential(p.E, K);
-  p.sampson_px.resize(n);
-  internal::sampson_distances(p.F, x_a, x_b, p.sampson_px.data());
+  ws->sampson_px.resize(x_a.size());
+  internal::sampson_distances(p.F, x_a, x_b, ws->sampson_px.data());
   // The pair's epsilon and sigma, measured again under the refined pose.
-  const PairNoise noise = pair_noise(p.sampson_px, options, scales, options.adaptive_epsilon);
+  const PairNoise noise = pair_noise(ws->sampson_px, options, scales, options.adaptive_epsilon);
   p.epsilon_px = noise.epsilon_px;
   p.sigma_px = noise.sigma_px;
-  const Mask gate = epsilon_gate(p.sampson_px, p.epsilon_px, scales);
-  p.motion_vector = test_motion_vectors(x_a, x_b, K, pose, gate, p.sigma_px, options, scales);
+  epsilon_gate(ws->sampson_px, p.epsilon_px, scales, &ws->gate);
+  test_motion_vectors(x_a, x_b, K, pose, ws->gate, p.sigma_px, options, scales, false, ws);
   return p;
 }
 
@@ -216,7 +255,8 @@ void judge_uncalibrated(const Points2& x_a, const Points2& x_b, const Eigen::Mat
   s->epsilon_px = noise.epsilon_px;
   s->sigma_px = noise.sigma_px;
   s->sampson_px = check.uncalibrated.sampson_px;
-  const Mask gate = epsilon_gate(s->sampson_px, noise.epsilon_px, scales);
+  Mask gate;
+  epsilon_gate(s->sampson_px, noise.epsilon_px, scales, &gate);
   for (std::size_t i = 0; i < x_a.size(); ++i) {
     s->inlier_mask[i] = gate[i];
     s->verdicts[i] = gate[i] ? Verdict::kKept : Verdict::kEpipolarOutlier;
@@ -245,7 +285,15 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
 
 Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
                  const Options& options, const MatchPriors& priors) {
+  Selection s;
+  select(x_a, x_b, K, options, priors, &s);
+  return s;
+}
+
+void select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
+            const Options& options, const MatchPriors& priors, Selection* selection) {
   const auto start = std::chrono::steady_clock::now();
+  internal::new_scratch_call();
   internal::check_matches(x_a, x_b);
   internal::check_distances(priors.distances, x_a.size(), "select");
   internal::check_noise_scales(priors.noise_scales, x_a.size(), "select");
@@ -257,7 +305,19 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
   const std::vector<double>& scales = options.use_noise_scales ? priors.noise_scales : kNoScales;
 
   const std::size_t n = x_a.size();
-  Selection s;
+  if (!selection) throw InvalidInput("select: the selection to write into is null");
+  {
+    Selection fresh;  // every field reset, the per-match storage kept
+    fresh.inlier_mask.swap(selection->inlier_mask);
+    fresh.verdicts.swap(selection->verdicts);
+    fresh.sampson_px.swap(selection->sampson_px);
+    fresh.abs_cos_alpha.swap(selection->abs_cos_alpha);
+    fresh.group_offset_px.swap(selection->group_offset_px);
+    fresh.lambda_i.swap(selection->lambda_i);
+    fresh.lambda_i.clear();  // filled by the motion-vector test only
+    *selection = std::move(fresh);
+  }
+  Selection& s = *selection;
   s.counts.matches = static_cast<int>(n);
   s.inlier_mask.assign(n, 0);
   s.verdicts.assign(n, Verdict::kUndetermined);
@@ -267,16 +327,17 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
   const auto finish = [&s, start] {
     s.time_ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-    return s;
   };
 
+  Workspace& ws = thread_workspace(n);
   // Stages 2 and 3: RANSAC F (Eq. 1), E = K^T F K and its pose.
-  FirstPass pass = first_pass(x_a, x_b, K, options, priors.distances, scales,
-                              priors.pose ? &*priors.pose : nullptr);
+  const FirstPass pass = first_pass(x_a, x_b, K, options, priors.distances, scales,
+                                    priors.pose ? &*priors.pose : nullptr, &ws);
+  const EpipolarResult& ransac_fit = ws.epipolar;
   s.epsilon_px = options.epipolar.epsilon_px;
   s.status = pass.status;
-  s.ransac = pass.epipolar.ransac;
-  s.counts.epipolar_inliers = pass.epipolar.num_inliers;
+  s.ransac = ransac_fit.ransac;
+  s.counts.epipolar_inliers = ransac_fit.num_inliers;
   s.counts.in_front = pass.essential.num_in_front;
   if (s.status == Status::kPureRotation)
     judge_pure_rotation(x_a, x_b, K, pass.rotation, options, &s);
@@ -286,8 +347,9 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
 
   // A K that does not fit the matches gives the uncalibrated F and no motion-vector test.
   if (options.check_calibration) {
-    const internal::CalibrationCheck check = internal::check_calibration(
-        x_a, x_b, pass.epipolar, pass.epipolar_options, priors.distances, options.calibrated_share);
+    internal::CalibrationCheck& check = ws.calibration;
+    internal::check_calibration(x_a, x_b, ransac_fit, pass.epipolar_options, priors.distances,
+                                options.calibrated_share, &check);
     if (!check.k_fits) {
       judge_uncalibrated(x_a, x_b, K, check, options, scales, &s);
       label_coherent(x_a, x_b, options, scales, &s);
@@ -298,22 +360,20 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
   // Stages 4 and 5 under the RANSAC pose (Eqs. 2 and 3).
   Pose pose = pass.essential.b_from_a;
   s.sigma_px = pass.sigma_px;
-  const CompensationResult compensated = internal::compensate_rotation_core(x_a, K, pose.R);
   if (!options.refine.enabled) {
-    const MotionVectorResult mv =
-        internal::motion_vector_core(compensated, x_b, K * pose.t, pass.epipolar.inlier_mask,
-                                     options.motion_vector, s.sigma_px, scales);
-    s.counts.motion_vector_kept = mv.num_kept;
-    s.F = pass.epipolar.F;
+    test_motion_vectors(x_a, x_b, K, pose, ransac_fit.inlier_mask, s.sigma_px, options, scales,
+                        false, &ws);
+    s.counts.motion_vector_kept = ws.motion_vector.num_kept;
+    s.F = ransac_fit.F;
     s.E = pass.essential.E;
-    s.sampson_px = pass.epipolar.sampson_px;
-    take_verdicts(mv, &s);
+    s.sampson_px = ransac_fit.sampson_px;
+    take_verdicts(ws.motion_vector, &s);
   } else {
-    Mask keep =
-        internal::motion_vector_survivors(compensated, x_b, K * pose.t, pass.epipolar.inlier_mask,
-                                          options.motion_vector, s.sigma_px, scales);
-    for (std::uint8_t k : keep) s.counts.motion_vector_kept += k;
-    pass = FirstPass();  // the rounds below replace every per-match result of the first pass
+    test_motion_vectors(x_a, x_b, K, pose, ransac_fit.inlier_mask, s.sigma_px, options, scales,
+                        true, &ws);
+    Mask& keep = ws.keep;
+    keep = ws.motion_vector.keep;
+    s.counts.motion_vector_kept = ws.motion_vector.num_kept;
 
     // Stage 6 (Eq. 5) and the final pass (Eq. 4): refine on the survivors, re-score under the
     // refined pose with an updated sigma, and repeat while the verdicts change.
@@ -322,21 +382,21 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
           internal::refine_pose_core(x_a, x_b, keep, K, pose, options.refine);
       if (round == 0 || refined.success) s.refine = refined;
       pose = refined.b_from_a;
-      PosePass scored = score_pose(x_a, x_b, K, pose, options, scales);
+      const PosePass scored = score_pose(x_a, x_b, K, pose, options, scales, &ws);
       s.epsilon_px = scored.epsilon_px;
       s.F = scored.F;
       s.E = scored.E;
-      s.sampson_px = std::move(scored.sampson_px);
+      s.sampson_px = ws.sampson_px;
       s.sigma_px = scored.sigma_px;
-      take_verdicts(scored.motion_vector, &s);
+      take_verdicts(ws.motion_vector, &s);
       s.refine_rounds = round + 1;
       // Settled when at most 1 % of the verdicts changed: matches right at the 3 sigma bound
       // can flip back and forth under a pose that no longer moves, and another fit over a set
       // that differs by 1 % moves the pose by far less than its noise.
       std::size_t changed = 0;
-      for (std::size_t i = 0; i < n; ++i) changed += scored.motion_vector.keep[i] != keep[i];
+      for (std::size_t i = 0; i < n; ++i) changed += ws.motion_vector.keep[i] != keep[i];
       if (changed <= n / 100) break;
-      keep = scored.motion_vector.keep;
+      keep = ws.motion_vector.keep;
     }
     s.counts.refined_points = s.refine.num_points;
   }
@@ -357,12 +417,12 @@ double calibrate_lambda(const std::vector<RigidPair>& rigid_pairs, const Options
   for (const RigidPair& pair : rigid_pairs) {
     internal::check_matches(pair.x_a, pair.x_b);
     internal::check_intrinsics(pair.K);
-    const FirstPass pass = first_pass(pair.x_a, pair.x_b, pair.K, options, {}, {});
+    Workspace ws;
+    const FirstPass pass = first_pass(pair.x_a, pair.x_b, pair.K, options, {}, {}, nullptr, &ws);
     if (pass.status != Status::kOk) continue;
-    const MotionVectorResult mv =
-        test_motion_vectors(pair.x_a, pair.x_b, pair.K, pass.essential.b_from_a,
-                            pass.epipolar.inlier_mask, pass.sigma_px, options, {});
-    for (double c : mv.abs_cos_alpha) {
+    test_motion_vectors(pair.x_a, pair.x_b, pair.K, pass.essential.b_from_a,
+                        ws.epipolar.inlier_mask, pass.sigma_px, options, {}, false, &ws);
+    for (double c : ws.motion_vector.abs_cos_alpha) {
       if (std::isnan(c)) continue;
       sum += c;
       ++count;

@@ -398,11 +398,12 @@ TEST(MotionVectorCore, SurvivorsAreTheFullTestsKeepMask) {
   for (const LambdaPolicy policy : {LambdaPolicy::kNoiseCalibrated, LambdaPolicy::kPairMean}) {
     MotionVectorOptions o;
     o.lambda_policy = policy;
-    const MotionVectorResult full =
-        internal::motion_vector_core(compensated, scene.x_b, e, candidates, o, 0.5, {});
-    const Mask survivors =
-        internal::motion_vector_survivors(compensated, scene.x_b, e, candidates, o, 0.5, {});
-    EXPECT_EQ(survivors, full.keep);
+    MotionVectorResult full, lean;
+    internal::motion_vector_core(compensated, scene.x_b, e, candidates, o, 0.5, {}, false, &full);
+    internal::motion_vector_core(compensated, scene.x_b, e, candidates, o, 0.5, {}, true, &lean);
+    EXPECT_EQ(lean.keep, full.keep);
+    EXPECT_EQ(lean.verdicts, full.verdicts);
+    EXPECT_EQ(lean.num_kept, full.num_kept);
     EXPECT_GT(full.num_rejected, 100);  // the outliers are there to be found
     EXPECT_GT(full.num_kept, 300);      // and so are the rigid matches
   }
@@ -615,8 +616,8 @@ TEST(CalibrationCheck, ManyMismatchesAreCheckedOnTheNearSet) {
       const EpipolarResult calibrated =
           estimate_epipolar_core(scene.x_a, scene.x_b, &K, options, {});
       ASSERT_EQ(calibrated.status, Status::kOk) << "seed " << seed;
-      const CalibrationCheck check =
-          check_calibration(scene.x_a, scene.x_b, calibrated, options, {}, share);
+      CalibrationCheck check;
+      check_calibration(scene.x_a, scene.x_b, calibrated, options, {}, share, &check);
       EXPECT_EQ(check.k_fits, focal == 1.0) << "seed " << seed << ", focal x" << focal;
       EXPECT_LE(check.uncalibrated.ransac.iterations, kMaxCheckSamples) << "seed " << seed;
       checked += focal == 1.0 && check.uncalibrated.ransac.iterations > 0;

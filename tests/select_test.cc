@@ -8,7 +8,6 @@
 #include <random>
 
 #include "mvfilter/matching.h"
-#include "mvfilter/matching.h"  // select() on OpenCV types
 #include "synthetic.h"
 
 namespace mvfilter {
@@ -983,6 +982,99 @@ TEST(Select, TheGateFollowsThePairsNoise) {
   EXPECT_EQ(select(scene.x_a, scene.x_b, scene.K).epsilon_px, Options{}.epipolar.epsilon_px);
   EXPECT_EQ(select(scene.x_a, scene.x_b, scene.K, Options::paper()).epsilon_px,
             Options::paper().epipolar.epsilon_px);
+}
+
+// Per-match doubles equal bit for bit, NaN where the other has NaN.
+bool same_values(const std::vector<double>& a, const std::vector<double>& b) {
+  if (a.size() != b.size()) return false;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    if (!(a[i] == b[i] || (std::isnan(a[i]) && std::isnan(b[i])))) return false;
+  return true;
+}
+
+void expect_same_selection(const Selection& a, const Selection& b, const std::string& what) {
+  SCOPED_TRACE(what);
+  EXPECT_EQ(a.status, b.status);
+  EXPECT_EQ(a.calibration, b.calibration);
+  EXPECT_EQ(a.inlier_mask, b.inlier_mask);
+  EXPECT_EQ(a.verdicts, b.verdicts);
+  EXPECT_TRUE(same_values(a.sampson_px, b.sampson_px));
+  EXPECT_TRUE(same_values(a.abs_cos_alpha, b.abs_cos_alpha));
+  EXPECT_TRUE(same_values(a.group_offset_px, b.group_offset_px));
+  EXPECT_TRUE(same_values(a.lambda_i, b.lambda_i));
+  EXPECT_EQ(a.F, b.F);
+  EXPECT_EQ(a.R, b.R);
+  EXPECT_EQ(a.t, b.t);
+  EXPECT_EQ(a.lambda, b.lambda);
+  EXPECT_EQ(a.epsilon_px, b.epsilon_px);
+  EXPECT_EQ(a.sigma_px, b.sigma_px);
+  EXPECT_EQ(a.refine_rounds, b.refine_rounds);
+  EXPECT_EQ(a.rival.has_value(), b.rival.has_value());
+  EXPECT_EQ(a.ransac.iterations, b.ransac.iterations);
+  const StageCounts &p = a.counts, &q = b.counts;
+  EXPECT_EQ(std::vector<int>({p.matches, p.epipolar_inliers, p.in_front, p.motion_vector_kept,
+                              p.refined_points, p.final_epipolar, p.kept, p.rejected_epipolar,
+                              p.rejected_motion_vector, p.undetermined, p.rejected_coherent,
+                              p.rejected_backward}),
+            std::vector<int>({q.matches, q.epipolar_inliers, q.in_front, q.motion_vector_kept,
+                              q.refined_points, q.final_epipolar, q.kept, q.rejected_epipolar,
+                              q.rejected_motion_vector, q.undetermined, q.rejected_coherent,
+                              q.rejected_backward}));
+}
+
+// A Selection written again by select() holds exactly what a fresh one does, whatever the call
+// before left in it or in the thread's working storage: a larger pair, a smaller one, a pair with
+// no geometry, a K that does not fit.
+TEST(Select, ASelectionWrittenAgainEqualsAFreshOne) {
+  SceneOptions large;
+  large.num_points = 20000;  // per-match buffers above the scratch cache's 64 KiB
+  large.noise_px = 0.8;
+  large.outlier_ratio = 0.3;
+  large.seed = 5;
+  SceneOptions small = large;
+  small.num_points = 700;
+  small.nonrigid_ratio = 0.2;
+  small.seed = 6;
+  SceneOptions tiny = small;
+  tiny.num_points = 5;          // too few matches
+  SceneOptions turned = large;  // the scene of AWrongKFallsBackToTheUncalibratedF, larger
+  turned.noise_px = 0.5;
+  turned.rotation = Eigen::Vector3d(0.05, -0.08, 0.03);
+  turned.seed = 1;
+  const Scene scenes[] = {make_scene(large), make_scene(small), make_scene(tiny),
+                          make_scene(turned)};
+  const Eigen::Matrix3d wrong_K = focal_scaled(scenes[3].K, 0.5);
+  struct Case {
+    int scene;
+    const Eigen::Matrix3d* K;
+    const char* what;
+  };
+  const Case cases[] = {{0, &scenes[0].K, "large"}, {1, &scenes[1].K, "small after large"},
+                        {2, &scenes[2].K, "tiny"},  {0, &scenes[0].K, "large after tiny"},
+                        {3, &wrong_K, "wrong K"},   {1, &scenes[1].K, "small after wrong K"}};
+  Selection reused;
+  for (const Case& c : cases) {
+    const Scene& scene = scenes[c.scene];
+    select(scene.x_a, scene.x_b, *c.K, Options{}, MatchPriors{}, &reused);
+    const Selection fresh = select(scene.x_a, scene.x_b, *c.K);
+    expect_same_selection(reused, fresh, c.what);
+    if (c.K == &wrong_K) {
+      EXPECT_EQ(fresh.calibration, Calibration::kUncalibrated);
+    }
+  }
+  EXPECT_EQ(reused.counts.matches, 700);
+  EXPECT_EQ(reused.status, Status::kOk);
+  const Selection tiny_selection = select(scenes[2].x_a, scenes[2].x_b, scenes[2].K);
+  EXPECT_EQ(tiny_selection.status, Status::kTooFewMatches);
+  EXPECT_THROW(select(scenes[0].x_a, scenes[0].x_b, scenes[0].K, Options{}, MatchPriors{}, nullptr),
+               InvalidInput);
+  // Bad input throws before the selection is touched.
+  const Selection before = reused;
+  Points2 short_b = scenes[1].x_b;
+  short_b.pop_back();
+  EXPECT_THROW(select(scenes[1].x_a, short_b, scenes[1].K, Options{}, MatchPriors{}, &reused),
+               InvalidInput);
+  expect_same_selection(reused, before, "after bad input");
 }
 
 }  // namespace

@@ -180,7 +180,9 @@ struct Selection {
 
 // The full pipeline on matched pixel coordinates. Throws InvalidInput when the lists differ in
 // size, a coordinate is not finite, K is not an intrinsic matrix, or the options are invalid.
-// Too few matches, degenerate points and no motion are returned as a status.
+// Too few matches, degenerate points and no motion are returned as a status. Calls on different
+// threads share nothing; each thread keeps the working storage of a call for its next one
+// (benchmarks/README.md, "Memory from call to call").
 Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
                  const Options& options = {});
 
@@ -206,6 +208,14 @@ struct MatchPriors {
 // neither empty nor valid for every match.
 Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
                  const Options& options, const MatchPriors& priors);
+
+// The same, written into *selection, whose per-match storage is reused: in a loop over large
+// pairs, one Selection passed to every call saves the pages that a fresh one has to fault in
+// (9 % of the call at 1,000,000 matches; benchmarks/README.md). Every field of *selection is
+// overwritten. Input that breaks the contract, or a null selection, throws InvalidInput before
+// *selection is touched.
+void select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
+            const Options& options, const MatchPriors& priors, Selection* selection);
 
 // (An overload for OpenCV point types is in matching.h.)
 

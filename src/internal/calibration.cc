@@ -67,19 +67,27 @@ EpipolarResult near_set_f(const Points2& x_a, const Points2& x_b,
 
 }  // namespace
 
-CalibrationCheck check_calibration(const Points2& x_a, const Points2& x_b,
-                                   const EpipolarResult& calibrated, const EpipolarOptions& options,
-                                   const std::vector<double>& distances, double calibrated_share) {
-  CalibrationCheck check;
+void check_calibration(const Points2& x_a, const Points2& x_b, const EpipolarResult& calibrated,
+                       const EpipolarOptions& options, const std::vector<double>& distances,
+                       double calibrated_share, CalibrationCheck* out) {
+  {
+    CalibrationCheck fresh;  // every field reset, the per-match storage kept
+    fresh.uncalibrated.inlier_mask.swap(out->uncalibrated.inlier_mask);
+    fresh.uncalibrated.sampson_px.swap(out->uncalibrated.sampson_px);
+    fresh.uncalibrated.inlier_mask.clear();
+    fresh.uncalibrated.sampson_px.clear();
+    *out = std::move(fresh);
+  }
+  CalibrationCheck& check = *out;
   const double eps = options.epsilon_px;
   int near_miss = 0;
   for (double d : calibrated.sampson_px) near_miss += d >= eps && d < kNearMissBand * eps;
-  if (near_miss < kNearMissShare * calibrated.num_inliers) return check;
+  if (near_miss < kNearMissShare * calibrated.num_inliers) return;
   // K fails when an F holds more than num_inliers / calibrated_share matches: the inlier ratio
   // such an F would have, and the samples that find it.
   const double ratio = static_cast<double>(calibrated.num_inliers) /
                        (calibrated_share * static_cast<double>(x_a.size()));
-  if (!(ratio < 1.0)) return check;  // no F can hold that many
+  if (!(ratio < 1.0)) return;  // no F can hold that many
   EpipolarOptions f_options = options;
   f_options.solver = MinimalSolver::kEightPoint;
   f_options.ransac.final_refit = true;
@@ -89,13 +97,12 @@ CalibrationCheck check_calibration(const Points2& x_a, const Points2& x_b,
   const int budget = kSearchMargin * samples;
   if (budget <= kMaxFullSearchSamples) {
     f_options.ransac.max_iterations = std::min(budget, options.ransac.max_iterations);
-    check.uncalibrated = estimate_epipolar_core(x_a, x_b, nullptr, f_options, distances);
+    estimate_epipolar_core(x_a, x_b, nullptr, f_options, distances, nullptr, &check.uncalibrated);
   } else {
     check.uncalibrated = near_set_f(x_a, x_b, calibrated.sampson_px, f_options, distances);
   }
   check.k_fits = check.uncalibrated.status != Status::kOk ||
                  !(calibrated.num_inliers < calibrated_share * check.uncalibrated.num_inliers);
-  return check;
 }
 
 }  // namespace internal

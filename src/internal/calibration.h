@@ -29,10 +29,11 @@ struct CalibrationCheck {
 // The RANSAC draws a few times the samples that would find an F with 1 / calibrated_share times
 // the calibrated inliers, on all matches; when that is more than a few thousand (many
 // mismatches), it draws on the matches near the calibrated model instead and counts the winner
-// on all of them (calibration.cc).
-CalibrationCheck check_calibration(const Points2& x_a, const Points2& x_b,
-                                   const EpipolarResult& calibrated, const EpipolarOptions& options,
-                                   const std::vector<double>& distances, double calibrated_share);
+// on all of them (calibration.cc). Every field of *check is overwritten; the per-match storage of
+// check->uncalibrated is reused.
+void check_calibration(const Points2& x_a, const Points2& x_b, const EpipolarResult& calibrated,
+                       const EpipolarOptions& options, const std::vector<double>& distances,
+                       double calibrated_share, CalibrationCheck* check);
 
 }  // namespace internal
 }  // namespace mvfilter

@@ -19,8 +19,15 @@
 namespace mvfilter {
 namespace internal {
 
+// The cores that write into a result overwrite every field of it and reuse its per-match
+// storage, so that a caller that keeps the result from call to call (select()'s per-thread
+// workspace) does not allocate it again.
+
 // estimate_epipolar; K may be null (the eight-point path). initial_F, when given, is a model that
 // RANSAC scores before drawing samples (pixels, x_b^T F x_a = 0).
+void estimate_epipolar_core(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d* K,
+                            const EpipolarOptions& options, const std::vector<double>& distances,
+                            const Eigen::Matrix3d* initial_F, EpipolarResult* result);
 EpipolarResult estimate_epipolar_core(const Points2& x_a, const Points2& x_b,
                                       const Eigen::Matrix3d* K, const EpipolarOptions& options,
                                       const std::vector<double>& distances,
@@ -39,20 +46,18 @@ HomographyResult estimate_homography_core(const Points2& x_a, const Points2& x_b
                                           const RansacOptions& options);
 
 // compensate_rotation; R is still checked (a cheap 3x3 test that guards against a bad pose).
-CompensationResult compensate_rotation_core(const Points2& x_a, const Eigen::Matrix3d& K,
-                                            const Eigen::Matrix3d& R);
+void compensate_rotation_core(const Points2& x_a, const Eigen::Matrix3d& K,
+                              const Eigen::Matrix3d& R, CompensationResult* result);
 
-MotionVectorResult motion_vector_core(const CompensationResult& compensated, const Points2& x_b,
-                                      const Eigen::Vector3d& epipole, const Mask& candidates,
-                                      const MotionVectorOptions& options, double sigma_px,
-                                      const std::vector<double>& noise_scales);
-
-// The keep mask of motion_vector_core alone, for a caller that only needs the survivors (the
-// refinement's input): under kNoiseCalibrated it skips |cos alpha| and lambda_i.
-Mask motion_vector_survivors(const CompensationResult& compensated, const Points2& x_b,
-                             const Eigen::Vector3d& epipole, const Mask& candidates,
-                             const MotionVectorOptions& options, double sigma_px,
-                             const std::vector<double>& noise_scales);
+// motion_vector_test. With verdicts_only, for a caller that needs only the survivors (the
+// refinement's input), kNoiseCalibrated fills verdicts, keep and the counts alone and leaves
+// abs_cos_alpha and lambda_i empty (the other policies' lambda is made of every |cos alpha|, so
+// they fill everything).
+void motion_vector_core(const CompensationResult& compensated, const Points2& x_b,
+                        const Eigen::Vector3d& epipole, const Mask& candidates,
+                        const MotionVectorOptions& options, double sigma_px,
+                        const std::vector<double>& noise_scales, bool verdicts_only,
+                        MotionVectorResult* result);
 
 RefineResult refine_pose_core(const Points2& x_a, const Points2& x_b, const Mask& use,
                               const Eigen::Matrix3d& K, const Pose& initial,
