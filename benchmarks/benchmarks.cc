@@ -5,15 +5,21 @@
 // as user counters, so that speed is never bought with accuracy. OpenCV runs on one thread.
 #include <benchmark/benchmark.h>
 #include <mvfilter/mvfilter.h>
+#include <pthread.h>
+#include <sys/resource.h>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <condition_variable>
+#include <functional>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/core/eigen.hpp>
 #include <opencv2/imgproc.hpp>
+#include <thread>
 #include <tuple>
 
 #include "internal/coherence.h"
@@ -102,6 +108,106 @@ void BM_Select(benchmark::State& state) { run_select(state, mvfilter::Options{})
 // subsample; every other stage is linear in N.
 void BM_SelectMillion(benchmark::State& state) { run_select(state, mvfilter::Options{}); }
 BENCHMARK(BM_SelectMillion)->Args({1000000, 30})->Iterations(3)->Unit(benchmark::kMillisecond);
+
+long minor_faults_of_this_thread() {
+  rusage usage;
+  getrusage(RUSAGE_THREAD, &usage);
+  return usage.ru_minflt;
+}
+
+// Runs jobs on one long-lived thread, as a worker of a thread pool does.
+class Worker {
+ public:
+  explicit Worker(const cpu_set_t& cpus)
+      : thread_([this, cpus] {
+          pthread_setaffinity_np(pthread_self(), sizeof(cpus), &cpus);
+          loop();
+        }) {}
+  ~Worker() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    wake_.notify_all();
+    thread_.join();
+  }
+  void run(const std::function<void()>& job) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    job_ = &job;
+    wake_.notify_all();
+    wake_.wait(lock, [this] { return job_ == nullptr; });
+  }
+
+ private:
+  void loop() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    for (;;) {
+      wake_.wait(lock, [this] { return stop_ || job_ != nullptr; });
+      if (stop_) return;
+      (*job_)();
+      job_ = nullptr;
+      wake_.notify_all();
+    }
+  }
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  const std::function<void()>* job_ = nullptr;
+  bool stop_ = false;
+  std::thread thread_;
+};
+
+// select() on the benchmark's own (main) thread against the same call on a worker thread, at
+// 30 % outliers: Args({matches, where}), where 0 = main thread, 1 = a worker, 2 = the main thread
+// writing into one reused Selection. glibc hands the freed top of the main thread's heap back to
+// the system and a worker's arena keeps its pages, so memory that a call gets afresh is faulted
+// in again on the main thread only. Both threads are pinned to the first CPU the process may use:
+// the two vCPUs of a VM can differ by 15 %, and the comparison is of threads, not CPUs.
+void BM_SelectOnThread(benchmark::State& state) {
+  const Scene& s = scene(static_cast<int>(state.range(0)), 30);
+  const int where = static_cast<int>(state.range(1));
+  cpu_set_t before, one;
+  pthread_getaffinity_np(pthread_self(), sizeof(before), &before);
+  CPU_ZERO(&one);
+  int first = 0;
+  while (first < CPU_SETSIZE - 1 && !CPU_ISSET(first, &before)) ++first;
+  CPU_SET(first, &one);
+  pthread_setaffinity_np(pthread_self(), sizeof(one), &one);
+  mvfilter::Selection sel;
+  {
+    std::unique_ptr<Worker> worker;
+    if (where == 1) worker = std::make_unique<Worker>(one);
+    long faults = 0;  // minor page faults of the calling thread, over the timed calls
+    const std::function<void()> call = [&] {
+      const long before = minor_faults_of_this_thread();
+      if (where == 2)
+        mvfilter::select(s.x_a, s.x_b, s.K, mvfilter::Options{}, mvfilter::MatchPriors{}, &sel);
+      else
+        sel = mvfilter::select(s.x_a, s.x_b, s.K);
+      faults += minor_faults_of_this_thread() - before;
+    };
+    const auto run = [&] { worker ? worker->run(call) : call(); };
+    run();  // the thread's first call: its arena and working storage start empty
+    faults = 0;
+    for (auto _ : state) {
+      run();
+      benchmark::DoNotOptimize(sel.inlier_mask.data());
+    }
+    state.counters["faults_per_call"] =
+        benchmark::Counter(static_cast<double>(faults), benchmark::Counter::kAvgIterations);
+  }
+  pthread_setaffinity_np(pthread_self(), sizeof(before), &before);
+  report(state, s, sel.inlier_mask);
+}
+BENCHMARK(BM_SelectOnThread)
+    ->ArgNames({"matches", "where"})
+    ->Args({50000, 0})
+    ->Args({50000, 1})
+    ->Args({50000, 2})
+    ->Args({1000000, 0})
+    ->Args({1000000, 1})
+    ->Args({1000000, 2})
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Select)->Apply(Sizes);
 
 void BM_SelectPaper(benchmark::State& state) { run_select(state, mvfilter::Options::paper()); }
