@@ -200,16 +200,20 @@ EpipolarResult internal::estimate_epipolar_core(const Points2& x_a, const Points
   return result;
 }
 
+void internal::clear_keeping_storage(EpipolarResult* result) {
+  EpipolarResult fresh;
+  fresh.inlier_mask.swap(result->inlier_mask);
+  fresh.sampson_px.swap(result->sampson_px);
+  fresh.inlier_mask.clear();
+  fresh.sampson_px.clear();
+  *result = std::move(fresh);
+}
+
 void internal::estimate_epipolar_core(const Points2& x_a, const Points2& x_b,
                                       const Eigen::Matrix3d* K, const EpipolarOptions& options,
                                       const std::vector<double>& distances,
                                       const Eigen::Matrix3d* initial_F, EpipolarResult* out) {
-  {
-    EpipolarResult fresh;  // every field reset, the per-match storage kept
-    fresh.inlier_mask.swap(out->inlier_mask);
-    fresh.sampson_px.swap(out->sampson_px);
-    *out = std::move(fresh);
-  }
+  clear_keeping_storage(out);
   EpipolarResult& result = *out;
   result.inlier_mask.assign(x_a.size(), 0);
   result.sampson_px.assign(x_a.size(), std::numeric_limits<double>::infinity());

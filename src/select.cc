@@ -117,6 +117,7 @@ FirstPass first_pass(const Points2& x_a, const Points2& x_b, const Eigen::Matrix
                      const std::vector<double>& scales, const Pose* prior, Workspace* ws) {
   FirstPass pass;
   EpipolarResult& fitted = ws->epipolar;
+  internal::clear_keeping_storage(&fitted);  // nothing of an earlier call survives a status
   pass.status = internal::check_pair(x_a, x_b, K, options.degeneracy);
   if (pass.status != Status::kOk) return pass;
 

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 #include <random>
+#include <thread>
 
 #include "mvfilter/matching.h"
 #include "synthetic.h"
@@ -1022,9 +1023,9 @@ void expect_same_selection(const Selection& a, const Selection& b, const std::st
                               q.rejected_backward}));
 }
 
-// A Selection written again by select() holds exactly what a fresh one does, whatever the call
-// before left in it or in the thread's working storage: a larger pair, a smaller one, a pair with
-// no geometry, a K that does not fit.
+// A Selection written again by select() holds exactly what a call on a new thread returns,
+// whatever the call before left in it or in the thread's working storage: a larger pair, a
+// smaller one, a pair with no geometry, a K that does not fit.
 TEST(Select, ASelectionWrittenAgainEqualsAFreshOne) {
   SceneOptions large;
   large.num_points = 20000;  // per-match buffers above the scratch cache's 64 KiB
@@ -1056,7 +1057,9 @@ TEST(Select, ASelectionWrittenAgainEqualsAFreshOne) {
   for (const Case& c : cases) {
     const Scene& scene = scenes[c.scene];
     select(scene.x_a, scene.x_b, *c.K, Options{}, MatchPriors{}, &reused);
-    const Selection fresh = select(scene.x_a, scene.x_b, *c.K);
+    // The reference: a call on a new thread, whose working storage holds nothing yet.
+    Selection fresh;
+    std::thread([&] { fresh = select(scene.x_a, scene.x_b, *c.K); }).join();
     expect_same_selection(reused, fresh, c.what);
     if (c.K == &wrong_K) {
       EXPECT_EQ(fresh.calibration, Calibration::kUncalibrated);

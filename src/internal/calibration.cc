@@ -70,14 +70,8 @@ EpipolarResult near_set_f(const Points2& x_a, const Points2& x_b,
 void check_calibration(const Points2& x_a, const Points2& x_b, const EpipolarResult& calibrated,
                        const EpipolarOptions& options, const std::vector<double>& distances,
                        double calibrated_share, CalibrationCheck* out) {
-  {
-    CalibrationCheck fresh;  // every field reset, the per-match storage kept
-    fresh.uncalibrated.inlier_mask.swap(out->uncalibrated.inlier_mask);
-    fresh.uncalibrated.sampson_px.swap(out->uncalibrated.sampson_px);
-    fresh.uncalibrated.inlier_mask.clear();
-    fresh.uncalibrated.sampson_px.clear();
-    *out = std::move(fresh);
-  }
+  out->k_fits = true;
+  clear_keeping_storage(&out->uncalibrated);
   CalibrationCheck& check = *out;
   const double eps = options.epsilon_px;
   int near_miss = 0;

@@ -23,6 +23,10 @@ namespace internal {
 // storage, so that a caller that keeps the result from call to call (select()'s per-thread
 // workspace) does not allocate it again.
 
+// Resets *result to a default-constructed one (no per-match values), keeping the storage of its
+// per-match vectors.
+void clear_keeping_storage(EpipolarResult* result);
+
 // estimate_epipolar; K may be null (the eight-point path). initial_F, when given, is a model that
 // RANSAC scores before drawing samples (pixels, x_b^T F x_a = 0).
 void estimate_epipolar_core(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d* K,
