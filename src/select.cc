@@ -231,7 +231,8 @@ void label_coherent(const Points2& x_a, const Points2& x_b, const Options& optio
   s->counts.rejected_coherent = moved.epipolar + moved.motion_vector;
 }
 
-// A pure rotation has no epipole: the matches are judged by homography transfer.
+// A pure rotation has no epipole: the matches are judged by homography transfer (Eq. 1's epsilon
+// times internal::kTransferPerSampson); R = I for a still camera.
 void judge_pure_rotation(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
                          const Eigen::Matrix3d& R, const Options& options, Selection* s) {
   s->R = R;
@@ -342,6 +343,9 @@ void select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
   s.counts.in_front = pass.essential.num_in_front;
   if (s.status == Status::kPureRotation)
     judge_pure_rotation(x_a, x_b, K, pass.rotation, options, &s);
+  else if (s.status == Status::kNoMotion && options.degeneracy.model_selection)
+    // A still camera: the model is the identity, and a match that moves does not fit it.
+    judge_pure_rotation(x_a, x_b, K, Eigen::Matrix3d::Identity(), options, &s);
   else if (s.status != Status::kOk)
     s.counts.undetermined = s.counts.matches;  // no geometry: every verdict is undetermined
   if (s.status != Status::kOk) return finish();

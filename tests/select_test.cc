@@ -403,9 +403,15 @@ TEST(Select, UnluckyDataGivesAStatus) {
   EXPECT_EQ(s.status, Status::kDegenerate);
   EXPECT_EQ(s.inlier_mask.size(), 200u);
 
+  // No motion: judged against the identity, which every match fits.
   s = select(scene.x_a, scene.x_a, scene.K);
   EXPECT_EQ(s.status, Status::kNoMotion);
-  // Without a geometry every verdict is undetermined, and the counts say so.
+  EXPECT_EQ(s.verdicts, std::vector<Verdict>(scene.x_a.size(), Verdict::kKept));
+  EXPECT_EQ(s.counts.kept, static_cast<int>(scene.x_a.size()));
+  // Without model selection (paper mode) such a pair has no geometry: every verdict is
+  // undetermined, and the counts say so.
+  s = select(scene.x_a, scene.x_a, scene.K, Options::paper());
+  EXPECT_EQ(s.status, Status::kNoMotion);
   EXPECT_EQ(s.verdicts, std::vector<Verdict>(scene.x_a.size(), Verdict::kUndetermined));
   EXPECT_EQ(s.counts.undetermined, static_cast<int>(scene.x_a.size()));
   EXPECT_EQ(s.counts.kept + s.counts.rejected_epipolar + s.counts.rejected_motion_vector, 0);
@@ -983,6 +989,49 @@ TEST(Select, TheGateFollowsThePairsNoise) {
   EXPECT_EQ(select(scene.x_a, scene.x_b, scene.K).epsilon_px, Options{}.epipolar.epsilon_px);
   EXPECT_EQ(select(scene.x_a, scene.x_b, scene.K, Options::paper()).epsilon_px,
             Options::paper().epipolar.epsilon_px);
+}
+
+// A still camera (a scope held still while an instrument works): the background stays put up
+// to its keypoint noise, an instrument moves, and some matches are wrong. The median match moves
+// less than DegeneracyOptions::no_motion_px, so the pair has no epipolar geometry, and the
+// identity judges it: what moves is rejected, the rest kept.
+constexpr double kStillNoisePx = 0.2;        // the background's keypoint noise, per coordinate
+constexpr double kMinStillRigidKept = 0.99;  // of the background matches
+constexpr double kMinMoverRecall = 0.99;     // of the instrument's matches, 6.7 px off
+constexpr double kMinStillMismatchRecall = 0.95;
+TEST(Select, AStillCameraRejectsWhatMovesAndKeepsTheRest) {
+  std::mt19937_64 rng(31);
+  std::uniform_real_distribution<double> x(0.0, 640.0), y(0.0, 480.0);
+  std::normal_distribution<double> noise(0.0, kStillNoisePx);
+  const Eigen::Matrix3d K = make_scene(SceneOptions{}).K;
+  enum Kind { kBackground, kMover, kMismatch };
+  Points2 x_a, x_b;
+  std::vector<Kind> kind;
+  for (int i = 0; i < 1000; ++i) {
+    const Point2 a(x(rng), y(rng));
+    const Kind k = i % 20 == 0 ? kMismatch : i % 10 < 3 ? kMover : kBackground;
+    const Point2 jitter(noise(rng), noise(rng));
+    const Point2 b = k == kMismatch ? Point2(x(rng), y(rng))
+                     : k == kMover  ? Point2(a + Point2(6.0, -3.0) + jitter)
+                                    : Point2(a + jitter);
+    x_a.push_back(a);
+    x_b.push_back(b);
+    kind.push_back(k);
+  }
+  const Selection s = select(x_a, x_b, K);
+  ASSERT_EQ(s.status, Status::kNoMotion);
+  EXPECT_TRUE(s.R.isIdentity(0.0));
+  EXPECT_TRUE(s.t.isZero(0.0));
+  int counts[3] = {0, 0, 0}, kept[3] = {0, 0, 0};
+  for (std::size_t i = 0; i < x_a.size(); ++i) {
+    ++counts[kind[i]];
+    kept[kind[i]] += s.inlier_mask[i];
+    EXPECT_NE(s.verdicts[i], Verdict::kUndetermined);
+  }
+  EXPECT_GE(kept[kBackground], kMinStillRigidKept * counts[kBackground]);
+  EXPECT_LE(kept[kMover], (1.0 - kMinMoverRecall) * counts[kMover]);
+  EXPECT_LE(kept[kMismatch], (1.0 - kMinStillMismatchRecall) * counts[kMismatch]);
+  expect_counts_match_verdicts(s, true, "still camera");
 }
 
 // Per-match doubles equal bit for bit, NaN where the other has NaN.

@@ -482,7 +482,7 @@ TEST_F(ToolsTest, MatchWritesAnnotatedMatchesJsonAndDrawings) {
     EXPECT_TRUE(magic[0] == 0xFF && magic[1] == 0xD8) << f;  // JPEG's start-of-image marker
   }
 
-  // Identical images: no motion, every verdict undetermined, and the counts agree.
+  // Identical images: no motion, judged against the identity: every match kept.
   const Ran same = run(std::string(MVFILTER_MATCH) + " " + q(dir_ / "a.png") + " " +
                        q(dir_ / "a.png") + " --K " + q(dir_ / "K.txt") + " --json " + q(json));
   ASSERT_EQ(same.exit_code, 0) << same.output;
@@ -491,8 +491,9 @@ TEST_F(ToolsTest, MatchWritesAnnotatedMatchesJsonAndDrawings) {
   EXPECT_EQ(js.at("status"), "no_motion");
   const std::size_t n = js.at("verdict").size();
   EXPECT_GT(n, 100u);
-  EXPECT_EQ(js.at("counts").at("undetermined"), n);
-  for (const nlohmann::json& v : js.at("verdict")) EXPECT_EQ(v, "undetermined");
+  EXPECT_EQ(js.at("counts").at("kept"), n);
+  EXPECT_EQ(js.at("counts").at("undetermined"), 0);
+  for (const nlohmann::json& v : js.at("verdict")) EXPECT_EQ(v, "kept");
 
   // Suspicious input gets a warning: images of two sizes, a principal point off the image.
   cv::Mat small;

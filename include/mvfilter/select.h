@@ -35,7 +35,10 @@ struct DegeneracyOptions {
   // (Above 256 matches, the median and the spreads are taken over every ceil(n / 256)-th match.)
   double min_spread_px = 1e-3;
   // Homography versus epipolar model selection: detect pure rotation, and seed the pose from
-  // the homography's decompositions when the scene is near-planar (the paper has neither).
+  // the homography's decompositions when the scene is near-planar (the paper has neither). With
+  // it, a pair without motion (Status::kNoMotion) is judged against the identity, a still
+  // camera: a match that moves more than the transfer gate is an epipolar outlier; without it,
+  // every verdict of such a pair is undetermined.
   bool model_selection = true;
   // Pure rotation when K R K^-1 transfers at least this share of the epipolar inliers.
   double pure_rotation_share = 0.9;

@@ -30,6 +30,8 @@ enum class Status {
   kTooFewMatches,     // Fewer matches than the minimal solver needs (8 for F).
   kDegenerate,        // The points do not span the image (identical or collinear points).
   kNoMotion,          // x_a == x_b for (almost) every match: the pair has no epipolar geometry.
+                      // R = I, t = 0, and the matches are judged against the identity (see
+                      // DegeneracyOptions::model_selection).
   kEstimationFailed,  // RANSAC found no model with enough support, or no pose passed cheirality.
   kPureRotation,      // The matches fit x_b ~ K R K^-1 x_a: no translation, no epipole. R is
                       // returned, t = 0, and matches are judged by homography transfer.
