@@ -998,6 +998,66 @@ TEST_F(ToolsTest, TrackWritesARecordPerFrameAndAVideo) {
   EXPECT_GT(first.rows, 480);
 }
 
+// --matches: each pair's matches in the input frame's pixels (--scale undone) with their
+// verdicts. At half scale the rigid scene's kept matches lie on the true full-size epipolar
+// lines to within the keypoint noise of the half-size detection.
+constexpr double kHalfScaleRigidWithinPx = 2.0;  // true Sampson distance at full size
+constexpr double kMinKeptOnTrueLines = 0.95;
+TEST_F(ToolsTest, TrackWritesEachPairsMatchesAndVerdictsInTheInputsPixels) {
+  const fs::path frames = dir_ / "frames";
+  fs::create_directories(frames);
+  const std::vector<cv::Mat> video = render_video(4, dir_ / "K.txt");
+  for (std::size_t k = 0; k < video.size(); ++k)
+    cv::imwrite((frames / ("frame_" + std::to_string(k) + ".png")).string(), video[k]);
+  const std::string head = std::string(MVFILTER_TRACK) + " " + q(frames) + " --K " +
+                           q(dir_ / "K.txt") + " --scale 0.5 --quiet --out ";
+  Ran r = run(head + q(dir_ / "m.jsonl") + " --matches");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::vector<nlohmann::json> lines = read_lines(dir_ / "m.jsonl");
+  ASSERT_EQ(lines.size(), 4u);
+  EXPECT_FALSE(lines[0].contains("matches"));  // no reference, no matches
+  const synthetic::SyntheticVideo renderer;
+  for (int k = 1; k < 4; ++k) {
+    const nlohmann::json& j = lines[static_cast<std::size_t>(k)];
+    const std::size_t n = j.at("N").get<std::size_t>();
+    ASSERT_GT(n, 200u);
+    ASSERT_EQ(j.at("matches").size(), n);
+    ASSERT_EQ(j.at("verdict").size(), n);
+    const Eigen::Matrix3d F = fundamental_from_essential(
+        essential_from_pose(render_video_pose(j.at("reference").get<int>(), k)), renderer.K());
+    int kept_verdicts = 0, undetermined = 0, on_lines = 0;
+    double max_x = 0.0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::vector<double> m = j.at("matches")[i].get<std::vector<double>>();
+      ASSERT_EQ(m.size(), 4u);
+      for (int c = 0; c < 4; ++c) {
+        EXPECT_GE(m[c], -0.5);
+        EXPECT_LT(m[c], c % 2 == 0 ? 640.0 : 480.0);
+      }
+      max_x = std::max({max_x, m[0], m[2]});
+      const std::string v = j.at("verdict")[i];
+      undetermined += v == "undetermined";
+      if (v != "kept") continue;
+      ++kept_verdicts;
+      on_lines +=
+          sampson_distance(F, Point2(m[0], m[1]), Point2(m[2], m[3])) < kHalfScaleRigidWithinPx;
+    }
+    EXPECT_GT(max_x, 400.0);  // full-size pixels, not the half-size detection's
+    // Undetermined matches are kept by default, so they are among `kept`.
+    EXPECT_EQ(j.at("kept").get<int>(), kept_verdicts + undetermined);
+    EXPECT_EQ(j.at("rejected").at("undetermined").get<int>(), undetermined);
+    EXPECT_GE(on_lines, kMinKeptOnTrueLines * kept_verdicts) << "frame " << k;
+  }
+  // Without --matches the records hold no matches; --matches without --out is a usage error.
+  r = run(head + q(dir_ / "plain.jsonl"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_FALSE(read_lines(dir_ / "plain.jsonl")[1].contains("matches"));
+  r = run(std::string(MVFILTER_TRACK) + " " + q(frames) + " --K " + q(dir_ / "K.txt") +
+          " --matches --quiet");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("--matches needs --out"), std::string::npos) << r.output;
+}
+
 TEST_F(ToolsTest, TrackSkipsACorruptFrameAndReportsIt) {
   const fs::path frames = dir_ / "frames";
   fs::create_directories(frames);

@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
@@ -81,7 +82,7 @@ Json selection_json(const Selection& s, const Eigen::Matrix3d& K) {
   return j;
 }
 
-Json frame_json(const FrameResult& r, const FrameTimes& times) {
+Json frame_json(const FrameResult& r, const FrameTimes& times, const FrameJsonOptions& options) {
   Json j;
   j["frame"] = r.frame;
   if (r.reference < 0) {
@@ -109,6 +110,21 @@ Json frame_json(const FrameResult& r, const FrameTimes& times) {
     j["rival_support"] = s.rival ? Json(s.rival->support) : Json(nullptr);
     j["tracked"] = r.tracked;
     j["flipped"] = r.flipped;
+    if (options.matches) {
+      // Back to the input frame's pixel centres: x = (x_scaled + 0.5) / scale - 0.5.
+      const auto input_px = [&options](double v) {
+        return std::round(((v + 0.5) / options.scale - 0.5) * 100.0) / 100.0;
+      };
+      Json matches = Json::array(), verdicts = Json::array();
+      const MatchResult& m = r.matches;
+      for (std::size_t i = 0; i < m.x_a.size(); ++i) {
+        matches.push_back({input_px(m.x_a[i].x()), input_px(m.x_a[i].y()), input_px(m.x_b[i].x()),
+                           input_px(m.x_b[i].y())});
+        verdicts.push_back(to_string(s.verdicts[i]));
+      }
+      j["matches"] = std::move(matches);
+      j["verdict"] = std::move(verdicts);
+    }
   }
   j["ms"] = {{"read", times.read_ms},
              {"detect", times.detect_ms},

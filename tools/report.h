@@ -33,10 +33,20 @@ struct FrameTimes {
   double read_ms = 0, detect_ms = 0, write_ms = 0;
 };
 
+// What an mvfilter_track record holds besides its fixed fields.
+struct FrameJsonOptions {
+  // For a frame with a reference: `matches`, [x_ref, y_ref, x, y] per match in the input
+  // frame's pixels (the detection scale `scale` undone, to 0.01 px), and `verdict`, one
+  // to_string(Verdict) per match in the same order.
+  bool matches = false;
+  double scale = 1.0;  // mvfilter_track's --scale
+};
+
 // One mvfilter_track record (docs/json.md): frame, reference, and for a frame with a reference
-// its selection's status, calibration, counts, R, t, sigma, gate, lambda, tracked and flipped;
-// then ms per stage.
-Json frame_json(const FrameResult& r, const FrameTimes& times);
+// its selection's status, calibration, counts, R, t, sigma, gate, lambda, tracked and flipped
+// (and with options.matches the matches and verdicts); then ms per stage.
+Json frame_json(const FrameResult& r, const FrameTimes& times,
+                const FrameJsonOptions& options = {});
 
 // Writes the document pretty-printed through write_file_atomic.
 void write_json_atomic(const std::string& path, const Json& document);

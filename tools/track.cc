@@ -1,5 +1,5 @@
 // mvfilter_track VIDEO|FRAME_FOLDER --K K.txt [--mask M.png] [--scale S] [--out frames.jsonl]
-//                [--video out.mp4] [--features N] [...]; --help
+//                [--matches] [--video out.mp4] [--features N] [...]; --help
 //
 // The sequence front end (sequence.h) on a video or a folder of frames: each frame is detected
 // once, on a second thread while the previous frame is matched and selected, compared with a
@@ -227,6 +227,10 @@ int run(int argc, char** argv) {
   app.add_option("--frames", reader_settings.max_frames, "stop after N frames (0 = all)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  FrameJsonOptions record;
+  app.add_flag("--matches", record.matches,
+               "with --out: each record with a reference also holds its matches, [x_ref, y_ref, "
+               "x, y] in the input frame's pixels, and their verdicts");
   bool no_warm_start = false;
   app.add_flag("--no-warm-start", no_warm_start,
                "do not start each pair's RANSAC from the previous pair's pose");
@@ -242,6 +246,8 @@ int run(int argc, char** argv) {
   std::string why;
   if (!sequence.validate(&why)) throw UsageError(why);
   if (!(reader_settings.scale > 0.0)) throw UsageError("--scale must be in (0, 1]");
+  record.scale = reader_settings.scale;
+  if (record.matches && out_path.empty()) throw UsageError("--matches needs --out");
   if (!out_path.empty()) check_output_path(out_path, "--out");
   const int fourcc = video_path.empty() ? 0 : fourcc_for(video_path);
   if (!video_path.empty()) check_output_path(video_path, "--video");
@@ -344,7 +350,8 @@ int run(int argc, char** argv) {
     }
     if (out) {
       const std::string line =
-          frame_json(r, FrameTimes{item.read_ms, item.detect_ms, ms_since(write_start)}).dump();
+          frame_json(r, FrameTimes{item.read_ms, item.detect_ms, ms_since(write_start)}, record)
+              .dump();
       std::fprintf(out.get(), "%s\n", line.c_str());
       if (std::fflush(out.get()) != 0)
         throw FormatError(out_path, 0, std::string("write failed: ") + std::strerror(errno));
