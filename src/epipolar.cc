@@ -201,12 +201,7 @@ EpipolarResult internal::estimate_epipolar_core(const Points2& x_a, const Points
 }
 
 void internal::clear_keeping_storage(EpipolarResult* result) {
-  EpipolarResult fresh;
-  fresh.inlier_mask.swap(result->inlier_mask);
-  fresh.sampson_px.swap(result->sampson_px);
-  fresh.inlier_mask.clear();
-  fresh.sampson_px.clear();
-  *result = std::move(fresh);
+  reset_keeping_storage(result, &EpipolarResult::inlier_mask, &EpipolarResult::sampson_px);
 }
 
 void internal::estimate_epipolar_core(const Points2& x_a, const Points2& x_b,

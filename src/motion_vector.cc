@@ -160,19 +160,11 @@ void internal::motion_vector_core(const CompensationResult& compensated, const P
   // of them).
   const bool lean = verdicts_only && calibrated;
 
+  internal::reset_keeping_storage(result, &MotionVectorResult::abs_cos_alpha,
+                                  &MotionVectorResult::verdicts, &MotionVectorResult::keep,
+                                  &MotionVectorResult::lambda_i);
   MotionVectorResult& r = *result;
-  {
-    MotionVectorResult fresh;  // every field reset, the per-match storage kept
-    fresh.abs_cos_alpha.swap(r.abs_cos_alpha);
-    fresh.verdicts.swap(r.verdicts);
-    fresh.keep.swap(r.keep);
-    fresh.lambda_i.swap(r.lambda_i);
-    r = std::move(fresh);
-  }
-  if (lean) {
-    r.abs_cos_alpha.clear();
-    r.lambda_i.clear();
-  } else {
+  if (!lean) {
     r.abs_cos_alpha.assign(n, std::numeric_limits<double>::quiet_NaN());
     r.lambda_i.assign(n, std::numeric_limits<double>::quiet_NaN());
   }

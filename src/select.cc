@@ -308,17 +308,9 @@ void select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
 
   const std::size_t n = x_a.size();
   if (!selection) throw InvalidInput("select: the selection to write into is null");
-  {
-    Selection fresh;  // every field reset, the per-match storage kept
-    fresh.inlier_mask.swap(selection->inlier_mask);
-    fresh.verdicts.swap(selection->verdicts);
-    fresh.sampson_px.swap(selection->sampson_px);
-    fresh.abs_cos_alpha.swap(selection->abs_cos_alpha);
-    fresh.group_offset_px.swap(selection->group_offset_px);
-    fresh.lambda_i.swap(selection->lambda_i);
-    fresh.lambda_i.clear();  // filled by the motion-vector test only
-    *selection = std::move(fresh);
-  }
+  internal::reset_keeping_storage(selection, &Selection::inlier_mask, &Selection::verdicts,
+                                  &Selection::sampson_px, &Selection::abs_cos_alpha,
+                                  &Selection::group_offset_px, &Selection::lambda_i);
   Selection& s = *selection;
   s.counts.matches = static_cast<int>(n);
   s.inlier_mask.assign(n, 0);

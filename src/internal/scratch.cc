@@ -48,7 +48,7 @@ class Cache {
   }
 
   void give(void* data, std::size_t bytes) noexcept {
-    if (bytes > kMaxScratchBytes || !alive_) {
+    if (bytes > kMaxScratchBytes) {
       release({data, bytes, 0});
       return;
     }

@@ -21,6 +21,7 @@
 #include <cstddef>
 #include <memory>
 #include <new>
+#include <utility>
 #include <vector>
 
 namespace mvfilter {
@@ -69,6 +70,17 @@ struct ScratchAllocator {
 
 template <typename T>
 using ScratchVector = std::vector<T, ScratchAllocator<T>>;
+
+// Resets *result to a default-constructed Result, except that the listed vector members keep
+// their storage (emptied): for a result that a caller keeps from call to call.
+//   reset_keeping_storage(&r, &EpipolarResult::inlier_mask, &EpipolarResult::sampson_px);
+template <typename Result, typename... Vectors>
+void reset_keeping_storage(Result* result, Vectors Result::*... members) {
+  Result fresh;
+  ((fresh.*members).swap(result->*members), ...);
+  ((fresh.*members).clear(), ...);
+  *result = std::move(fresh);
+}
 
 }  // namespace internal
 }  // namespace mvfilter
