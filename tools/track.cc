@@ -99,21 +99,28 @@ struct ReaderSettings {
 void read_frames(FrameReader* reader, const ReaderSettings& settings, bool keep_images,
                  ItemQueue* queue) {
   cv::Mat mask;
+  // Without the images for --video, the frame buffers are reused from frame to frame: a new
+  // 720p frame costs its page faults every time.
+  cv::Mat frame, full_grey, scaled_grey;
   try {
     for (int n = 0; settings.max_frames == 0 || n < settings.max_frames; ++n) {
       Item item;
-      cv::Mat frame;
+      if (keep_images) frame = cv::Mat();  // the queued item may share it
       auto start = Clock::now();
       item.outcome = reader->next(&frame, &item.why);
       item.index = reader->index();
       if (item.outcome == FrameReader::Outcome::kFrame) {
         cv::Mat grey;
-        if (frame.channels() == 3)
-          cv::cvtColor(frame, grey, cv::COLOR_BGR2GRAY);
-        else
+        if (frame.channels() == 3) {
+          cv::cvtColor(frame, full_grey, cv::COLOR_BGR2GRAY);
+          grey = full_grey;
+        } else {
           grey = frame;
-        if (settings.scale < 1.0)
-          cv::resize(grey, grey, cv::Size(), settings.scale, settings.scale, cv::INTER_AREA);
+        }
+        if (settings.scale < 1.0) {
+          cv::resize(grey, scaled_grey, cv::Size(), settings.scale, settings.scale, cv::INTER_AREA);
+          grey = scaled_grey;
+        }
         if (!settings.mask.empty() && mask.empty()) {
           if (settings.mask.size() != frame.size())
             throw FormatError("--mask", 0,
