@@ -36,6 +36,10 @@ bool MatchingOptions::validate(std::string* why) const {
   if (!(ratio > 0.0 && ratio <= 1.0)) return fail("matching.ratio must be in (0, 1]");
   if (!(search_radius_px >= 0.0) || !std::isfinite(search_radius_px))
     return fail("matching.search_radius_px must be a finite number >= 0 (0 = all of B)");
+  if (specular_level < 0 || specular_level > 255)
+    return fail("matching.specular_level must be in [0, 255] (0 = keep keypoints on glints)");
+  if (!(specular_margin_px >= 0.0) || !std::isfinite(specular_margin_px))
+    return fail("matching.specular_margin_px must be a finite number >= 0");
   return true;
 }
 
@@ -63,10 +67,26 @@ OrbFeatures detect_orb(const cv::Mat& image, const MatchingOptions& options, con
   cv::Ptr<cv::ORB> orb =
       cv::ORB::create(options.num_features, options.scale_factor, options.num_levels, 31, 0, 2,
                       cv::ORB::HARRIS_SCORE, 31, options.fast_threshold);
-  if (mask.empty())
+  // Glints (MatchingOptions::specular_level): detection skips the saturated pixels and a margin
+  // around them, so that the keypoint budget goes to the surface.
+  cv::Mat detect_mask = mask;  // the caller's; replaced, never written, below
+  if (options.specular_level > 0) {
+    cv::Mat glints;
+    cv::threshold(grey, glints, options.specular_level - 1, 255, cv::THRESH_BINARY);
+    features.specular_pixels = cv::countNonZero(glints);
+    if (features.specular_pixels > 0) {
+      const int r = static_cast<int>(std::ceil(options.specular_margin_px));
+      cv::dilate(glints, glints,
+                 cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * r + 1, 2 * r + 1)));
+      cv::Mat off_glints = glints == 0;
+      if (!mask.empty()) off_glints &= mask != 0;
+      detect_mask = off_glints;
+    }
+  }
+  if (detect_mask.empty())
     orb->detectAndCompute(grey, cv::noArray(), features.keypoints, features.descriptors);
   else
-    orb->detectAndCompute(grey, mask, features.keypoints, features.descriptors);
+    orb->detectAndCompute(grey, detect_mask, features.keypoints, features.descriptors);
   return features;
 }
 

@@ -132,6 +132,7 @@ FrameResult Sequence::add(OrbFeatures features) {
   FrameResult result;
   result.frame = next_index_++;
   result.num_keypoints = static_cast<int>(features.keypoints.size());
+  result.specular_pixels = features.specular_pixels;
   ++stats_.frames;
 
   Frame current;

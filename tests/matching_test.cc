@@ -8,7 +8,9 @@
 #include <opencv2/imgproc.hpp>
 #include <random>
 #include <set>
+#include <string>
 #include <utility>
+#include <vector>
 
 #include "internal/descriptor_search.h"
 
@@ -285,6 +287,72 @@ TEST(MatchOrb, BlankImagesGiveNoMatchesAndBadInputThrows) {
   MatchingOptions bad;
   bad.ratio = 0;
   EXPECT_THROW(match_orb(blank, blank, bad), InvalidInput);
+}
+
+// Glints: white squares with sharp corners on the texture, whose grey levels stay below 255.
+constexpr int kGlintLevel = 255;
+// OpenCV applies the detection mask at each pyramid level, resized to it, so a keypoint of level o
+// is kept off the glints to within one pixel of its level: f^o full-size pixels.
+double level_pixel(const cv::KeyPoint& k, float scale_factor) {
+  return std::pow(static_cast<double>(scale_factor), std::max(k.octave, 0));
+}
+
+TEST(DetectOrb, DetectsNoKeypointNearAGlint) {
+  cv::Mat img = texture(640, 480, 11);
+  std::vector<cv::Rect> glints;
+  cv::RNG rng(5);
+  for (int k = 0; k < 12; ++k) {
+    const cv::Rect r(rng.uniform(40, 580), rng.uniform(40, 420), rng.uniform(4, 20),
+                     rng.uniform(4, 20));
+    cv::rectangle(img, r, cv::Scalar(255), cv::FILLED);
+    glints.push_back(r);
+  }
+  const int white = cv::countNonZero(img == 255);
+  // The distance in x and in y from a keypoint to the nearest glint pixel, the larger of the two.
+  const auto distance = [&](const cv::KeyPoint& k) {
+    double best = std::numeric_limits<double>::infinity();
+    for (const cv::Rect& r : glints) {
+      const double dx = std::max({r.x - k.pt.x, k.pt.x - (r.x + r.width - 1), 0.0f});
+      const double dy = std::max({r.y - k.pt.y, k.pt.y - (r.y + r.height - 1), 0.0f});
+      best = std::min(best, std::max(dx, dy));
+    }
+    return best;
+  };
+  MatchingOptions on;
+  on.specular_level = kGlintLevel;
+  const OrbFeatures plain = detect_orb(img), skipped = detect_orb(img, on);
+  EXPECT_EQ(plain.specular_pixels, 0);
+  EXPECT_EQ(skipped.specular_pixels, white);
+  // Without the test the squares' corners draw keypoints; with it none lies near a glint.
+  int near_plain = 0;
+  for (const cv::KeyPoint& k : plain.keypoints) near_plain += distance(k) <= on.specular_margin_px;
+  EXPECT_GE(near_plain, 12);
+  for (const cv::KeyPoint& k : skipped.keypoints)
+    EXPECT_GT(distance(k), on.specular_margin_px - level_pixel(k, on.scale_factor))
+        << k.pt << " octave " << k.octave;
+  // ORB's budget goes to the rest of the image.
+  EXPECT_EQ(skipped.keypoints.size(), plain.keypoints.size());
+  EXPECT_EQ(skipped.descriptors.rows, static_cast<int>(skipped.keypoints.size()));
+  // A user's mask still holds: nothing in its zero half.
+  cv::Mat mask(img.size(), CV_8UC1, cv::Scalar(0));
+  mask(cv::Rect(0, 0, 320, 480)).setTo(255);
+  const cv::Mat given = mask.clone();
+  for (const cv::KeyPoint& k : detect_orb(img, on, mask).keypoints)
+    EXPECT_LT(k.pt.x, 320 + level_pixel(k, on.scale_factor));
+  EXPECT_EQ(cv::countNonZero(mask != given), 0);  // and the caller's mask is not written
+}
+
+TEST(DetectOrb, GlintOptionsAreValidated) {
+  MatchingOptions bad;
+  bad.specular_level = 256;
+  std::string why;
+  EXPECT_FALSE(bad.validate(&why));
+  EXPECT_NE(why.find("specular_level"), std::string::npos) << why;
+  bad.specular_level = 250;
+  bad.specular_margin_px = -1.0;
+  EXPECT_FALSE(bad.validate(&why));
+  EXPECT_NE(why.find("specular_margin_px"), std::string::npos) << why;
+  EXPECT_THROW(detect_orb(texture(128, 128, 1), bad), InvalidInput);
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
 // mvfilter_render OUT_DIR [--pairs N] [--seed S] [--texture auto|procedural|IMAGE]
 //                         [--deformation mixed|large|spread] [--images-for K] [--jpeg]
+//                         [--specular L]
 //
 // Renders annotated pairs with known truth: a textured, gently curved organ-like surface seen by
 // two pinhole cameras (lateral, forward or mixed motion, 0.5-4 deg of rotation), non-rigid
@@ -415,6 +416,12 @@ int run(int argc, char** argv) {
   app.add_option("--images-for", images_for, "write a.png/b.png for the first K pairs only")
       ->default_str("all");
   app.add_flag("--jpeg", jpeg, "write the images as JPEG (quality 90) instead of PNG");
+  MatchingOptions matching;
+  app.add_option("--specular", matching.specular_level,
+                 "detect no keypoint within a few pixels of a pixel this bright or brighter (a "
+                 "glint; grey levels, 0 = no such test)")
+      ->check(CLI::Range(0, 255))
+      ->capture_default_str();
   parse(app, argc, argv);
   if (images_for < 0) images_for = pairs;
   if (pairs < 1 || pairs > 10000) throw UsageError("--pairs must be in [1, 10000]");
@@ -441,7 +448,7 @@ int run(int argc, char** argv) {
     }
     if (texture.empty()) texture = procedural_texture(rng);
     const cv::Mat a = render(s, texture, false, rng), b = render(s, texture, true, rng);
-    const MatchResult m = match_orb(a, b);
+    const MatchResult m = match_orb(a, b, matching);
     const Eigen::Matrix3d F = fundamental_from_essential(essential_from_pose(s.b_from_a), s.K);
 
     AnnotatedPair pair;

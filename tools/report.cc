@@ -88,6 +88,7 @@ Json frame_json(const FrameResult& r, const FrameTimes& times, const FrameJsonOp
   if (r.reference < 0) {
     j["reference"] = nullptr;
     j["keypoints"] = r.num_keypoints;
+    if (options.specular) j["specular_pixels"] = r.specular_pixels;
   } else {
     const Selection& s = r.selection;
     j["reference"] = r.reference;
@@ -96,6 +97,7 @@ Json frame_json(const FrameResult& r, const FrameTimes& times, const FrameJsonOp
     j["calibration"] = to_string(s.calibration);
     j["motion_vector_test"] = r.motion_vector_tested;
     j["keypoints"] = r.num_keypoints;
+    if (options.specular) j["specular_pixels"] = r.specular_pixels;
     j["N"] = s.counts.matches;
     j["kept"] = s.counts.kept;
     j["rejected"] = {{"epipolar", s.counts.rejected_epipolar},

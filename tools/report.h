@@ -40,6 +40,9 @@ struct FrameJsonOptions {
   // to_string(Verdict) per match in the same order.
   bool matches = false;
   double scale = 1.0;  // mvfilter_track's --scale
+  // Every record: `specular_pixels`, the frame's saturated pixels (MatchingOptions::
+  // specular_level, on with mvfilter_track --specular).
+  bool specular = false;
 };
 
 // One mvfilter_track record (docs/json.md): frame, reference, and for a frame with a reference

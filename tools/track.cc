@@ -223,6 +223,11 @@ int run(int argc, char** argv) {
                  "(.mp4, .avi)");
   app.add_option("--features", sequence.matching.num_features, "ORB features per frame")
       ->capture_default_str();
+  app.add_option("--specular", sequence.matching.specular_level,
+                 "detect no keypoint within a few pixels of a pixel this bright or brighter (a "
+                 "glint; grey levels, 0 = no such test)")
+      ->check(CLI::Range(0, 255))
+      ->capture_default_str();
   app.add_option("--radius", sequence.matching.search_radius_px,
                  "match within PX pixels of each feature's position in the reference (scaled "
                  "pixels; 0 = all features)")
@@ -254,6 +259,7 @@ int run(int argc, char** argv) {
   if (!sequence.validate(&why)) throw UsageError(why);
   if (!(reader_settings.scale > 0.0)) throw UsageError("--scale must be in (0, 1]");
   record.scale = reader_settings.scale;
+  record.specular = sequence.matching.specular_level > 0;
   if (record.matches && out_path.empty()) throw UsageError("--matches needs --out");
   if (!out_path.empty()) check_output_path(out_path, "--out");
   const int fourcc = video_path.empty() ? 0 : fourcc_for(video_path);

@@ -32,6 +32,14 @@ struct MatchingOptions {
   bool cross_check = false;   // also require B's best match to be the same point of A
   // > 0: candidates in B lie within this many pixels of the A keypoint (video); 0 = all of B.
   double search_radius_px = 0.0;
+  // Specular highlights. A pixel whose grey level is at least specular_level is saturated: on wet
+  // tissue or metal that is a glint, which moves with the light and not with the surface, so a
+  // corner on its rim follows the light. detect_orb then detects no keypoint within
+  // specular_margin_px (in x and in y, full-size pixels) of a saturated pixel, and ORB's keypoint
+  // budget goes to the rest of the image. 0 = no such test (the default for image pairs;
+  // SequenceOptions turns it on for video).
+  int specular_level = 0;
+  double specular_margin_px = 4.0;
 
   bool validate(std::string* why) const;
 };
@@ -41,6 +49,8 @@ struct OrbFeatures {
   cv::Mat descriptors;        // CV_8U, one 32-byte row per keypoint
   float scale_factor = 1.2f;  // the pyramid step the keypoints' octaves refer to
   cv::Size image_size;        // the image detected on (detect_orb sets it); empty = unknown
+  // Saturated pixels found (MatchingOptions::specular_level); no keypoint lies near one.
+  int specular_pixels = 0;
 };
 
 struct MatchResult {

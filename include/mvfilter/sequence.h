@@ -74,8 +74,11 @@ struct FrameResult {
   int reference = -1;        // index of the frame it was compared with; -1: none (first frame)
   int references_tried = 0;  // pairs matched and selected to choose the reference
   int num_keypoints = 0;     // ORB keypoints of this frame
-  MatchResult matches;       // A = the reference frame, B = this frame
-  Selection selection;       // select() on `matches`; kTooFewMatches without a reference
+  // Saturated pixels of this frame (MatchingOptions::specular_level; 0 when that is off), near
+  // which no keypoint was detected.
+  int specular_pixels = 0;
+  MatchResult matches;  // A = the reference frame, B = this frame
+  Selection selection;  // select() on `matches`; kTooFewMatches without a reference
   // Whether `selection` ran the motion-vector test (see the header comment).
   bool motion_vector_tested = false;
   // Stability against the reference's own pair (see the header comment).

@@ -152,6 +152,8 @@ class MatchingOptions:
     ratio: float
     cross_check: bool
     search_radius_px: float
+    specular_level: int
+    specular_margin_px: float
     def __init__(self) -> None: ...
     def validate(self) -> None: ...
 
@@ -224,6 +226,7 @@ class FrameResult:
     reference: Optional[int]
     references_tried: int
     num_keypoints: int
+    specular_pixels: int
     matches: MatchResult
     selection: Selection
     motion_vector_tested: bool

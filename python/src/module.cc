@@ -366,7 +366,11 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("fast_threshold", &MatchingOptions::fast_threshold)
       .def_readwrite("ratio", &MatchingOptions::ratio)
       .def_readwrite("cross_check", &MatchingOptions::cross_check)
-      .def_readwrite("search_radius_px", &MatchingOptions::search_radius_px);
+      .def_readwrite("search_radius_px", &MatchingOptions::search_radius_px)
+      .def_readwrite("specular_level", &MatchingOptions::specular_level,
+                     "grey level from which a pixel is a glint; no keypoint is detected within "
+                     "specular_margin_px of one (0 = no such test)")
+      .def_readwrite("specular_margin_px", &MatchingOptions::specular_margin_px);
   add_validate(matching);
 
   py::class_<StageCounts>(m, "StageCounts", "How many matches each stage kept.")
@@ -516,6 +520,8 @@ PYBIND11_MODULE(_core, m) {
           "index of the frame it was compared with; None for the first frame")
       .def_readonly("references_tried", &FrameResult::references_tried)
       .def_readonly("num_keypoints", &FrameResult::num_keypoints)
+      .def_readonly("specular_pixels", &FrameResult::specular_pixels,
+                    "saturated pixels of this frame (MatchingOptions.specular_level; 0 when off)")
       .def_readonly("matches", &FrameResult::matches, "A = the reference frame, B = this frame")
       .def_readonly("selection", &FrameResult::selection)
       .def_readonly("motion_vector_tested", &FrameResult::motion_vector_tested)

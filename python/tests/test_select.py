@@ -443,3 +443,31 @@ def test_the_readme_python_snippet_runs_as_shown(tmp_path, monkeypatch):
     assert namespace["s"].status == mvfilter.Status.ok
     assert namespace["s"].counts.matches > 300
     assert namespace["p"].status == mvfilter.Status.ok
+
+
+def test_sequence_skips_glints_when_asked():
+    # Frames of grey levels 30-220 with white squares pasted in: the squares' pixels are glints.
+    frames = layered_frames(2)
+    for f in frames:
+        f[100:112, 200:220] = 255
+        f[300:306, 500:509] = 255
+    glint = int(np.count_nonzero(frames[0] == 255))
+    plain = mvfilter.Sequence(K).add(frames[0])
+    assert plain.specular_pixels == 0
+    options = mvfilter.SequenceOptions()
+    options.matching.specular_level = 250
+    options.matching.specular_margin_px = 4.0
+    seq = mvfilter.Sequence(K, options)
+    results = [seq.add(f) for f in frames]
+    assert [r.specular_pixels for r in results] == [glint, glint]
+    # No matched keypoint of the second frame lies on a square or within the margin of one
+    # (OpenCV masks each pyramid level at its own size: one level pixel of slack, here 1.2^5).
+    x = results[1].matches.x_b
+    slack = 4.0 - 1.2 ** 5
+    for (y0, y1, x0, x1) in [(100, 111, 200, 219), (300, 305, 500, 508)]:
+        dx = np.maximum(np.maximum(x0 - x[:, 0], x[:, 0] - x1), 0)
+        dy = np.maximum(np.maximum(y0 - x[:, 1], x[:, 1] - y1), 0)
+        assert np.all(np.maximum(dx, dy) > slack)
+    options.matching.specular_level = 256
+    with pytest.raises(mvfilter.InvalidInput, match="specular_level"):
+        options.validate()
