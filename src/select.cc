@@ -406,6 +406,42 @@ void select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
   return finish();
 }
 
+Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K_a,
+                 const Eigen::Matrix3d& K_b, const Options& options, const MatchPriors& priors) {
+  Selection s;
+  select(x_a, x_b, K_a, K_b, options, priors, &s);
+  return s;
+}
+
+void select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K_a,
+            const Eigen::Matrix3d& K_b, const Options& options, const MatchPriors& priors,
+            Selection* selection) {
+  internal::check_intrinsics(K_a, "K_a");
+  internal::check_intrinsics(K_b, "K_b");
+  if (K_b == K_a) {
+    select(x_a, x_b, K_a, options, priors, selection);
+    return;
+  }
+  // B's pixels into a camera with K_a: x' = M x with M = K_a K_b^-1, an affine map (both are
+  // upper triangular with the last row (0, 0, 1)). Then x_b'^T F' x_a = x_b^T (M^T F') x_a, and
+  // an epipole e' = K_a t of B' is e = M^-1 e' = K_b t in B.
+  const Eigen::Matrix3d M = K_a * K_b.inverse();
+  Points2 x_b_in_a;
+  x_b_in_a.reserve(x_b.size());
+  for (const Point2& x : x_b)
+    x_b_in_a.push_back(M.topLeftCorner<2, 2>() * x + M.topRightCorner<2, 1>());
+  select(x_a, x_b_in_a, K_a, options, priors, selection);
+  Selection& s = *selection;
+  const auto to_b = [&M](Eigen::Matrix3d* F) {
+    if (F->isZero(0.0)) return;
+    *F = M.transpose() * *F;
+    *F /= F->norm();
+  };
+  to_b(&s.F);
+  s.epipole = M.inverse() * s.epipole;
+  if (s.rival) to_b(&s.rival->F);
+}
+
 double calibrate_lambda(const std::vector<RigidPair>& rigid_pairs, const Options& options) {
   std::string why;
   internal::check_options(options.validate(&why), why);

@@ -1129,5 +1129,79 @@ TEST(Select, ASelectionWrittenAgainEqualsAFreshOne) {
   expect_same_selection(reused, before, "after bad input");
 }
 
+// Two cameras: B's pixels are the scene's B pixels seen through another K (a longer focal length
+// and a shifted principal point), x_B = K_b K_a^-1 x. The two-camera call must then find what the
+// one-camera call finds on the scene itself, and give F and the epipole in B's pixels.
+constexpr double kTwoCameraFocalRatio = 1.6;
+constexpr double kMinRigidKept = 0.95;  // rigid matches kept, of all rigid ones
+// |F - K_b^-T [t]x R K_a^-1| of the returned F, R and t (unit norms, up to sign): round-off.
+constexpr double kTwoCameraFAgreement = 1e-9;
+TEST(Select, TwoCamerasAreJudgedAsTheirOwnRays) {
+  for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+    SceneOptions o;
+    o.num_points = 600;
+    o.noise_px = 0.5;
+    o.outlier_ratio = 0.3;
+    o.seed = seed;
+    const Scene scene = make_scene(o);
+    const Eigen::Matrix3d K_a = scene.K;
+    Eigen::Matrix3d K_b = focal_scaled(K_a, kTwoCameraFocalRatio);
+    K_b(0, 2) += 25.0;
+    K_b(1, 2) -= 15.0;
+    const Eigen::Matrix3d M = K_b * K_a.inverse();
+    Points2 x_b;
+    for (const Point2& x : scene.x_b) x_b.push_back((M * x.homogeneous()).hnormalized());
+
+    const Selection two = select(scene.x_a, x_b, K_a, K_b);
+    ASSERT_EQ(two.status, Status::kOk) << "seed " << seed;
+    EXPECT_EQ(two.calibration, Calibration::kGiven) << "seed " << seed;
+    EXPECT_LT(rotation_error_deg(two.R, scene.b_from_a.R), kMaxRotErrDeg) << "seed " << seed;
+    int rigid = 0, kept = 0, outliers = 0, caught = 0;
+    for (std::size_t i = 0; i < x_b.size(); ++i) {
+      if (scene.is_outlier[i]) {
+        ++outliers;
+        caught += !two.inlier_mask[i];
+      } else {
+        ++rigid;
+        kept += two.inlier_mask[i];
+      }
+    }
+    EXPECT_GE(kept, kMinRigidKept * rigid) << "seed " << seed;
+    EXPECT_GE(caught, kMinOutlierRecall * outliers) << "seed " << seed;
+    // F and the epipole in B's own pixels: F = K_b^-T [t]x R K_a^-1, e = K_b t.
+    Eigen::Matrix3d F_b =
+        K_b.inverse().transpose() * essential_from_pose(Pose{two.R, two.t}) * K_a.inverse();
+    F_b /= F_b.norm();
+    EXPECT_LT(std::min((two.F - F_b).norm(), (two.F + F_b).norm()), kTwoCameraFAgreement)
+        << "seed " << seed;
+    EXPECT_LT((two.epipole - K_b * two.t).norm(), 1e-9 * (K_b * two.t).norm()) << "seed " << seed;
+
+    // One K for both images does not fit: the calibration check falls back to F.
+    EXPECT_EQ(select(scene.x_a, x_b, K_a).calibration, Calibration::kUncalibrated)
+        << "seed " << seed;
+    // The same K twice is the one-camera call, to the bit.
+    const Selection one = select(scene.x_a, scene.x_b, K_a);
+    const Selection same = select(scene.x_a, scene.x_b, K_a, K_a);
+    EXPECT_EQ(same.inlier_mask, one.inlier_mask);
+    EXPECT_EQ(same.R, one.R);
+    EXPECT_EQ(same.F, one.F);
+  }
+}
+
+TEST(Select, TwoCamerasNameTheKThatIsNoIntrinsicMatrix) {
+  const Scene scene = make_scene(SceneOptions{});
+  Eigen::Matrix3d bad = scene.K;
+  bad(1, 1) = -1.0;
+  for (bool second : {false, true}) {
+    try {
+      select(scene.x_a, scene.x_b, second ? scene.K : bad, second ? bad : scene.K);
+      ADD_FAILURE() << "no exception";
+    } catch (const InvalidInput& e) {
+      EXPECT_NE(std::string(e.what()).find(second ? "K_b is not" : "K_a is not"), std::string::npos)
+          << e.what();
+    }
+  }
+}
+
 }  // namespace
 }  // namespace mvfilter

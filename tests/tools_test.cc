@@ -581,6 +581,53 @@ TEST_F(ToolsTest, SelectFlagsTheMismatchesOfAnUnlabelledCsv) {
   EXPECT_EQ(written.kind[0], j.at("verdict")[0]);
 }
 
+// --K-b: B's points seen through another camera (twice the focal length), with its K given.
+TEST_F(ToolsTest, SelectTakesImageBsOwnIntrinsics) {
+  synthetic::SceneOptions o;
+  o.num_points = 600;
+  o.noise_px = 0.5;
+  o.outlier_ratio = 0.3;
+  o.seed = 12;
+  const synthetic::Scene scene = synthetic::make_scene(o);
+  Eigen::Matrix3d K_b = scene.K;
+  K_b(0, 0) *= 2.0;
+  K_b(1, 1) *= 2.0;
+  const Eigen::Matrix3d M = K_b * scene.K.inverse();
+  std::ostringstream csv;
+  csv << std::setprecision(10) << "xa,ya,xb,yb\n";
+  for (std::size_t i = 0; i < scene.x_a.size(); ++i) {
+    const Point2 b = (M * scene.x_b[i].homogeneous()).hnormalized();
+    csv << scene.x_a[i].x() << "," << scene.x_a[i].y() << "," << b.x() << "," << b.y() << "\n";
+  }
+  write(dir_ / "m.csv", csv.str());
+  write(dir_ / "K.txt", format_intrinsics(scene.K));
+  write(dir_ / "K_b.txt", format_intrinsics(K_b));
+  const fs::path json = dir_ / "s.json";
+  const std::string base = std::string(MVFILTER_SELECT) + " " + q(dir_ / "m.csv") + " --K " +
+                           q(dir_ / "K.txt") + " --json " + q(json);
+  const Ran two = run(base + " --K-b " + q(dir_ / "K_b.txt"));
+  ASSERT_EQ(two.exit_code, 0) << two.output;
+  nlohmann::json j = nlohmann::json::parse(std::ifstream(json));
+  EXPECT_EQ(j.at("calibration"), "given");
+  EXPECT_EQ(j.at("K_b").get<std::vector<double>>()[0], K_b(0, 0));
+  const std::vector<int> outlier = j.at("outlier").get<std::vector<int>>();
+  int flagged_rigid = 0, rigid = 0;
+  for (std::size_t i = 0; i < outlier.size(); ++i)
+    if (!scene.is_outlier[i]) ++rigid, flagged_rigid += outlier[i];
+  constexpr double kMaxRigidFlagged = 0.03;
+  EXPECT_LE(flagged_rigid, kMaxRigidFlagged * rigid);
+  // Without it, A's K does not fit B: the calibration check falls back to F.
+  ASSERT_EQ(run(base).exit_code, 0);
+  j = nlohmann::json::parse(std::ifstream(json));
+  EXPECT_EQ(j.at("calibration"), "uncalibrated");
+  EXPECT_FALSE(j.contains("K_b"));
+  // A K_b that is no intrinsic matrix exits 2 and names the file.
+  write(dir_ / "bad.txt", "1 0 0\n0 -1 0\n0 0 1\n");
+  const Ran bad = run(base + " --K-b " + q(dir_ / "bad.txt"));
+  EXPECT_EQ(bad.exit_code, 2) << bad.output;
+  EXPECT_NE(bad.output.find("bad.txt"), std::string::npos) << bad.output;
+}
+
 TEST_F(ToolsTest, SelectBadCsvExitsTwoNamingTheLineAndWritesNothing) {
   write(dir_ / "K.txt", "500 0 320 0 500 240 0 0 1");
   const fs::path json = dir_ / "s.json", out = dir_ / "v.csv";

@@ -1,4 +1,5 @@
-// mvfilter_match A B --K K.txt [--out matches.csv] [--json FILE] [--draw out.png] [...]; --help
+// mvfilter_match A B --K K.txt [--K-b K_B.txt] [--out matches.csv] [--json FILE] [--draw out.png]
+//                [...]; --help
 //
 // ORB matching and select() on two images. --out writes the matches in the annotated-pair format
 // with the library's verdict in the outlier column, ready to be corrected by hand.
@@ -9,6 +10,7 @@
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 
 #include "annotated_pair.h"
 #include "cli.h"
@@ -41,13 +43,17 @@ int run(int argc, char** argv) {
       "format with the library's verdict in the outlier column, ready to be corrected by hand.\n"
       "Exit codes: 0 done, 2 bad input or argument, 1 an internal error.",
       "mvfilter_match");
-  std::string path_a, path_b, k_path, out_path, json_path, draw_path, mask_path, view = "auto";
+  std::string path_a, path_b, k_path, k_b_path, out_path, json_path, draw_path, mask_path,
+      view = "auto";
   SelectFlags flags;
   MatchingOptions matching;
   double scale = 1.0;
   app.add_option("A", path_a, "image A")->required();
   app.add_option("B", path_b, "image B")->required();
   app.add_option("--K", k_path, "the intrinsics, 3 rows of 3 numbers")->required();
+  app.add_option("--K-b", k_b_path,
+                 "image B's intrinsics when B was seen through another camera (then --K is A's); "
+                 "distances stay in A's pixels");
   app.add_option("--out", out_path,
                  "matches.csv in the annotated-pair format, outlier = the library's verdict");
   app.add_option("--json", json_path, "the result as JSON (docs/json.md)");
@@ -90,11 +96,13 @@ int run(int argc, char** argv) {
   }
 
   const Eigen::Matrix3d K = read_intrinsics(k_path);
+  const std::optional<Eigen::Matrix3d> K_b =
+      k_b_path.empty() ? std::nullopt : std::optional<Eigen::Matrix3d>(read_intrinsics(k_b_path));
   const cv::Mat a = read_image(path_a);
   const cv::Mat b = read_image(path_b);
   // Suspicious but legal: one camera's K cannot fit two image sizes, nor a principal point
   // outside the image.
-  if (a.size() != b.size())
+  if (a.size() != b.size() && !K_b)
     std::fprintf(stderr, "mvfilter_match: warning: A is %dx%d, B is %dx%d; one K serves both\n",
                  a.cols, a.rows, b.cols, b.rows);
   if (!(K(0, 2) >= 0 && K(0, 2) <= a.cols && K(1, 2) >= 0 && K(1, 2) <= a.rows))
@@ -132,7 +140,8 @@ int run(int argc, char** argv) {
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   // PROSAC by distance; per-match noise from the keypoints' pyramid levels.
   const MatchPriors priors = m.priors();
-  const Selection s = select(m.x_a, m.x_b, K, options, priors);
+  const Selection s = K_b ? select(m.x_a, m.x_b, K, *K_b, options, priors)
+                          : select(m.x_a, m.x_b, K, options, priors);
   std::printf(
       "%s: %d keypoints in A, %d in B, %zu matches; status %s; kept %d, epipolar %d, "
       "motion vector %d, coherent motion %d, undetermined %d; lambda %.4f; %.1f ms\n",
@@ -149,7 +158,7 @@ int run(int argc, char** argv) {
     j["keypoints_a"] = m.num_keypoints_a;
     j["keypoints_b"] = m.num_keypoints_b;
     j["matching_ms"] = matching_ms;
-    j.update(selection_json(s, K));
+    j.update(selection_json(s, K, K_b ? &*K_b : nullptr));
     write_json_atomic(json_path, j);
   }
   if (!draw_path.empty()) {

@@ -45,9 +45,10 @@ Json rival_json(const Selection& s) {
           {"F", row_major(s.rival->F)}};
 }
 
-Json selection_json(const Selection& s, const Eigen::Matrix3d& K) {
+Json selection_json(const Selection& s, const Eigen::Matrix3d& K, const Eigen::Matrix3d* K_b) {
   Json j;
   j["K"] = row_major(K);
+  if (K_b) j["K_b"] = row_major(*K_b);
   j["status"] = to_string(s.status);
   j["R"] = row_major(s.R);
   j["t"] = row_major(s.t);

@@ -25,7 +25,9 @@ Json document_head(const std::string& tool, const std::string& mode, const Optio
 
 // One pair's result: K, status, R, t, F, E, epipole, sigma_px, lambda, counts, time_ms, and per
 // match `outlier` (0/1) and `verdict` (to_string(Verdict)).
-Json selection_json(const Selection& s, const Eigen::Matrix3d& K);
+// K_b (when not null): image B's intrinsics, written as "K_b" after "K".
+Json selection_json(const Selection& s, const Eigen::Matrix3d& K,
+                    const Eigen::Matrix3d* K_b = nullptr);
 
 // Stage times of one frame that FrameResult does not hold: mvfilter_track's reader thread reads
 // and detects, and its main thread draws and writes.

@@ -220,6 +220,21 @@ Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& 
 void select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
             const Options& options, const MatchPriors& priors, Selection* selection);
 
+// Two cameras: image A seen through K_a and image B through K_b (a zoomed frame, two scopes, a
+// stereo pair with unequal calibration). B's points are first mapped into a camera with K_a's
+// intrinsics, x -> K_a K_b^-1 x, which keeps every ray, so that the pair is one of a single
+// camera. R, t and E are those of the two cameras, and F (x_b^T F x_a = 0), the epipole and a
+// rival's F are returned in B's own pixels. Distances, thresholds and the noise (sampson_px,
+// epsilon_px, sigma_px, group_offset_px, the options' pixels) are in A's pixels on both sides.
+// With K_b == K_a the result is the one-camera call's. Throws as the one-camera call, and names
+// K_a or K_b when it is not an intrinsic matrix.
+Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K_a,
+                 const Eigen::Matrix3d& K_b, const Options& options = {},
+                 const MatchPriors& priors = {});
+void select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K_a,
+            const Eigen::Matrix3d& K_b, const Options& options, const MatchPriors& priors,
+            Selection* selection);
+
 // (An overload for OpenCV point types is in matching.h.)
 
 // Matches of one pair known to be rigid, for calibrate_lambda().

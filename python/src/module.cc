@@ -63,10 +63,10 @@ T to_options(const py::object& obj, const char* class_name) {
   return obj.cast<T>();
 }
 
-Eigen::Matrix3d to_intrinsics(const py::handle& obj) {
-  const Array a = to_real_array(obj, "K", "(3, 3)");
+Eigen::Matrix3d to_intrinsics(const py::handle& obj, const char* name = "K") {
+  const Array a = to_real_array(obj, name, "(3, 3)");
   if (a.ndim() != 2 || a.shape(0) != 3 || a.shape(1) != 3)
-    throw InvalidInput("K must be a 3x3 array of numbers");
+    throw InvalidInput(std::string(name) + " must be a 3x3 array of numbers");
   Eigen::Matrix3d K;
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) K(r, c) = a.at(r, c);
@@ -146,15 +146,19 @@ std::optional<Pose> to_pose(const py::object& obj) {
 
 Selection run_select(const py::handle& x_a, const py::handle& x_b, const py::handle& K,
                      const py::object& options, const py::object& distances,
-                     const py::object& noise_scales, const py::object& prior_pose) {
+                     const py::object& noise_scales, const py::object& prior_pose,
+                     const py::object& K_b) {
   const Points2 a = to_points(x_a, "x_a"), b = to_points(x_b, "x_b");
   const Eigen::Matrix3d K_e = to_intrinsics(K);
+  const std::optional<Eigen::Matrix3d> K_b_e =
+      K_b.is_none() ? std::nullopt : std::optional<Eigen::Matrix3d>(to_intrinsics(K_b, "K_b"));
   const Options o = to_options<Options>(options, "Options");
   MatchPriors priors;
   priors.distances = to_vector(distances, "distances");
   priors.noise_scales = to_vector(noise_scales, "noise_scales");
   priors.pose = to_pose(prior_pose);
   py::gil_scoped_release release;
+  if (K_b_e) return select(a, b, K_e, *K_b_e, o, priors);
   return select(a, b, K_e, o, priors);
 }
 
@@ -561,14 +565,17 @@ PYBIND11_MODULE(_core, m) {
   m.def("select", &run_select, py::arg("x_a"), py::arg("x_b"), py::arg("K"),
         py::arg("options") = py::none(), py::kw_only(), py::arg("distances") = py::none(),
         py::arg("noise_scales") = py::none(), py::arg("prior_pose") = py::none(),
+        py::arg("K_b") = py::none(),
         "select(x_a, x_b, K, options=None, *, distances=None, noise_scales=None,\n"
-        "       prior_pose=None) -> Selection\n\n"
+        "       prior_pose=None, K_b=None) -> Selection\n\n"
         "The paper's pipeline on matched pixel coordinates: x_a, x_b are (N, 2) arrays (any real\n"
         "dtype, or lists), K a 3x3 intrinsic matrix. distances (N,) rank the matches for PROSAC\n"
         "(smaller = better); noise_scales (N,) give each match's keypoint noise relative to\n"
         "full-resolution keypoints (MatchResult.noise_scales); prior_pose (R, t), a pose expected\n"
         "near the pair's (e.g. the previous video pair's), is scored before RANSAC draws and kept\n"
-        "only while no sampled model explains the matches better. Raises InvalidInput on a\n"
+        "only while no sampled model explains the matches better. K_b, when given, is image B's\n"
+        "intrinsic matrix and K image A's (C++ select(x_a, x_b, K_a, K_b): F and the epipole in\n"
+        "B's pixels, distances in A's). Raises InvalidInput on a\n"
         "broken contract; unlucky data is a Status. Releases the GIL while it runs.");
   m.def("match_orb", &run_match_orb, py::arg("image_a"), py::arg("image_b"),
         py::arg("options") = py::none(), py::arg("mask_a") = py::none(),

@@ -471,3 +471,30 @@ def test_sequence_skips_glints_when_asked():
     options.matching.specular_level = 256
     with pytest.raises(mvfilter.InvalidInput, match="specular_level"):
         options.validate()
+
+
+def test_select_takes_image_bs_own_intrinsics(scene):
+    # B's points seen through a camera of 1.6 times the focal length and a shifted centre.
+    x_a, x_b, outlier, R, _ = scene
+    K_b = K.copy()
+    K_b[0, 0] *= 1.6
+    K_b[1, 1] *= 1.6
+    K_b[0, 2] += 25.0
+    M = K_b @ np.linalg.inv(K)
+    x_b2 = x_b @ M[:2, :2].T + M[:2, 2]
+    s = mvfilter.select(x_a, x_b2, K, K_b=K_b)
+    assert s.status == mvfilter.Status.ok and str(s.calibration) == "given"
+    assert s.inlier_mask[~outlier].mean() >= MIN_RIGID_KEPT
+    assert (~s.inlier_mask[outlier]).mean() >= MIN_MISMATCHES_FLAGGED
+    assert rotation_error_deg(s.R, R) < MAX_ROTATION_ERROR_DEG
+    # F in B's own pixels: the rigid matches lie on its epipolar lines.
+    h_a = np.c_[x_a, np.ones(len(x_a))][~outlier]
+    h_b = np.c_[x_b2, np.ones(len(x_b2))][~outlier]
+    lines = h_a @ s.F.T
+    dist = np.abs(np.sum(lines * h_b, axis=1)) / np.hypot(lines[:, 0], lines[:, 1])
+    assert np.median(dist) < 1.0
+    assert str(mvfilter.select(x_a, x_b2, K).calibration) == "uncalibrated"
+    with pytest.raises(mvfilter.InvalidInput, match="K_b must be a 3x3"):
+        mvfilter.select(x_a, x_b2, K, K_b=np.eye(2))
+    with pytest.raises(mvfilter.InvalidInput, match="K_b is not a valid intrinsic matrix"):
+        mvfilter.select(x_a, x_b2, K, K_b=np.diag([1.0, -1.0, 1.0]))

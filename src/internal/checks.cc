@@ -65,18 +65,19 @@ void check_pose(const Pose& pose, const char* who) {
   if (!(pose.t.norm() > 0.0)) throw InvalidInput(prefix + "has t = 0");
 }
 
-void check_intrinsics(const Eigen::Matrix3d& K) {
+void check_intrinsics(const Eigen::Matrix3d& K, const char* name) {
   std::ostringstream msg;
   if (!K.allFinite()) {
-    msg << "K is not a valid intrinsic matrix: it has a non-finite entry";
+    msg << name << " is not a valid intrinsic matrix: it has a non-finite entry";
   } else if (!(K(0, 0) > 0.0) || !(K(1, 1) > 0.0)) {
-    msg << "K is not a valid intrinsic matrix: fx = " << K(0, 0) << " and fy = " << K(1, 1)
+    msg << name << " is not a valid intrinsic matrix: fx = " << K(0, 0) << " and fy = " << K(1, 1)
         << " must both be > 0";
   } else if (K(2, 0) != 0.0 || K(2, 1) != 0.0 || K(2, 2) != 1.0) {
-    msg << "K is not a valid intrinsic matrix: its last row is (" << K(2, 0) << ", " << K(2, 1)
-        << ", " << K(2, 2) << "), not (0, 0, 1)";
+    msg << name << " is not a valid intrinsic matrix: its last row is (" << K(2, 0) << ", "
+        << K(2, 1) << ", " << K(2, 2) << "), not (0, 0, 1)";
   } else if (K(1, 0) != 0.0) {
-    msg << "K is not a valid intrinsic matrix: K(1,0) = " << K(1, 0) << " must be 0";
+    msg << name << " is not a valid intrinsic matrix: " << name << "(1,0) = " << K(1, 0)
+        << " must be 0";
   } else {
     return;
   }

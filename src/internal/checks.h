@@ -27,7 +27,7 @@ void check_distances(const std::vector<double>& distances, std::size_t n, const 
 void check_pose(const Pose& pose, const char* who);
 
 // Finite entries, fx > 0, fy > 0, last row (0, 0, 1).
-void check_intrinsics(const Eigen::Matrix3d& K);
+void check_intrinsics(const Eigen::Matrix3d& K, const char* name = "K");
 
 // Throws InvalidInput("invalid options: <why>") when `ok` is false.
 void check_options(bool ok, const std::string& why);
