@@ -41,7 +41,8 @@ add_test(NAME install_consumer
                  -DBINARY_DIR=${PROJECT_BINARY_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/install_consumer.cmake)
 
 if(MVFILTER_BUILD_EXAMPLES)
-  add_executable(mvfilter_tools_tests tools_test.cc real_data_test.cc fuzz/corpus_test.cc)
+  add_executable(mvfilter_tools_tests tools_test.cc real_data_test.cc rendered_sequence_test.cc
+                                     fuzz/corpus_test.cc)
   target_link_libraries(mvfilter_tools_tests PRIVATE mvfilter_tools mvfilter_synthetic GTest::gtest
                                                      GTest::gtest_main)
   target_compile_definitions(mvfilter_tools_tests PRIVATE

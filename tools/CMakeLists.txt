@@ -13,7 +13,8 @@ if(NOT AVUTIL_INCLUDE_DIR OR NOT AVUTIL_LIBRARY)
   message(FATAL_ERROR "the tools need FFmpeg's libavutil (Debian: libavutil-dev)")
 endif()
 add_library(mvfilter_tools STATIC annotated_pair.cc evaluation.cc drawing.cc cli.cc report.cc
-                                  frames.cc gms.cc tissue.cc)
+                                  frames.cc gms.cc tissue.cc rendered_sequence.cc
+                                  track_scoring.cc)
 target_include_directories(mvfilter_tools PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_include_directories(mvfilter_tools PRIVATE ${AVUTIL_INCLUDE_DIR})
 target_link_libraries(mvfilter_tools PUBLIC mvfilter::mvfilter opencv_imgproc opencv_imgcodecs

@@ -20,6 +20,7 @@
 #include "drawing.h"
 #include "evaluation.h"
 #include "report.h"
+#include "track_scoring.h"
 
 namespace mvfilter {
 namespace tools {
@@ -210,10 +211,21 @@ int run(int argc, char** argv) {
       ->check(CLI::IsMember({"auto", "sides", "flow"}))
       ->capture_default_str();
   app.add_flag("--quiet", quiet, "no progress lines on stderr");
+  std::string track_path;
+  app.add_option("--track", track_path,
+                 "score this mvfilter_track --matches output against DATASET, a sequence that "
+                 "mvfilter_render --sequence wrote, beside the true geometry and OpenCV's E on the "
+                 "same matches (of the other options, --json writes the counts)");
   app.add_flag("--targets", targets,
                "also print the default mode's accuracy targets with PASS or FAIL, beside the "
                "two-view limit at a 1 % FP rate (needs epi_offset); exit 3 when one is missed");
   parse(app, argc, argv);
+  if (!track_path.empty()) {
+    if (!json_path.empty()) check_output_path(json_path, "--json");
+    const Json counts = score_track(dataset, track_path);
+    if (!json_path.empty()) write_json_atomic(json_path, counts);
+    return kExitOk;
+  }
   const std::string mode = flags.mode;
   const Options options = options_from_flags(flags);
   if (!json_path.empty()) check_output_path(json_path, "--json");

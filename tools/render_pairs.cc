@@ -1,6 +1,6 @@
 // mvfilter_render OUT_DIR [--pairs N] [--seed S] [--texture auto|procedural|IMAGE]
 //                         [--deformation mixed|large|spread] [--images-for K] [--jpeg]
-//                         [--specular L]
+//                         [--specular L] [--sequence N]
 //
 // Renders annotated pairs with known truth: a textured, gently curved organ-like surface seen by
 // two pinhole cameras (lateral, forward or mixed motion, 0.5-4 deg of rotation), non-rigid
@@ -33,6 +33,7 @@
 #include "drawing.h"
 #include "mvfilter/essential.h"
 #include "mvfilter/matching.h"
+#include "rendered_sequence.h"
 #include "report.h"
 #include "tissue.h"
 
@@ -240,6 +241,26 @@ std::string label(const Scene& s, const Eigen::Matrix3d& F, const Point2& xa, co
   return "rigid";
 }
 
+// --sequence: the frames of a rendered video, its K and what mvfilter_evaluate --track needs to
+// make the same scene again.
+int render_sequence(const std::string& out_dir, std::uint64_t seed, int frames) {
+  make_output_folder(out_dir, "OUT_DIR");
+  const fs::path out(out_dir);
+  fs::create_directories(out / "frames");
+  const RenderedSequence s = make_rendered_sequence(seed, frames);
+  for (int k = 0; k < frames; ++k) {
+    char name[32];
+    std::snprintf(name, sizeof name, "frame_%03d.png", k);
+    write_image_atomic((out / "frames" / name).string(), ".png", render_frame(s, k));
+  }
+  write_file_atomic((out / "K.txt").string(), format_intrinsics(s.K));
+  const Json j = {{"format", kRenderedSequenceFormat}, {"seed", seed}, {"frames", frames}};
+  write_file_atomic((out / "sequence.json").string(), j.dump(2) + "\n");
+  std::fprintf(stderr, "%s: %d frames, %zu deformation regions, seed %llu\n", out_dir.c_str(),
+               frames, s.regions.size(), static_cast<unsigned long long>(seed));
+  return kExitOk;
+}
+
 int run(int argc, char** argv) {
   CLI::App app(
       "Renders annotated pairs with known truth (organ-like surface, deformation, an instrument,\n"
@@ -272,7 +293,14 @@ int run(int argc, char** argv) {
                  "glint; grey levels, 0 = no such test)")
       ->check(CLI::Range(0, 255))
       ->capture_default_str();
+  int sequence_frames = 0;
+  app.add_option("--sequence", sequence_frames,
+                 "instead of pairs: one video of N frames (>= 2) with known truth, OUT_DIR/frames/ "
+                 "frame_000.png ..., K.txt and sequence.json, for mvfilter_track and "
+                 "mvfilter_evaluate --track (tools/rendered_sequence.h)")
+      ->check(CLI::Range(2, 10000));
   parse(app, argc, argv);
+  if (sequence_frames > 0) return render_sequence(out_dir, seed, sequence_frames);
   if (images_for < 0) images_for = pairs;
   if (pairs < 1 || pairs > 10000) throw UsageError("--pairs must be in [1, 10000]");
   const DeformationCase deformation = deformation_name == "large"    ? DeformationCase::kLarge
