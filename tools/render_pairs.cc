@@ -254,6 +254,17 @@ int render_sequence(const std::string& out_dir, std::uint64_t seed, int frames) 
     write_image_atomic((out / "frames" / name).string(), ".png", render_frame(s, k));
   }
   write_file_atomic((out / "K.txt").string(), format_intrinsics(s.K));
+  std::string poses = "# frame, then camera_from_world: R row-major (9 numbers) and t (3)\n";
+  for (int k = 0; k < frames; ++k) {
+    const Pose& p = s.camera_from_world[static_cast<std::size_t>(k)];
+    char line[512];
+    std::snprintf(line, sizeof line,
+                  "%d %.12g %.12g %.12g %.12g %.12g %.12g %.12g %.12g %.12g %.12g %.12g %.12g\n", k,
+                  p.R(0, 0), p.R(0, 1), p.R(0, 2), p.R(1, 0), p.R(1, 1), p.R(1, 2), p.R(2, 0),
+                  p.R(2, 1), p.R(2, 2), p.t.x(), p.t.y(), p.t.z());
+    poses += line;
+  }
+  write_file_atomic((out / "poses.txt").string(), poses);
   const Json j = {{"format", kRenderedSequenceFormat}, {"seed", seed}, {"frames", frames}};
   write_file_atomic((out / "sequence.json").string(), j.dump(2) + "\n");
   std::fprintf(stderr, "%s: %d frames, %zu deformation regions, seed %llu\n", out_dir.c_str(),
@@ -296,7 +307,7 @@ int run(int argc, char** argv) {
   int sequence_frames = 0;
   app.add_option("--sequence", sequence_frames,
                  "instead of pairs: one video of N frames (>= 2) with known truth, OUT_DIR/frames/ "
-                 "frame_000.png ..., K.txt and sequence.json, for mvfilter_track and "
+                 "frame_000.png ..., K.txt, poses.txt and sequence.json, for mvfilter_track and "
                  "mvfilter_evaluate --track (tools/rendered_sequence.h)")
       ->check(CLI::Range(2, 10000));
   parse(app, argc, argv);
