@@ -176,14 +176,7 @@ Scene make_scene(std::mt19937_64& rng, int index, DeformationCase deformation, s
                               Vec2(std::cos(a), std::sin(a)) * px * scale, range(40, 90) * scale});
   }
   // The instrument enters from a random border and moves independently between the frames.
-  const int side = static_cast<int>(u(rng) * 4);
-  Vec2 base, towards(320 + range(-120, 120), 240 + range(-90, 90));
-  if (side == 0) base = Vec2(range(0, 640), -5);
-  if (side == 1) base = Vec2(645, range(0, 480));
-  if (side == 2) base = Vec2(range(0, 640), 485);
-  if (side == 3) base = Vec2(-5, range(0, 480));
-  s.tool_a = {base, (towards - base).normalized(), (towards - base).norm() * range(0.6, 1.0),
-              range(40, 70)};
+  s.tool_a = tool_from_border(rng, 40, 70);
   const double ta = range(0, 2 * M_PI);
   s.tool_b =
       s.tool_a.moved(range(-4, 4) * M_PI / 180.0, Vec2(std::cos(ta), std::sin(ta)) * range(8, 25));

@@ -168,14 +168,7 @@ RenderedSequence make_rendered_sequence(std::uint64_t seed, int frames) {
 
   // The instrument: a shaft from a border towards the middle, 40-130 px wide, swinging by 4-12
   // degrees and sliding by 10-40 px along its axis.
-  const int side = static_cast<int>(u(rng) * 4);
-  Vec2 base, towards(320 + range(-120, 120), 240 + range(-90, 90));
-  if (side == 0) base = Vec2(range(0, 640), -5);
-  if (side == 1) base = Vec2(645, range(0, 480));
-  if (side == 2) base = Vec2(range(0, 640), 485);
-  if (side == 3) base = Vec2(-5, range(0, 480));
-  const Tool rest = {base, (towards - base).normalized(), (towards - base).norm() * range(0.6, 1.0),
-                     range(40, 130)};
+  const Tool rest = tool_from_border(rng, 40, 130);
   const double swing = range(4, 12) * M_PI / 180, swing_period = range(20, 50),
                swing_phase = range(0, 2 * M_PI);
   const double slide = range(10, 40), slide_period = range(25, 60),

@@ -115,6 +115,19 @@ cv::Vec3f tool_colour(const Vec2& local, double width) {
   return cv::Vec3f(static_cast<float>(v), static_cast<float>(v), static_cast<float>(v * 0.97));
 }
 
+Tool tool_from_border(std::mt19937_64& rng, double min_width, double max_width) {
+  std::uniform_real_distribution<double> u(0, 1);
+  auto range = [&](double a, double b) { return a + (b - a) * u(rng); };
+  const int side = static_cast<int>(u(rng) * 4);
+  Vec2 base, towards(320 + range(-120, 120), 240 + range(-90, 90));
+  if (side == 0) base = Vec2(range(0, 640), -5);
+  if (side == 1) base = Vec2(645, range(0, 480));
+  if (side == 2) base = Vec2(range(0, 640), 485);
+  if (side == 3) base = Vec2(-5, range(0, 480));
+  return {base, (towards - base).normalized(), (towards - base).norm() * range(0.6, 1.0),
+          range(min_width, max_width)};
+}
+
 cv::Vec3f shade(const Surface& surface, const cv::Mat& texture, const Vec3& p, const Vec2& material,
                 const Vec3& centre) {
   const double tex_scale = 1024.0 / (1.4 * surface.z0);  // texture pixels per world unit

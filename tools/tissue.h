@@ -46,6 +46,10 @@ struct Tool {      // a shaft entering from the border, drawn in 2D in each imag
   }
 };
 
+// A shaft entering the 640x480 image from a random border towards the middle, as long as 0.6-1.0
+// of that way and min_width-max_width px wide, drawn from rng.
+Tool tool_from_border(std::mt19937_64& rng, double min_width, double max_width);
+
 // Ray origin + s dir against the surface; false when it misses.
 bool intersect(const Surface& surf, const Vec3& origin, const Vec3& dir, Vec3* p);
 
