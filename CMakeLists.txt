@@ -51,6 +51,7 @@ add_library(mvfilter
   src/internal/gates.cc
   src/internal/descriptor_search.cc
   src/internal/model_selection.cc
+  src/internal/reference_age.cc
   src/internal/rival.cc
   src/internal/real_eigenvalues.cc
   src/internal/sturm.cc

@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "internal/checks.h"
+#include "internal/reference_age.h"
 
 namespace mvfilter {
 namespace {
@@ -17,15 +18,17 @@ double ms_since(std::chrono::steady_clock::time_point start) {
       .count();
 }
 
-// The reference ages to try, in order and without repeats: 1, the previous frame's reference age
-// plus one, then powers of two, all within [1, min(max_age, available)].
-std::vector<int> candidate_ages(int last_age, int max_age, int available) {
+// The reference ages to try, in order and without repeats: the one chosen for its baseline (0 =
+// none), 1, the previous frame's reference age plus one, then powers of two, all within [1,
+// min(max_age, available)].
+std::vector<int> candidate_ages(int preferred, int last_age, int max_age, int available) {
   const int bound = std::min(max_age, available);
   std::vector<int> ages;
   const auto add = [&](int age) {
     if (age >= 1 && age <= bound && std::find(ages.begin(), ages.end(), age) == ages.end())
       ages.push_back(age);
   };
+  add(preferred);
   add(1);
   add(last_age + 1);
   for (int age = 2; age <= bound; age *= 2) add(age);
@@ -39,6 +42,15 @@ std::string size_text(const cv::Size& s) {
 // An older reference's search window: the radius times its age, up to this factor.
 constexpr int kMaxRadiusGrowth = 4;
 
+// The median displacement |x_b - x_a| of a pair's matches, pixels (0 without matches).
+double median_motion_px(const MatchResult& m) {
+  std::vector<double> d(m.x_a.size());
+  for (std::size_t i = 0; i < d.size(); ++i) d[i] = (m.x_b[i] - m.x_a[i]).norm();
+  if (d.empty()) return 0.0;
+  std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
+  return d[d.size() / 2];
+}
+
 }  // namespace
 
 bool SequenceOptions::validate(std::string* why) const {
@@ -50,6 +62,10 @@ bool SequenceOptions::validate(std::string* why) const {
   }
   if (min_windowed_matches < 0) {
     if (why) *why = "sequence.min_windowed_matches must be >= 0";
+    return false;
+  }
+  if (!(reference_parallax_px >= 0.0) || !std::isfinite(reference_parallax_px)) {
+    if (why) *why = "sequence.reference_parallax_px must be a finite number >= 0 (0 = off)";
     return false;
   }
   if (calibration_confirmations < 1 || calibration_recheck_interval < 0) {
@@ -95,21 +111,27 @@ FrameResult Sequence::add(const cv::Mat& frame) {
   return result;
 }
 
-Sequence::Candidate Sequence::try_reference(const Frame& reference, int age,
-                                            const OrbFeatures& current, const Options& options,
-                                            FrameResult* result) const {
-  Candidate c;
-  auto start = std::chrono::steady_clock::now();
+MatchResult Sequence::match_reference(const Frame& reference, int age,
+                                      const OrbFeatures& current) const {
   MatchingOptions matching = options_.matching;
   matching.search_radius_px *= std::min(age, kMaxRadiusGrowth);
-  c.matches = match_features(reference.features, current, matching);
+  MatchResult m = match_features(reference.features, current, matching);
   if (matching.search_radius_px > 0.0 &&
-      static_cast<int>(c.matches.x_a.size()) < options_.min_windowed_matches) {
+      static_cast<int>(m.x_a.size()) < options_.min_windowed_matches) {
     MatchingOptions everywhere = options_.matching;
     everywhere.search_radius_px = 0.0;
     MatchResult all = match_features(reference.features, current, everywhere);
-    if (all.x_a.size() > c.matches.x_a.size()) c.matches = std::move(all);
+    if (all.x_a.size() > m.x_a.size()) m = std::move(all);
   }
+  return m;
+}
+
+Sequence::Candidate Sequence::try_reference(const Frame& reference, int age,
+                                            const OrbFeatures& current, const Options& options,
+                                            MatchResult* matched, FrameResult* result) const {
+  Candidate c;
+  auto start = std::chrono::steady_clock::now();
+  c.matches = matched ? std::move(*matched) : match_reference(reference, age, current);
   result->match_ms += ms_since(start);
   start = std::chrono::steady_clock::now();
   MatchPriors priors = c.matches.priors();
@@ -149,11 +171,38 @@ FrameResult Sequence::add(OrbFeatures features) {
         options.check_calibration &&
         (!confirmed || pairs_since_check_ + 1 >= options_.calibration_recheck_interval);
     options.check_calibration = check;
+    // The reference for a baseline (internal/reference_age.h); the pairs matched to find it are
+    // kept for the candidates below.
+    std::vector<std::pair<int, MatchResult>> probed;
+    int preferred = 0;
+    const int bound = std::min(options_.max_reference_age, available);
+    if (options_.reference_parallax_px > 0.0) {
+      const auto probe = [&](int age) {
+        const auto start = std::chrono::steady_clock::now();
+        MatchResult m =
+            match_reference(window_[static_cast<std::size_t>(available - age)], age, features);
+        result.match_ms += ms_since(start);
+        internal::ReferenceProbe p;
+        p.usable =
+            !m.x_a.empty() && static_cast<int>(m.x_a.size()) >= options_.min_windowed_matches;
+        p.median_motion_px = median_motion_px(m);
+        probed.emplace_back(age, std::move(m));
+        return p;
+      };
+      preferred =
+          internal::choose_reference_age(parallax_age_, bound, options_.reference_parallax_px,
+                                         options_.select.degeneracy.no_motion_px, probe);
+      parallax_age_ = preferred;
+    }
     Candidate chosen;
     int chosen_age = 0;
-    for (int age : candidate_ages(last_reference_age_, options_.max_reference_age, available)) {
+    for (int age :
+         candidate_ages(preferred, last_reference_age_, options_.max_reference_age, available)) {
+      MatchResult* matched = nullptr;
+      for (auto& p : probed)
+        if (p.first == age) matched = &p.second;
       Candidate c = try_reference(window_[static_cast<std::size_t>(available - age)], age, features,
-                                  options, &result);
+                                  options, matched, &result);
       // A K that does not fit is no matter of parallax: an older frame does not help.
       const bool wrong_k = c.selection.calibration == Calibration::kUncalibrated;
       const bool tested = ran_motion_vector_test(c.selection);

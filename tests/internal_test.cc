@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <functional>
 #include <random>
 #include <vector>
 
@@ -15,6 +16,7 @@
 #include "internal/motion_consistency.h"
 #include "internal/ransac_impl.h"
 #include "internal/real_eigenvalues.h"
+#include "internal/reference_age.h"
 #include "internal/sampson.h"
 #include "internal/sampson_fit.h"
 #include "internal/stages.h"
@@ -624,6 +626,61 @@ TEST(CalibrationCheck, ManyMismatchesAreCheckedOnTheNearSet) {
     }
   }
   EXPECT_GE(checked, 2);  // seeds whose near-miss band fills by chance, so the search runs
+}
+
+// The reference age for a baseline (internal/reference_age.h), on a camera whose matches move by
+// `rate` pixels a frame: m(a) = rate * a.
+struct MotionProbe {
+  explicit MotionProbe(double r, int usable = 1 << 20) : rate(r), usable_up_to(usable) {}
+  double rate;
+  int usable_up_to;  // older pairs have no matches
+  std::vector<int> asked;
+  ReferenceProbe operator()(int age) {
+    asked.push_back(age);
+    return ReferenceProbe{age <= usable_up_to, rate * age};
+  }
+};
+
+TEST(ReferenceAge, SettlesOnTheYoungestAgeWithTheParallaxMovingAnOctaveAFrame) {
+  constexpr double kParallaxPx = 16.0, kStillPx = 0.5;
+  for (double rate : {1.0, 3.0, 5.0, 9.0, 20.0}) {
+    int youngest = 1;  // the youngest power of two within 8 that reaches the parallax, else 8
+    while (youngest < 8 && rate * youngest < kParallaxPx) youngest *= 2;
+    int age = 1, steps = 0;
+    for (int frame = 0; frame < 6; ++frame) {
+      MotionProbe probe(rate);
+      const int next =
+          internal::choose_reference_age(age, 8, kParallaxPx, kStillPx, std::ref(probe));
+      EXPECT_LE(probe.asked.size(), 2u);                               // at most two pairs matched
+      EXPECT_TRUE(next == age || next == 2 * age || 2 * next == age);  // one octave a frame
+      steps += next != age;
+      age = next;
+    }
+    EXPECT_EQ(age, youngest) << "rate " << rate;
+    EXPECT_LE(steps, 3);
+    // From an older age, it comes down again.
+    int from_old = 8;
+    for (int frame = 0; frame < 4; ++frame) {
+      MotionProbe probe(rate);
+      from_old =
+          internal::choose_reference_age(from_old, 8, kParallaxPx, kStillPx, std::ref(probe));
+    }
+    EXPECT_EQ(from_old, youngest) << "rate " << rate;
+  }
+}
+
+TEST(ReferenceAge, AStillCameraTheBoundAndUnusablePairs) {
+  constexpr double kParallaxPx = 16.0, kStillPx = 0.5;
+  MotionProbe still(0.01);
+  EXPECT_EQ(internal::choose_reference_age(8, 8, kParallaxPx, kStillPx, std::ref(still)), 1);
+  MotionProbe slow(1.0);
+  EXPECT_EQ(internal::choose_reference_age(4, 4, kParallaxPx, kStillPx, std::ref(slow)), 4);
+  EXPECT_EQ(internal::choose_reference_age(9, 2, kParallaxPx, kStillPx, std::ref(slow)), 2);
+  EXPECT_EQ(internal::choose_reference_age(0, 8, kParallaxPx, kStillPx, std::ref(slow)), 2);
+  // The next octave has no matches: stay; the current one has none: step down.
+  MotionProbe short_tracks(1.0, 2);
+  EXPECT_EQ(internal::choose_reference_age(2, 8, kParallaxPx, kStillPx, std::ref(short_tracks)), 2);
+  EXPECT_EQ(internal::choose_reference_age(4, 8, kParallaxPx, kStillPx, std::ref(short_tracks)), 2);
 }
 
 }  // namespace

@@ -1,27 +1,18 @@
-// The rendered sequence's truth (tools/rendered_sequence.h) and its scoring through
-// mvfilter_render --sequence, mvfilter_track --matches and mvfilter_evaluate --track.
+// The rendered sequence's truth (tools/rendered_sequence.h); tools_test.cc runs it end to end
+// (mvfilter_render --sequence, mvfilter_track --matches, mvfilter_evaluate --track).
 #include "rendered_sequence.h"
 
 #include <gtest/gtest.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <algorithm>
-#include <cstdio>
-#include <cstdlib>
-#include <filesystem>
-#include <fstream>
 #include <opencv2/imgproc.hpp>
 #include <random>
-#include <sstream>
 #include <string>
 #include <vector>
 
 namespace mvfilter {
 namespace tools {
 namespace {
-
-namespace fs = std::filesystem;
 
 constexpr int kFrames = 12;
 // The epipolar offset of a rigid point's exact projection, pixels: round-off.
@@ -151,73 +142,6 @@ TEST(RenderedSequence, LabelsFollowTheTruth) {
   EXPECT_GT(rigid, 1000);
   EXPECT_GT(nonrigid, 0);  // a push or pulse reaches 1 px somewhere
   EXPECT_GT(tools, 0);
-}
-
-struct Ran {
-  int exit_code;
-  std::string output;
-};
-Ran run(const std::string& command) {
-  Ran r{-1, ""};
-  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
-  if (!pipe) return r;
-  char buffer[4096];
-  while (std::fgets(buffer, sizeof buffer, pipe)) r.output += buffer;
-  const int status = pclose(pipe);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
-
-TEST(RenderedSequence, RenderTrackAndScore) {
-  const fs::path dir = fs::temp_directory_path() / ("mvfilter_seq_" + std::to_string(getpid()));
-  fs::remove_all(dir);
-  const std::string seq = (dir / "seq").string(), track = (dir / "track.jsonl").string();
-  fs::create_directories(dir);
-  Ran r = run(std::string(MVFILTER_RENDER) + " " + seq + " --sequence 6 --seed 5");
-  ASSERT_EQ(r.exit_code, 0) << r.output;
-  for (const char* f : {"K.txt", "sequence.json", "frames/frame_000.png", "frames/frame_005.png"})
-    EXPECT_TRUE(fs::exists(fs::path(seq) / f)) << f;
-  r = run(std::string(MVFILTER_TRACK) + " " + seq + "/frames --K " + seq + "/K.txt --out " + track +
-          " --matches --quiet");
-  ASSERT_EQ(r.exit_code, 0) << r.output;
-  r = run(std::string(MVFILTER_EVALUATE) + " " + seq + " --track " + track);
-  ASSERT_EQ(r.exit_code, 0) << r.output;
-  EXPECT_NE(r.output.find("5 pairs scored"), std::string::npos) << r.output;
-  for (const char* row : {"| mvfilter_track |", "| true geometry at its references |",
-                          "| OpenCV 5-point E, USAC_MAGSAC 1.5 px |"})
-    EXPECT_NE(r.output.find(row), std::string::npos) << row << "\n" << r.output;
-  // The scored matches are the track's: the counts add up to the matches of its records.
-  long matches = 0;
-  {
-    std::ifstream in(track);
-    std::string line;
-    while (std::getline(in, line)) {
-      const std::size_t at = line.find("\"N\":");
-      if (at != std::string::npos) matches += std::atol(line.c_str() + at + 4);
-    }
-  }
-  long rigid, nonrigid, tool, mismatch;
-  ASSERT_EQ(std::sscanf(r.output.c_str(),
-                        "5 pairs scored: %ld rigid, %ld nonrigid, %ld tool, %ld mismatch", &rigid,
-                        &nonrigid, &tool, &mismatch),
-            4)
-      << r.output;
-  EXPECT_EQ(rigid + nonrigid + tool + mismatch, matches);
-  EXPECT_GT(rigid, nonrigid + tool + mismatch);
-
-  // Input it cannot score is named, with exit 2.
-  r = run(std::string(MVFILTER_EVALUATE) + " " + dir.string() + " --track " + track);
-  EXPECT_EQ(r.exit_code, 2) << r.output;
-  EXPECT_NE(r.output.find("sequence.json"), std::string::npos) << r.output;
-  const std::string plain = (dir / "plain.jsonl").string();
-  ASSERT_EQ(run(std::string(MVFILTER_TRACK) + " " + seq + "/frames --K " + seq + "/K.txt --out " +
-                plain + " --quiet")
-                .exit_code,
-            0);
-  r = run(std::string(MVFILTER_EVALUATE) + " " + seq + " --track " + plain);
-  EXPECT_EQ(r.exit_code, 2) << r.output;
-  EXPECT_NE(r.output.find("--matches"), std::string::npos) << r.output;
-  fs::remove_all(dir);
 }
 
 }  // namespace

@@ -40,8 +40,11 @@ TEST(Sequence, ComparesWithAnOlderFrameWhenThePreviousOneHasNoParallax) {
   std::vector<cv::Mat> frames;
   for (const Pose& p : poses) frames.push_back(video.render(p));
 
-  Sequence with_window(video.K());
-  SequenceOptions previous_only_options;
+  // The previous frame first (no reference chosen for a baseline): the window's fallback.
+  SequenceOptions window_options;
+  window_options.reference_parallax_px = 0.0;
+  Sequence with_window(video.K(), window_options);
+  SequenceOptions previous_only_options = window_options;
   previous_only_options.max_reference_age = 1;
   Sequence previous_only(video.K(), previous_only_options);
   std::vector<FrameResult> window_results, previous_results;
@@ -81,7 +84,9 @@ constexpr double kMaxRigidFlicker = 0.05;
 
 TEST(Sequence, RigidVideoKeepsItsVerdicts) {
   const SyntheticVideo video;
-  Sequence sequence(video.K());
+  SequenceOptions previous_frame;  // every pair with the previous frame: tracks over 3 frames
+  previous_frame.reference_parallax_px = 0.0;
+  Sequence sequence(video.K(), previous_frame);
   for (int k = 0; k < 5; ++k) {
     const FrameResult r = sequence.add(video.render(camera(0.06 * k, 0.01 * k, 0.2 * k)));
     EXPECT_EQ(r.reference, k - 1);
@@ -95,6 +100,58 @@ TEST(Sequence, RigidVideoKeepsItsVerdicts) {
     }
   }
   EXPECT_LT(sequence.stats().flicker(), kMaxRigidFlicker);
+}
+
+// A camera that moves a few pixels a frame: the reference becomes an older frame, whose matches
+// move by the parallax wanted, and that pair's translation direction is closer to the truth than
+// the previous frame's. A still camera keeps the previous frame.
+constexpr int kSlowFrames = 10;
+TEST(Sequence, TheReferenceIsChosenForItsBaseline) {
+  const SyntheticVideo video;
+  std::vector<Pose> poses;
+  for (int k = 0; k < kSlowFrames; ++k) poses.push_back(camera(0.06 * k, 0.01 * k, 0.1 * k));
+  SequenceOptions previous_frame;
+  previous_frame.reference_parallax_px = 0.0;
+  Sequence chosen(video.K()), previous(video.K(), previous_frame);
+  double error_chosen = 0, error_previous = 0;
+  int older = 0;
+  for (int k = 0; k < kSlowFrames; ++k) {
+    const cv::Mat frame = video.render(poses[static_cast<std::size_t>(k)]);
+    const FrameResult c = chosen.add(frame), p = previous.add(frame);
+    if (k == 0) continue;
+    EXPECT_EQ(p.reference, k - 1);
+    ASSERT_GE(c.reference, std::max(0, k - chosen.options().max_reference_age));
+    ASSERT_LT(c.reference, k);
+    if (k < kSlowFrames / 2) continue;  // once the window holds older frames
+    older += c.reference < k - 1;
+    ASSERT_EQ(c.selection.status, Status::kOk) << "frame " << k;
+    ASSERT_EQ(p.selection.status, Status::kOk) << "frame " << k;
+    // The chosen pair's matches move by the parallax wanted (the window reaches that far).
+    double moved = 0;
+    std::vector<double> d;
+    for (std::size_t i = 0; i < c.matches.x_a.size(); ++i)
+      d.push_back((c.matches.x_b[i] - c.matches.x_a[i]).norm());
+    std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
+    moved = d[d.size() / 2];
+    EXPECT_GE(moved, chosen.options().reference_parallax_px) << "frame " << k;
+    error_chosen += synthetic::direction_error_deg(
+        c.selection.t, relative_pose(poses[static_cast<std::size_t>(c.reference)],
+                                     poses[static_cast<std::size_t>(k)])
+                           .t);
+    error_previous += synthetic::direction_error_deg(
+        p.selection.t,
+        relative_pose(poses[static_cast<std::size_t>(k - 1)], poses[static_cast<std::size_t>(k)])
+            .t);
+  }
+  EXPECT_EQ(older, kSlowFrames - kSlowFrames / 2);
+  EXPECT_LT(error_chosen, error_previous);
+
+  Sequence still(video.K());
+  const cv::Mat frame = video.render(camera(0, 0, 0));
+  for (int k = 0; k < 4; ++k) {
+    const FrameResult r = still.add(frame);
+    EXPECT_EQ(r.reference, k - 1);
+  }
 }
 
 // Features of a point cloud seen from three poses, one random descriptor per 3D point, so that

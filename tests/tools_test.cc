@@ -1012,7 +1012,10 @@ TEST_F(ToolsTest, TrackWritesARecordPerFrameAndAVideo) {
   for (int k = 1; k < 6; ++k) {
     const nlohmann::json& j = lines[static_cast<std::size_t>(k)];
     EXPECT_EQ(j["frame"], k);
-    EXPECT_EQ(j["reference"], k - 1);
+    // A reference within the window (--max-age 8), chosen for its baseline.
+    const int reference = j["reference"];
+    EXPECT_GE(reference, 0);
+    EXPECT_LT(reference, k);
     EXPECT_EQ(j["status"], "ok");
     EXPECT_EQ(j["calibration"], "given");
     EXPECT_EQ(j["motion_vector_test"], true);
@@ -1025,7 +1028,7 @@ TEST_F(ToolsTest, TrackWritesARecordPerFrameAndAVideo) {
               n);
     EXPECT_LE(j["rejected"]["undetermined"].get<int>(), kept);
     EXPECT_GT(kept, 0.9 * n);  // a rigid scene
-    const Pose estimate = json_pose(j), truth = render_video_pose(k - 1, k);
+    const Pose estimate = json_pose(j), truth = render_video_pose(reference, k);
     EXPECT_LT(synthetic::rotation_error_deg(estimate.R, truth.R), kVideoMaxRotationErrorDeg) << k;
     EXPECT_LT(synthetic::direction_error_deg(estimate.t, truth.t), kVideoMaxDirectionErrorDeg) << k;
     EXPECT_EQ(j["R"].size(), 9u);
@@ -1033,7 +1036,8 @@ TEST_F(ToolsTest, TrackWritesARecordPerFrameAndAVideo) {
     EXPECT_GT(j["sigma_px"].get<double>(), 0.0);
     for (const char* stage : {"read", "detect", "match", "select", "write"})
       EXPECT_TRUE(j["ms"].contains(stage)) << stage;
-    if (k >= 2) EXPECT_GT(j["tracked"].get<int>(), 300);
+    // Tracked: matched again after a verdict in the reference's own pair.
+    if (reference >= 1) EXPECT_GT(j["tracked"].get<int>(), 300);
   }
 
   cv::VideoCapture written((dir_ / "v.avi").string());
@@ -1105,6 +1109,56 @@ TEST_F(ToolsTest, TrackWritesEachPairsMatchesAndVerdictsInTheInputsPixels) {
   EXPECT_NE(r.output.find("--matches needs --out"), std::string::npos) << r.output;
 }
 
+// A rendered video with known truth, tracked and scored (tools/track_scoring.h).
+TEST_F(ToolsTest, RenderTrackAndScoreASequence) {
+  const fs::path& dir = dir_;
+  const std::string seq = (dir / "seq").string(), track = (dir / "track.jsonl").string();
+  Ran r = run(std::string(MVFILTER_RENDER) + " " + seq + " --sequence 6 --seed 5");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  for (const char* f : {"K.txt", "sequence.json", "frames/frame_000.png", "frames/frame_005.png"})
+    EXPECT_TRUE(fs::exists(fs::path(seq) / f)) << f;
+  r = run(std::string(MVFILTER_TRACK) + " " + seq + "/frames --K " + seq + "/K.txt --out " + track +
+          " --matches --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = run(std::string(MVFILTER_EVALUATE) + " " + seq + " --track " + track);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("5 pairs scored"), std::string::npos) << r.output;
+  for (const char* row : {"| mvfilter_track |", "| true geometry at its references |",
+                          "| OpenCV 5-point E, USAC_MAGSAC 1.5 px |"})
+    EXPECT_NE(r.output.find(row), std::string::npos) << row << "\n" << r.output;
+  // The scored matches are the track's: the counts add up to the matches of its records.
+  long matches = 0;
+  {
+    std::ifstream in(track);
+    std::string line;
+    while (std::getline(in, line)) {
+      const std::size_t at = line.find("\"N\":");
+      if (at != std::string::npos) matches += std::atol(line.c_str() + at + 4);
+    }
+  }
+  long rigid, nonrigid, tool, mismatch;
+  ASSERT_EQ(std::sscanf(r.output.c_str(),
+                        "5 pairs scored: %ld rigid, %ld nonrigid, %ld tool, %ld mismatch", &rigid,
+                        &nonrigid, &tool, &mismatch),
+            4)
+      << r.output;
+  EXPECT_EQ(rigid + nonrigid + tool + mismatch, matches);
+  EXPECT_GT(rigid, nonrigid + tool + mismatch);
+
+  // Input it cannot score is named, with exit 2.
+  r = run(std::string(MVFILTER_EVALUATE) + " " + dir.string() + " --track " + track);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("sequence.json"), std::string::npos) << r.output;
+  const std::string plain = (dir / "plain.jsonl").string();
+  ASSERT_EQ(run(std::string(MVFILTER_TRACK) + " " + seq + "/frames --K " + seq + "/K.txt --out " +
+                plain + " --quiet")
+                .exit_code,
+            0);
+  r = run(std::string(MVFILTER_EVALUATE) + " " + seq + " --track " + plain);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("--matches"), std::string::npos) << r.output;
+}
+
 TEST_F(ToolsTest, TrackSkipsACorruptFrameAndReportsIt) {
   const fs::path frames = dir_ / "frames";
   fs::create_directories(frames);
@@ -1114,7 +1168,7 @@ TEST_F(ToolsTest, TrackSkipsACorruptFrameAndReportsIt) {
   write(frames / "f2.png", "\x89PNG\r\n\x1a\n this frame was cut short");
   write(frames / "notes.txt", "not a frame");
   const Ran r = run(std::string(MVFILTER_TRACK) + " " + q(frames) + " --K " + q(dir_ / "K.txt") +
-                    " --out " + q(dir_ / "f.jsonl") + " --quiet");
+                    " --out " + q(dir_ / "f.jsonl") + " --quiet --parallax 0");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("skipped: f2.png cannot be decoded"), std::string::npos) << r.output;
   const std::vector<nlohmann::json> lines = read_lines(dir_ / "f.jsonl");

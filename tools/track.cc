@@ -25,6 +25,9 @@
 #include <opencv2/videoio.hpp>
 #include <thread>
 #include <vector>
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
 #ifdef __linux__
 #include <sys/resource.h>
 #include <sys/syscall.h>
@@ -236,6 +239,12 @@ int run(int argc, char** argv) {
                  "the oldest reference, in frames back (1 = the previous frame only)")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
+  app.add_option("--parallax", sequence.reference_parallax_px,
+                 "choose the youngest reference (1, 2, 4, ... frames back, within --max-age) "
+                 "whose matches move by a median of PX pixels (scaled pixels; 0 = the previous "
+                 "frame first)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   app.add_option("--frames", reader_settings.max_frames, "stop after N frames (0 = all)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
@@ -397,5 +406,14 @@ int run(int argc, char** argv) {
 }  // namespace mvfilter
 
 int main(int argc, char** argv) {
+#ifdef __GLIBC__
+  // Every frame's ORB pyramids (and the detection mask's) are allocated and freed again. With
+  // glibc's default thresholds blocks of that size are mapped and unmapped, or trimmed from the
+  // reader thread's arena, on every frame, and faulted in again on the next: with the glint mask
+  // that halved the detection rate (endo.mp4 at 640x360, --detect-only: 80 against 163 fps).
+  // Keeping them in the heap costs at most the trim threshold in resident memory.
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 64 << 20);
+#endif
   return mvfilter::tools::run_tool("mvfilter_track", mvfilter::tools::run, argc, argv);
 }

@@ -36,8 +36,7 @@ struct MatchingOptions {
   // tissue or metal that is a glint, which moves with the light and not with the surface, so a
   // corner on its rim follows the light. detect_orb then detects no keypoint within
   // specular_margin_px (in x and in y, full-size pixels) of a saturated pixel, and ORB's keypoint
-  // budget goes to the rest of the image. 0 = no such test (the default for image pairs;
-  // SequenceOptions turns it on for video).
+  // budget goes to the rest of the image. 0 = no such test (the default, for pairs and video).
   int specular_level = 0;
   double specular_margin_px = 4.0;
 

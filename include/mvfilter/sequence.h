@@ -1,8 +1,9 @@
 // Stage 1 and select() on a video: frames fed one at a time, each detected once.
 //
 //   features_k = ORB(frame_k)                                  (detected once, kept for a window)
-//   r          = the newest frame within max_reference_age whose pair with frame k can run the
-//                motion-vector test (Eq. 3): frame k - 1 first, then older ones
+//   r          = the youngest frame within max_reference_age whose matches with frame k move by
+//                reference_parallax_px (a baseline), and whose pair can run the motion-vector
+//                test (Eq. 3); else frame k - 1, then older ones
 //   matches    = features_r -> features_k within a search window (MatchingOptions)
 //   selection  = select(matches, K, match priors, and the last pair's pose as a warm start)
 //
@@ -39,7 +40,8 @@ struct SequenceOptions {
   // window around each feature's position in the reference frame, in detection pixels (in the
   // 25 fps endo.mp4 at 640x360, of the kept matches between consecutive frames found in a 40 px
   // window, 99 % move less than 12.1 px and 99.9 % less than 17.7 px). A reference `age` frames
-  // back is searched within search_radius_px * min(age, 4).
+  // back is searched within search_radius_px * min(age, 4). MatchingOptions::specular_level
+  // (off here too) keeps keypoints off glints; docs/video.md, Glints, has what it costs and gives.
   MatchingOptions matching = [] {
     MatchingOptions m;
     m.search_radius_px = 16.0;
@@ -51,6 +53,13 @@ struct SequenceOptions {
   // 8, ... up to this bound; the first pair that runs the motion-vector test is taken, and when
   // none does, the pair with the previous frame.
   int max_reference_age = 8;
+  // The baseline a reference should give, pixels (src/internal/reference_age.h): the reference
+  // is the youngest frame, at ages 1, 2, 4, ... within max_reference_age, whose matches with
+  // this frame move by a median of at least this much, found from the previous frame's age by at
+  // most one octave a frame. Between neighbouring frames the camera moves a pixel or a few, too
+  // little to tell its motion from the tissue's or an instrument's. A still camera keeps the
+  // previous frame. 0 = no such choice: the previous frame first.
+  double reference_parallax_px = 16.0;
   // A windowed match that leaves fewer matches than this is matched again over all of the
   // reference's features (a fast camera motion moves features beyond the window).
   int min_windowed_matches = 50;
@@ -140,8 +149,12 @@ class Sequence {
   };
   // Throws InvalidInput when `size` (if known) differs from the first frame's.
   void check_frame_size(const cv::Size& size) const;
+  // The matches of `current` with the reference `age` frames back: within the search window
+  // grown with the age, over all of the reference's features when that leaves too few.
+  MatchResult match_reference(const Frame& reference, int age, const OrbFeatures& current) const;
+  // Matches (unless `matched` holds them already) and selects one candidate pair.
   Candidate try_reference(const Frame& reference, int age, const OrbFeatures& current,
-                          const Options& options, FrameResult* result) const;
+                          const Options& options, MatchResult* matched, FrameResult* result) const;
 
   Eigen::Matrix3d K_;
   SequenceOptions options_;
@@ -150,6 +163,7 @@ class Sequence {
   std::deque<Frame> window_;  // the newest max_reference_age frames, oldest first
   int next_index_ = 0;
   int last_reference_age_ = 1;
+  int parallax_age_ = 1;           // the age the baseline search settled on (reference_age.h)
   std::optional<Pose> last_pose_;  // the previous frame's chosen pair's, when it had a geometry
   int calibration_streak_ = 0;     // consecutive checked pairs on which K fit
   int pairs_since_check_ = 0;

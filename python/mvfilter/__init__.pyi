@@ -214,6 +214,7 @@ class SequenceOptions:
     matching: MatchingOptions
     select: Options
     max_reference_age: int
+    reference_parallax_px: float
     min_windowed_matches: int
     calibration_confirmations: int
     calibration_recheck_interval: int

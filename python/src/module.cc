@@ -501,6 +501,10 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("select", &SequenceOptions::select, "select()'s options for every pair")
       .def_readwrite("max_reference_age", &SequenceOptions::max_reference_age,
                      "the oldest frame a frame may be compared with, in frames back (>= 1)")
+      .def_readwrite("reference_parallax_px", &SequenceOptions::reference_parallax_px,
+                     "the reference is the youngest frame (ages 1, 2, 4, ...) whose matches move\n"
+                     "by a median of at least this many pixels, for a baseline; 0 = the previous\n"
+                     "frame first")
       .def_readwrite("min_windowed_matches", &SequenceOptions::min_windowed_matches,
                      "a windowed match that leaves fewer matches is matched again over all of\n"
                      "the reference's features")

@@ -354,7 +354,9 @@ def layered_frames(n):
 
 def test_sequence_feeds_frames_and_reports_references():
     frames = layered_frames(4)
-    seq = mvfilter.Sequence(K)
+    options = mvfilter.SequenceOptions()
+    options.reference_parallax_px = 0.0  # the previous frame first
+    seq = mvfilter.Sequence(K, options)
     results = [seq.add(f) for f in frames]
     assert results[0].reference is None and results[0].num_keypoints > 1000
     for k in range(1, 4):
@@ -452,9 +454,10 @@ def test_sequence_skips_glints_when_asked():
         f[100:112, 200:220] = 255
         f[300:306, 500:509] = 255
     glint = int(np.count_nonzero(frames[0] == 255))
-    plain = mvfilter.Sequence(K).add(frames[0])
-    assert plain.specular_pixels == 0
     options = mvfilter.SequenceOptions()
+    assert options.matching.specular_level == 0  # off by default
+    plain = mvfilter.Sequence(K, options).add(frames[0])
+    assert plain.specular_pixels == 0
     options.matching.specular_level = 250
     options.matching.specular_margin_px = 4.0
     seq = mvfilter.Sequence(K, options)
