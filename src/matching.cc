@@ -24,51 +24,17 @@ double noise_scale(double step_a, int octave_a, double step_b, int octave_b) {
 }
 
 // The detection mask off the glints (MatchingOptions::specular_level) into *out: 0 within r
-// pixels, in x and in y, of a pixel of grey level >= level, and where `mask` (if given) is 0; 255
-// elsewhere. A square dilation in two running passes, along the rows and then down the columns,
-// each linear in the pixels and on the calling thread: OpenCV's filters hand work to threads that
-// a video's decoder keeps busy, which halved a reader thread's frame rate. Returns the glint
-// pixels; with none, *out is left untouched.
+// pixels, in x and in y, of a pixel of grey level >= level (a square dilation), and where `mask`
+// (if given) is 0; 255 elsewhere. Returns the glint pixels; with none, *out is left untouched.
 int glint_mask(const cv::Mat& grey, int level, int r, const cv::Mat& mask, cv::Mat* out) {
-  const int w = grey.cols, h = grey.rows;
-  constexpr int kFar = 1 << 20;
-  cv::Mat near_x(h, w, CV_8U);  // 1: a glint within r along the row
-  int count = 0;
-  for (int y = 0; y < h; ++y) {
-    const uchar* g = grey.ptr<uchar>(y);
-    uchar* n = near_x.ptr<uchar>(y);
-    int last = -kFar;
-    for (int x = 0; x < w; ++x) {
-      if (g[x] >= level) last = x, ++count;
-      n[x] = x - last <= r;
-    }
-    last = kFar;
-    for (int x = w - 1; x >= 0; --x) {
-      if (g[x] >= level) last = x;
-      n[x] |= last - x <= r;
-    }
-  }
+  cv::Mat glints;
+  cv::threshold(grey, glints, level - 1, 255, cv::THRESH_BINARY);
+  const int count = cv::countNonZero(glints);
   if (count == 0) return 0;
-  out->create(h, w, CV_8U);
-  std::vector<int> since(static_cast<std::size_t>(w), kFar);  // rows since a near_x row, per column
-  for (int y = 0; y < h; ++y) {
-    const uchar* n = near_x.ptr<uchar>(y);
-    uchar* o = out->ptr<uchar>(y);
-    for (int x = 0; x < w; ++x) {
-      since[x] = n[x] ? 0 : std::min(since[x] + 1, kFar);
-      o[x] = since[x] <= r ? 0 : 255;
-    }
-  }
-  std::fill(since.begin(), since.end(), kFar);
-  for (int y = h - 1; y >= 0; --y) {
-    const uchar* n = near_x.ptr<uchar>(y);
-    const uchar* m = mask.empty() ? nullptr : mask.ptr<uchar>(y);
-    uchar* o = out->ptr<uchar>(y);
-    for (int x = 0; x < w; ++x) {
-      since[x] = n[x] ? 0 : std::min(since[x] + 1, kFar);
-      if (since[x] <= r || (m && m[x] == 0)) o[x] = 0;
-    }
-  }
+  cv::dilate(glints, glints,
+             cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * r + 1, 2 * r + 1)));
+  *out = glints == 0;
+  if (!mask.empty()) *out &= mask != 0;
   return count;
 }
 

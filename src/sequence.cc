@@ -9,6 +9,7 @@
 
 #include "internal/checks.h"
 #include "internal/reference_age.h"
+#include "internal/statistics.h"
 
 namespace mvfilter {
 namespace {
@@ -46,9 +47,7 @@ constexpr int kMaxRadiusGrowth = 4;
 double median_motion_px(const MatchResult& m) {
   std::vector<double> d(m.x_a.size());
   for (std::size_t i = 0; i < d.size(); ++i) d[i] = (m.x_b[i] - m.x_a[i]).norm();
-  if (d.empty()) return 0.0;
-  std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
-  return d[d.size() / 2];
+  return internal::median_in_place(&d, 0.0);
 }
 
 }  // namespace

@@ -410,7 +410,7 @@ int main(int argc, char** argv) {
   // Every frame's ORB pyramids (and the detection mask's) are allocated and freed again. With
   // glibc's default thresholds blocks of that size are mapped and unmapped, or trimmed from the
   // reader thread's arena, on every frame, and faulted in again on the next: with the glint mask
-  // that halved the detection rate (endo.mp4 at 640x360, --detect-only: 80 against 163 fps).
+  // that halved the detection rate (endo.mp4 at 640x360, --detect-only).
   // Keeping them in the heap costs at most the trim threshold in resident memory.
   mallopt(M_MMAP_THRESHOLD, 32 << 20);
   mallopt(M_TRIM_THRESHOLD, 64 << 20);

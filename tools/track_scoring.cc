@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "annotated_pair.h"
+#include "mvfilter/epipolar.h"
 #include "rendered_sequence.h"
 #include "report.h"
 
@@ -54,13 +55,6 @@ std::string ratio(long a, long b) {
   char s[32];
   std::snprintf(s, sizeof s, "%.3f", static_cast<double>(a) / static_cast<double>(b));
   return s;
-}
-
-double sampson(const Eigen::Matrix3d& F, const Point2& a, const Point2& b) {
-  const Eigen::Vector3d Fa = F * a.homogeneous(), Fb = F.transpose() * b.homogeneous();
-  const double e = b.homogeneous().dot(Fa);
-  return std::abs(e) /
-         std::sqrt(Fa.x() * Fa.x() + Fa.y() * Fa.y() + Fb.x() * Fb.x() + Fb.y() * Fb.y());
 }
 
 }  // namespace
@@ -140,7 +134,7 @@ Json score_track(const std::string& sequence_dir, const std::string& track_path)
       const Kind kind = kind_of(truth.kind);
       const bool ours =
           !(verdicts[i] == "kept" || (keep_undetermined && verdicts[i] == "undetermined"));
-      const bool ideal = sampson(F, x_a[i], x_b[i]) > kLimitSampsonPx;
+      const bool ideal = sampson_distance(F, x_a[i], x_b[i]) > kLimitSampsonPx;
       const bool theirs = !cv_mask.empty() && cv_mask.at<uchar>(static_cast<int>(i)) == 0;
       front_end.add(kind, truth.epi_offset_px, ours);
       limit.add(kind, truth.epi_offset_px, ideal);
