@@ -52,6 +52,12 @@ double median_motion_px(const MatchResult& m) {
 
 }  // namespace
 
+Options video_select_options() {
+  Options o;
+  o.motion_vector.noise_k = 4.5;
+  return o;
+}
+
 bool SequenceOptions::validate(std::string* why) const {
   if (!matching.validate(why)) return false;
   if (!select.validate(why)) return false;

@@ -9,6 +9,8 @@
 #include <random>
 #include <vector>
 
+#include "mvfilter/epipolar.h"
+#include "mvfilter/essential.h"
 #include "synthetic.h"
 #include "video.h"
 
@@ -220,6 +222,68 @@ TEST(Sequence, FlickerCountsTheTrackedKeypointsWhoseVerdictFlips) {
   EXPECT_DOUBLE_EQ(sequence.stats().flicker(), static_cast<double>(kMoved) / kPoints);
 }
 
+// The motion-vector bound of a video pair (video_select_options(): 4.5 sigmas) against a pair's
+// (3 sigmas), on keypoint noise with heavier tails than a Gaussian's: Laplace noise of 0.3 px
+// standard deviation per coordinate, and a tenth of the points moved by 4 px in a random
+// direction. The video bound drops at most a quarter as many rigid matches, and all the same every
+// moved point that lies kVisibleOffsetPx (6.7 noise sigmas) or more off its true epipolar line (a
+// move along the line is no epipolar offset).
+constexpr double kLaplaceScalePx = 0.3 / M_SQRT2;  // standard deviation 0.3 px
+constexpr double kMovedPx = 4.0;
+constexpr double kVisibleOffsetPx = 2.0;  // Sampson distance to the true F
+TEST(Sequence, TheVideoMotionVectorBoundDropsFewerRigidMatchesOnHeavyTailedNoise) {
+  const Eigen::Matrix3d K = synthetic::default_K();
+  std::mt19937_64 rng(11);
+  constexpr int kPoints = 2000, kMoved = 200;
+  const Cloud cloud = random_cloud(kPoints, rng, 5);
+  std::exponential_distribution<double> magnitude(1.0 / kLaplaceScalePx);
+  std::bernoulli_distribution sign(0.5);
+  std::uniform_real_distribution<double> angle(0.0, 2.0 * M_PI);
+  const auto laplace = [&] { return sign(rng) ? magnitude(rng) : -magnitude(rng); };
+  std::vector<Eigen::Vector2d> noise0(kPoints), noise1(kPoints);
+  for (int i = 0; i < kPoints; ++i) {
+    noise0[static_cast<std::size_t>(i)] = Eigen::Vector2d(laplace(), laplace());
+    noise1[static_cast<std::size_t>(i)] = Eigen::Vector2d(laplace(), laplace());
+    if (i < kMoved) {
+      const double a = angle(rng);
+      noise1[static_cast<std::size_t>(i)] += kMovedPx * Eigen::Vector2d(std::cos(a), std::sin(a));
+    }
+  }
+  const Pose p0 = camera(0, 0, 0), p1 = camera(0.3, 0.05, 1.0);
+  const Pose truth = relative_pose(p0, p1);
+  const Eigen::Matrix3d F = fundamental_from_essential(essential_from_pose(truth), K);
+  const auto rejected = [&](double noise_k, int* rigid, int* moved, int* visible) {
+    SequenceOptions options;
+    options.matching.search_radius_px = 0.0;
+    if (noise_k > 0) options.select.motion_vector.noise_k = noise_k;
+    Sequence sequence(K, options);
+    sequence.add(project(cloud.X, p0, cloud.descriptors, K, noise0));
+    const FrameResult r = sequence.add(project(cloud.X, p1, cloud.descriptors, K, noise1));
+    ASSERT_EQ(r.selection.status, Status::kOk);
+    ASSERT_TRUE(r.motion_vector_tested);
+    ASSERT_EQ(static_cast<int>(r.matches.x_a.size()), kPoints);
+    *rigid = *moved = *visible = 0;
+    for (std::size_t i = 0; i < r.matches.index_b.size(); ++i) {
+      const bool dropped = !r.selection.inlier_mask[i];
+      if (r.matches.index_b[i] >= kMoved) {
+        *rigid += dropped;
+      } else if (sampson_distance(F, r.matches.x_a[i], r.matches.x_b[i]) >= kVisibleOffsetPx) {
+        ++*visible;
+        *moved += dropped;
+      }
+    }
+  };
+  int video_rigid = 0, video_moved = 0, pair_rigid = 0, pair_moved = 0, visible = 0;
+  rejected(0.0, &video_rigid, &video_moved, &visible);  // the Sequence's default
+  rejected(Options().motion_vector.noise_k, &pair_rigid, &pair_moved, &visible);
+  EXPECT_GT(visible, kMoved / 4);
+  EXPECT_EQ(video_moved, visible);
+  EXPECT_EQ(pair_moved, visible);
+  // Over seeds 11-14 the pair bound drops 14-25 of the 1800 rigid matches, the video bound 0-3.
+  EXPECT_GT(pair_rigid, 10);
+  EXPECT_LE(4 * video_rigid, pair_rigid);
+}
+
 // Warm start: under constant velocity each pair starts from the previous pair's pose. With RANSAC
 // allowed a single sample, pairs in which 70 % (frame 2) and 91 % (frames 3, 4: 70 % of the points
 // are off in each frame) of the matches are wrong come out right all the same; a single sample is
@@ -236,6 +300,10 @@ TEST(Sequence, TheWarmStartCarriesThePoseThroughPairsOfMostlyWrongMatches) {
   options.matching.search_radius_px = 0.0;
   options.select.epipolar.ransac.min_iterations = 1;
   options.select.epipolar.ransac.max_iterations = 1;
+  // The pair's motion-vector bound: the tolerances below are those of a 3-sigma test. With the
+  // video's 4.5 sigmas, more of the wrong matches land within the bound of their epipolar lines
+  // by chance (frame 3: 14 of 371 kept), and frame 4's rotation is off by 0.24 degrees.
+  options.select.motion_vector.noise_k = Options().motion_vector.noise_k;
   ASSERT_TRUE(options.warm_start);
   Sequence sequence(K, options);
   std::vector<Pose> poses;

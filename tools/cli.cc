@@ -38,10 +38,16 @@ void add_select_flags(CLI::App* app, SelectFlags* f) {
                   "K fits when the calibrated model holds at least this share of the inliers of "
                   "an F fitted without K (default: the mode's, 0.75; COLMAP's is 0.95)")
       ->check(CLI::Range(0.01, 1.0));
+  app->add_option("--noise-k", f->noise_k,
+                  "the noise-calibrated motion-vector test rejects a match offset from its "
+                  "epipolar line by more than K sigmas of the pair's noise (default: the mode's; "
+                  "3 for pairs, 4.5 in mvfilter_track)")
+      ->check(CLI::PositiveNumber);
 }
 
-Options options_from_flags(const SelectFlags& f, const std::string& mode) {
-  Options o = mode == "paper" ? Options::paper() : Options();
+Options options_from_flags(const SelectFlags& f, const std::string& mode,
+                           const Options& default_mode) {
+  Options o = mode == "paper" ? Options::paper() : default_mode;
   if (!std::isnan(f.epsilon_px)) {
     o.epipolar.epsilon_px = f.epsilon_px;
     o.adaptive_epsilon = false;  // an explicit gate is fixed
@@ -49,6 +55,13 @@ Options options_from_flags(const SelectFlags& f, const std::string& mode) {
   if (!std::isnan(f.lambda)) {
     o.motion_vector.lambda_policy = LambdaPolicy::kFixed;
     o.motion_vector.lambda = f.lambda;
+  }
+  if (!std::isnan(f.noise_k)) {
+    if (o.motion_vector.lambda_policy != LambdaPolicy::kNoiseCalibrated)
+      throw UsageError(
+          "--noise-k sets the noise-calibrated motion-vector test of the default mode; with "
+          "--mode paper or --lambda the test has a fixed lambda");
+    o.motion_vector.noise_k = f.noise_k;
   }
   o.epipolar.ransac.seed = f.seed;
   if (f.no_refine) o.refine.enabled = false;

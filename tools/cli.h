@@ -36,12 +36,15 @@ struct SelectFlags {
   bool no_refine = false;
   double rival_share = 0.0;                                            // Options::rival_share
   double calibrated_share = std::numeric_limits<double>::quiet_NaN();  // NaN: the mode's
+  double noise_k = std::numeric_limits<double>::quiet_NaN();           // NaN: the mode's
 };
 void add_select_flags(CLI::App* app, SelectFlags* flags);
 
-// The options of `mode` ("default" or "paper") with the other flags applied. Throws UsageError
-// when they are invalid.
-Options options_from_flags(const SelectFlags& flags, const std::string& mode);
+// The options of `mode` ("default" or "paper") with the other flags applied; `default_mode`
+// stands for the default mode's options (a Sequence has its own, SequenceOptions::select).
+// Throws UsageError when they are invalid.
+Options options_from_flags(const SelectFlags& flags, const std::string& mode,
+                           const Options& default_mode = Options());
 inline Options options_from_flags(const SelectFlags& flags) {
   return options_from_flags(flags, flags.mode);
 }

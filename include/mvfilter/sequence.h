@@ -35,6 +35,13 @@
 
 namespace mvfilter {
 
+// select()'s options for a video pair: the default mode's, with the noise-calibrated
+// motion-vector test at MotionVectorOptions::noise_k = 4.5 sigmas instead of 3. A video
+// reference is chosen for a baseline, so most motion vectors are long enough to test, and at 3
+// sigmas the test rejects 1.3 % of the rigid matches of rendered sequences, five times the
+// 0.27 % of Gaussian noise. docs/video.md, "The motion-vector bound", has the measurements.
+Options video_select_options();
+
 struct SequenceOptions {
   // ORB and the matcher. Features move little between video frames, so the match search is a
   // window around each feature's position in the reference frame, in detection pixels (in the
@@ -47,7 +54,7 @@ struct SequenceOptions {
     m.search_radius_px = 16.0;
     return m;
   }();
-  Options select;  // select()'s options for every pair
+  Options select = video_select_options();  // select()'s options for every pair
   // The oldest frame a frame may be compared with, in frames back (>= 1; 1 = the previous frame
   // only). Candidates in order: 1, the age of the previous frame's reference plus one, then 2, 4,
   // 8, ... up to this bound; the first pair that runs the motion-vector test is taken, and when

@@ -36,6 +36,7 @@ from ._core import (  # noqa: F401
     Verdict,
     match_orb,
     select,
+    video_select_options,
 )
 
 __all__ = [
@@ -43,6 +44,7 @@ __all__ = [
     "MatchingOptions", "MatchResult", "MinimalSolver", "MotionVectorOptions", "Options",
     "RansacOptions", "RansacScoring", "RefineMethod", "RefineOptions", "RivalGeometry", "Selection",
     "Sequence", "SequenceOptions", "SequenceStats", "FrameResult", "StageCounts", "Status", "Verdict", "match_orb", "select",
+    "video_select_options",
 ]
 
 

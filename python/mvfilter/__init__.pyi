@@ -257,6 +257,7 @@ def select(x_a: ArrayLike, x_b: ArrayLike, K: ArrayLike, options: Optional[Optio
            noise_scales: Optional[npt.ArrayLike] = None,
            prior_pose: Optional[Tuple[ArrayLike, ArrayLike]] = None,
            K_b: Optional[ArrayLike] = None) -> Selection: ...
+def video_select_options() -> Options: ...
 def match_orb(image_a: npt.NDArray[np.uint8], image_b: npt.NDArray[np.uint8],
               options: Optional[MatchingOptions] = None,
               mask_a: Optional[npt.NDArray[np.uint8]] = None,

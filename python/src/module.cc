@@ -498,7 +498,8 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("matching", &SequenceOptions::matching,
                      "ORB and the matcher; the search is a window of search_radius_px (16) around\n"
                      "each feature's position in the reference, times min(age, 4)")
-      .def_readwrite("select", &SequenceOptions::select, "select()'s options for every pair")
+      .def_readwrite("select", &SequenceOptions::select,
+                     "select()'s options for every pair; video_select_options() by default")
       .def_readwrite("max_reference_age", &SequenceOptions::max_reference_age,
                      "the oldest frame a frame may be compared with, in frames back (>= 1)")
       .def_readwrite("reference_parallax_px", &SequenceOptions::reference_parallax_px,
@@ -517,6 +518,9 @@ PYBIND11_MODULE(_core, m) {
                      "start each pair's RANSAC from the previous pair's pose when the pairs have\n"
                      "the same age");
   add_validate(sequence_options);
+  m.def("video_select_options", &video_select_options,
+        "select()'s options for a video pair: the default mode's, with the noise-calibrated\n"
+        "motion-vector test at motion_vector.noise_k = 4.5 sigmas instead of 3");
 
   py::class_<FrameResult>(m, "FrameResult", "One frame's result from Sequence.add().")
       .def_readonly("frame", &FrameResult::frame, "index of this frame, from 0")

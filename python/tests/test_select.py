@@ -181,6 +181,12 @@ def test_a_prior_pose_stands_in_for_the_lucky_sample():
     assert mvfilter.SequenceOptions().warm_start
 
 
+def test_a_video_pair_has_its_own_motion_vector_bound():
+    video = mvfilter.video_select_options()
+    assert mvfilter.SequenceOptions().select.motion_vector.noise_k == video.motion_vector.noise_k
+    assert video.motion_vector.noise_k > mvfilter.Options().motion_vector.noise_k
+
+
 def test_a_second_motion_is_a_rival_when_asked_for():
     # 330 matches of one motion and 220 of its inverse (the second scene seen backwards).
     a1, b1, _, R, _ = make_scene(n=330, outlier_ratio=0.0, seed=4)
