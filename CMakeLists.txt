@@ -45,6 +45,7 @@ find_package(Ceres REQUIRED)
 add_library(mvfilter
   src/internal/checks.cc
   src/internal/coherence.cc
+  src/internal/depth_consistency.cc
   src/internal/motion_consistency.cc
   src/internal/estimators.cc
   src/internal/calibration.cc

@@ -248,6 +248,7 @@ void internal::motion_vector_core(const CompensationResult& compensated, const P
         break;
       case Verdict::kEpipolarOutlier:
       case Verdict::kCoherentMotion:  // set after this stage (select.h), never here
+      case Verdict::kDepthOutlier:
         break;
     }
   }

@@ -74,6 +74,10 @@ bool Options::validate(std::string* why) const {
     if (why) *why = "calibrated_share must be in (0, 1]";
     return false;
   }
+  if (!(depth_outlier_sigmas >= 0.0) || !std::isfinite(depth_outlier_sigmas)) {
+    if (why) *why = "depth_outlier_sigmas must be a finite number >= 0 (0 = no depth test)";
+    return false;
+  }
   if (!(rival_share >= 0.0 && rival_share <= 1.0)) {
     if (why) *why = "rival_share must be in [0, 1] (0 = no rival search)";
     return false;

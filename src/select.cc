@@ -8,6 +8,7 @@
 #include "internal/calibration.h"
 #include "internal/checks.h"
 #include "internal/coherence.h"
+#include "internal/depth_consistency.h"
 #include "internal/gates.h"
 #include "internal/model_selection.h"
 #include "internal/rival.h"
@@ -403,6 +404,12 @@ void select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
   // The rival search looks at the epipolar rejections before any is relabelled.
   s.rival = internal::find_rival(x_a, x_b, K, s, options, priors.distances);
   label_coherent(x_a, x_b, options, scales, &s);
+  if (options.depth_outlier_sigmas > 0.0) {
+    const int moved = internal::flag_depth_outliers(
+        x_a, x_b, K, pose, s.sigma_px, options.depth_outlier_sigmas, &s.verdicts, &s.inlier_mask);
+    s.counts.rejected_depth = moved;
+    s.counts.kept -= moved;
+  }
   return finish();
 }
 

@@ -55,6 +55,7 @@ double median_motion_px(const MatchResult& m) {
 Options video_select_options() {
   Options o;
   o.motion_vector.noise_k = 4.5;
+  o.depth_outlier_sigmas = 4.5;
   return o;
 }
 

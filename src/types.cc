@@ -44,6 +44,8 @@ const char* to_string(Verdict verdict) {
       return "undetermined";
     case Verdict::kCoherentMotion:
       return "coherent_motion";
+    case Verdict::kDepthOutlier:
+      return "depth_outlier";
   }
   return "unknown";
 }

@@ -11,6 +11,7 @@
 
 #include "internal/calibration.h"
 #include "internal/coherence.h"
+#include "internal/depth_consistency.h"
 #include "internal/estimators.h"
 #include "internal/geometry.h"
 #include "internal/motion_consistency.h"
@@ -681,6 +682,35 @@ TEST(ReferenceAge, AStillCameraTheBoundAndUnusablePairs) {
   MotionProbe short_tracks(1.0, 2);
   EXPECT_EQ(internal::choose_reference_age(2, 8, kParallaxPx, kStillPx, std::ref(short_tracks)), 2);
   EXPECT_EQ(internal::choose_reference_age(4, 8, kParallaxPx, kStillPx, std::ref(short_tracks)), 2);
+}
+
+// The inverse depth of a point seen under a unit baseline is one over its depth in camera A, and
+// the pixels per unit of inverse depth are the derivative of x_b along its epipolar line.
+constexpr double kInverseDepthRelTol = 1e-9;
+constexpr double kPxPerRhoRelTol = 1e-5;  // against a central difference
+TEST(DepthConsistency, InverseDepthIsOneOverTheDepthUnderAUnitBaseline) {
+  const Eigen::Matrix3d K = synthetic::default_K();
+  Pose p;
+  p.R = synthetic::rotation_from_axis_angle(Eigen::Vector3d(0.03, -0.02, 0.01));
+  p.t = Eigen::Vector3d(0.5, -0.2, 0.3).normalized();
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0), depth(2.0, 20.0);
+  for (int k = 0; k < 50; ++k) {
+    const double z = depth(rng);
+    const Eigen::Vector3d X(0.5 * z * u(rng), 0.4 * z * u(rng), z);
+    const Point2 a = (K * X).hnormalized(), b = (K * (p.R * X + p.t)).hnormalized();
+    double rho = 0.0, along = 0.0;
+    ASSERT_TRUE(inverse_depth(a, b, K, p, &rho, &along));
+    EXPECT_NEAR(rho, 1.0 / z, kInverseDepthRelTol / z) << k;
+    const Eigen::Vector3d ray = K.inverse() * a.homogeneous();
+    const auto at = [&](double r) { return (K * (p.R * ray + r * p.t)).hnormalized(); };
+    const double h = 1e-6;
+    const double numeric = ((at(rho + h) - at(rho - h)) / (2.0 * h)).norm();
+    EXPECT_NEAR(along, numeric, kPxPerRhoRelTol * numeric) << k;
+  }
+  // x_b on the epipole: no depth to read.
+  double rho = 0.0, along = 0.0;
+  EXPECT_FALSE(inverse_depth(Point2(100, 100), (K * p.t).hnormalized(), K, p, &rho, &along));
 }
 
 }  // namespace

@@ -99,7 +99,7 @@ TEST_P(SelectAtOutlierRatio, RemovesTheOutliersAndRecoversThePose) {
       EXPECT_NEAR(s.t.norm(), 1.0, 1e-12);
       EXPECT_EQ(s.inlier_mask.size(), scene.x_a.size());
       EXPECT_EQ(s.counts.kept + s.counts.rejected_epipolar + s.counts.rejected_motion_vector +
-                    s.counts.rejected_coherent +
+                    s.counts.rejected_coherent + s.counts.rejected_depth +
                     (opt.motion_vector.keep_undetermined ? 0 : s.counts.undetermined),
                 static_cast<int>(scene.x_a.size()));
     }
@@ -139,6 +139,9 @@ TEST(Select, OutputsAreConsistent) {
       case Verdict::kCoherentMotion:
         ADD_FAILURE() << "paper mode labels no coherent motion (match " << i << ")";
         break;
+      case Verdict::kDepthOutlier:
+        ADD_FAILURE() << "paper mode has no depth test (match " << i << ")";
+        break;
     }
   }
   // E = [t]x R and F = K^-T E K^-1 of the reported pose.
@@ -158,7 +161,7 @@ TEST(Select, OutputsAreConsistent) {
 // keep_undetermined off, kept + the three rejections + undetermined = N.
 void expect_counts_match_verdicts(const Selection& s, bool keep_undetermined,
                                   const std::string& where) {
-  int verdict_kept = 0, epipolar = 0, motion_vector = 0, coherent = 0, undetermined = 0;
+  int verdict_kept = 0, epipolar = 0, motion_vector = 0, coherent = 0, depth = 0, undetermined = 0;
   int kept_undetermined = 0, masked = 0;
   for (std::size_t i = 0; i < s.verdicts.size(); ++i) {
     masked += s.inlier_mask[i];
@@ -175,6 +178,9 @@ void expect_counts_match_verdicts(const Selection& s, bool keep_undetermined,
       case Verdict::kCoherentMotion:
         ++coherent;
         break;
+      case Verdict::kDepthOutlier:
+        ++depth;
+        break;
       case Verdict::kUndetermined:
         ++undetermined;
         kept_undetermined += s.inlier_mask[i];
@@ -188,8 +194,10 @@ void expect_counts_match_verdicts(const Selection& s, bool keep_undetermined,
   EXPECT_EQ(c.rejected_epipolar, epipolar) << where;
   EXPECT_EQ(c.rejected_motion_vector, motion_vector) << where;
   EXPECT_EQ(c.rejected_coherent, coherent) << where;
+  EXPECT_EQ(c.rejected_depth, depth) << where;
   EXPECT_EQ(c.undetermined, undetermined) << where;
-  const int rejected = c.rejected_epipolar + c.rejected_motion_vector + c.rejected_coherent;
+  const int rejected =
+      c.rejected_epipolar + c.rejected_motion_vector + c.rejected_coherent + c.rejected_depth;
   EXPECT_EQ(c.kept + rejected + (keep_undetermined ? 0 : c.undetermined), c.matches) << where;
 }
 
@@ -684,6 +692,76 @@ TEST(Select, ACoherentGroupOffItsEpipolarLinesIsLabelledCoherentMotion) {
     EXPECT_EQ(plain.counts.rejected_coherent, 0) << where;
     for (Verdict v : plain.verdicts) EXPECT_NE(v, Verdict::kCoherentMotion) << where;
   }
+}
+
+// A scene of two planes with a step between them (depths 3 and 8 units, the left and the right
+// half of image A), seen under a sideways motion with Gaussian keypoint noise, and kSlid of its
+// matches slid by kSlidPx along their epipolar lines: they pass the epipolar test and, sliding
+// away from the epipole, the motion-vector test, with the depth of another point. The depth test
+// (Options::depth_outlier_sigmas) finds them against their neighbours' depths. The step between
+// the planes is a depth edge: a rigid match within a grid cell of it may have most of its
+// neighbours on the other side (seeds 21-27: 5-13 such matches, all within 40 px of the step),
+// and none further away is dropped.
+constexpr int kSlid = 30;
+constexpr double kSlidPx = 12.0;
+constexpr double kMinSlidFound = 0.8;      // of the slid matches (seeds 21-27: 24-29 of 30)
+constexpr double kMaxRigidDropped = 0.02;  // of the others, by the depth test
+constexpr double kStepAtPx = 320.0;        // x in image A
+constexpr double kEdgeZonePx = 40.0;       // about a grid cell
+TEST(Select, TheDepthTestFindsMatchesSlidAlongTheirEpipolarLines) {
+  const Eigen::Matrix3d K = synthetic::default_K();
+  Pose truth;
+  truth.R = synthetic::rotation_from_axis_angle(Eigen::Vector3d(0.0, 0.01, 0.0));
+  truth.t = Eigen::Vector3d(-1.0, 0.1, 0.05).normalized();
+  constexpr double kBaseline = 0.4;  // depth units
+  std::mt19937_64 rng(21);
+  std::uniform_real_distribution<double> px(20.0, 620.0), py(20.0, 460.0);
+  std::normal_distribution<double> noise(0.0, 0.3);
+  Points2 x_a, x_b;
+  while (x_a.size() < 800) {
+    const Point2 a(px(rng), py(rng));
+    const double depth = a.x() < kStepAtPx ? 3.0 : 8.0;
+    const Eigen::Vector3d X = depth * (K.inverse() * a.homogeneous());
+    const Point2 b = (K * (truth.R * X + kBaseline * truth.t)).hnormalized();
+    if (b.x() < 0 || b.x() > 640 || b.y() < 0 || b.y() > 480) continue;
+    x_a.push_back(a + Point2(noise(rng), noise(rng)));
+    x_b.push_back(b + Point2(noise(rng), noise(rng)));
+  }
+  // Away from the epipole along the line through it: further along the motion.
+  const Eigen::Vector3d e = K * truth.t;
+  for (int i = 0; i < kSlid; ++i) {
+    Point2& b = x_b[static_cast<std::size_t>(i)];
+    const Point2 away = (e.z() * b - e.head<2>()).normalized() * (e.z() < 0 ? -1.0 : 1.0);
+    b += kSlidPx * away;
+  }
+  Options plain;
+  Options with_depth = plain;
+  with_depth.depth_outlier_sigmas = 5.0;
+  const Selection off = select(x_a, x_b, K, plain), on = select(x_a, x_b, K, with_depth);
+  ASSERT_EQ(off.status, Status::kOk);
+  ASSERT_EQ(on.status, Status::kOk);
+  int slid_kept_off = 0, slid_dropped = 0, slid_depth = 0, rigid_depth = 0, away_from_edge = 0;
+  for (std::size_t i = 0; i < x_a.size(); ++i) {
+    EXPECT_NE(off.verdicts[i], Verdict::kDepthOutlier);
+    const bool depth = on.verdicts[i] == Verdict::kDepthOutlier;
+    if (depth) {
+      EXPECT_FALSE(on.inlier_mask[i]);
+    }
+    if (static_cast<int>(i) < kSlid) {
+      slid_kept_off += off.inlier_mask[i];
+      slid_dropped += !on.inlier_mask[i];
+      slid_depth += depth;
+    } else {
+      rigid_depth += depth;
+      if (std::abs(x_a[i].x() - kStepAtPx) > kEdgeZonePx) away_from_edge += depth;
+    }
+  }
+  EXPECT_GT(slid_kept_off, kSlid / 2);  // what the other tests let through
+  EXPECT_GE(slid_dropped, kMinSlidFound * kSlid);
+  EXPECT_EQ(away_from_edge, 0);
+  EXPECT_LE(rigid_depth, kMaxRigidDropped * static_cast<double>(x_a.size() - kSlid));
+  EXPECT_EQ(on.counts.rejected_depth, slid_depth + rigid_depth);
+  expect_counts_match_verdicts(on, true, "depth test");
 }
 
 TEST(Select, AFarPriorPoseChangesNothing) {

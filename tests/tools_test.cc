@@ -1024,7 +1024,7 @@ TEST_F(ToolsTest, TrackWritesARecordPerFrameAndAVideo) {
     // Undetermined matches are kept by default: they are among `kept`.
     EXPECT_EQ(kept + j["rejected"]["epipolar"].get<int>() +
                   j["rejected"]["motion_vector"].get<int>() +
-                  j["rejected"]["coherent_motion"].get<int>(),
+                  j["rejected"]["coherent_motion"].get<int>() + j["rejected"]["depth"].get<int>(),
               n);
     EXPECT_LE(j["rejected"]["undetermined"].get<int>(), kept);
     EXPECT_GT(kept, 0.9 * n);  // a rigid scene

@@ -43,6 +43,11 @@ void add_select_flags(CLI::App* app, SelectFlags* f) {
                   "epipolar line by more than K sigmas of the pair's noise (default: the mode's; "
                   "3 for pairs, 4.5 in mvfilter_track)")
       ->check(CLI::PositiveNumber);
+  app->add_option("--depth-outlier", f->depth_sigmas,
+                  "drop a kept match whose depth along its epipolar line differs from its "
+                  "neighbours' by more than S deviations (default: the mode's; 0 = no such test "
+                  "for pairs, 4.5 in mvfilter_track)")
+      ->check(CLI::NonNegativeNumber);
 }
 
 Options options_from_flags(const SelectFlags& f, const std::string& mode,
@@ -63,6 +68,7 @@ Options options_from_flags(const SelectFlags& f, const std::string& mode,
           "--mode paper or --lambda the test has a fixed lambda");
     o.motion_vector.noise_k = f.noise_k;
   }
+  if (!std::isnan(f.depth_sigmas)) o.depth_outlier_sigmas = f.depth_sigmas;
   o.epipolar.ransac.seed = f.seed;
   if (f.no_refine) o.refine.enabled = false;
   o.rival_share = f.rival_share;

@@ -37,6 +37,7 @@ struct SelectFlags {
   double rival_share = 0.0;                                            // Options::rival_share
   double calibrated_share = std::numeric_limits<double>::quiet_NaN();  // NaN: the mode's
   double noise_k = std::numeric_limits<double>::quiet_NaN();           // NaN: the mode's
+  double depth_sigmas = std::numeric_limits<double>::quiet_NaN();      // NaN: the mode's
 };
 void add_select_flags(CLI::App* app, SelectFlags* flags);
 

@@ -66,11 +66,8 @@ DrawView parse_draw_view(const std::string& name) {
 
 Colouring by_verdict(const std::vector<Verdict>& verdicts, const Mask& kept) {
   Colouring c;
-  c.classes = {{"kept", kGreen},
-               {"undetermined, dropped", kGrey},
-               {"motion vector", kYellow},
-               {"epipolar", kRed},
-               {"coherent motion", kMagenta}};
+  c.classes = {{"kept", kGreen},   {"undetermined, dropped", kGrey}, {"motion vector", kYellow},
+               {"epipolar", kRed}, {"coherent motion", kMagenta},    {"depth", kOrange}};
   c.class_of.resize(verdicts.size());
   for (std::size_t i = 0; i < verdicts.size(); ++i) {
     if (i < kept.size() && kept[i])
@@ -81,6 +78,8 @@ Colouring by_verdict(const std::vector<Verdict>& verdicts, const Mask& kept) {
       c.class_of[i] = 2;
     else if (verdicts[i] == Verdict::kCoherentMotion)
       c.class_of[i] = 4;
+    else if (verdicts[i] == Verdict::kDepthOutlier)
+      c.class_of[i] = 5;
     else
       c.class_of[i] = 1;
   }

@@ -67,6 +67,7 @@ Json selection_json(const Selection& s, const Eigen::Matrix3d& K, const Eigen::M
                  {"rejected_epipolar", c.rejected_epipolar},
                  {"rejected_motion_vector", c.rejected_motion_vector},
                  {"rejected_coherent", c.rejected_coherent},
+                 {"rejected_depth", c.rejected_depth},
                  {"undetermined", c.undetermined}};
   j["ransac_iterations"] = s.ransac.iterations;
   j["rival"] = rival_json(s);
@@ -104,6 +105,7 @@ Json frame_json(const FrameResult& r, const FrameTimes& times, const FrameJsonOp
     j["rejected"] = {{"epipolar", s.counts.rejected_epipolar},
                      {"motion_vector", s.counts.rejected_motion_vector},
                      {"coherent_motion", s.counts.rejected_coherent},
+                     {"depth", s.counts.rejected_depth},
                      {"undetermined", s.counts.undetermined}};
     j["R"] = row_major(s.R);
     j["t"] = row_major(s.t);

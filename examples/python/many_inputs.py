@@ -62,6 +62,7 @@ def selection_record(s):
             "rejected": {"epipolar": int(c.rejected_epipolar),
                          "motion_vector": int(c.rejected_motion_vector),
                          "coherent_motion": int(c.rejected_coherent),
+                         "depth": int(c.rejected_depth),
                          "undetermined": int(c.undetermined)},
             "R": s.R.ravel().tolist(), "t": s.t.tolist(), "sigma_px": float(s.sigma_px),
             "gate_px": float(s.epsilon_px), "lambda": float(s.lambda_),

@@ -4,7 +4,8 @@
 
 K.txt holds the 3x3 intrinsic matrix. The drawing shows each match as its motion vector on image
 B: kept green, epipolar rejections red, motion-vector rejections yellow, rejections of a spatially
-coherent group (coherent_motion) magenta, undetermined grey. Every verdict select() can give is
+coherent group (coherent_motion) magenta, depth rejections (depth_outlier, with
+Options.depth_outlier_sigmas set) orange, undetermined grey. Every verdict select() can give is
 drawn and counted.
 """
 import sys
@@ -16,7 +17,7 @@ import mvfilter
 
 COLOURS = {"kept": (0, 200, 0), "epipolar_outlier": (0, 0, 255),
            "motion_vector_outlier": (0, 220, 255), "coherent_motion": (200, 60, 200),
-           "undetermined": (160, 160, 160)}
+           "depth_outlier": (0, 140, 255), "undetermined": (160, 160, 160)}
 
 
 def draw(image_b, x_a, x_b, verdicts):
@@ -25,8 +26,8 @@ def draw(image_b, x_a, x_b, verdicts):
     unknown = set(verdicts) - set(COLOURS)
     if unknown:
         raise ValueError(f"verdicts without a colour: {sorted(unknown)}")
-    for kind in ("kept", "undetermined", "coherent_motion", "motion_vector_outlier",
-                 "epipolar_outlier"):
+    for kind in ("kept", "undetermined", "coherent_motion", "depth_outlier",
+                 "motion_vector_outlier", "epipolar_outlier"):
         for a, b in zip(x_a[verdicts == kind], x_b[verdicts == kind]):
             cv2.line(canvas, tuple(np.round(a).astype(int)), tuple(np.round(b).astype(int)),
                      COLOURS[kind], 1, cv2.LINE_AA)

@@ -109,6 +109,13 @@ struct Options {
   // Verdict::kCoherentMotion and Selection::group_offset_px holds their mean signed Sampson
   // distance (internal/coherence.h). It changes no kept / rejected decision. paper(): false.
   bool label_coherent_motion = true;
+  // A kept match whose inverse depth along its epipolar line differs from the median of its
+  // neighbours' (in image A) by more than this many deviations (its own and their spread)
+  // becomes Verdict::kDepthOutlier (internal/depth_consistency.h): a wrong match that landed near
+  // its epipolar line passes the epipolar and motion-vector tests with a depth of its own. With a
+  // calibrated geometry only. 0 = no such test (the default for pairs and paper();
+  // video_select_options() sets 4.5).
+  double depth_outlier_sigmas = 0.0;
 
   // The paper's pipeline as published: classic inlier-counting RANSAC, lambda = the mean |cos
   // alpha| of the pair's epipolar inliers, no minimum motion-vector length, and the pose-only
@@ -132,6 +139,7 @@ struct StageCounts {
   int rejected_motion_vector = 0;
   int undetermined = 0;
   int rejected_coherent = 0;  // Verdict::kCoherentMotion (not in the two counts above)
+  int rejected_depth = 0;     // Verdict::kDepthOutlier (not in the counts above)
   int rejected_backward = 0;  // motion vectors pointing backwards, among the motion-vector test's
                               // rejections (before any of them is relabelled kCoherentMotion)
 };

@@ -35,11 +35,14 @@
 
 namespace mvfilter {
 
-// select()'s options for a video pair: the default mode's, with the noise-calibrated
-// motion-vector test at MotionVectorOptions::noise_k = 4.5 sigmas instead of 3. A video
-// reference is chosen for a baseline, so most motion vectors are long enough to test, and at 3
-// sigmas the test rejects 1.3 % of the rigid matches of rendered sequences, five times the
-// 0.27 % of Gaussian noise. docs/video.md, "The motion-vector bound", has the measurements.
+// select()'s options for a video pair: the default mode's, with
+//   - the noise-calibrated motion-vector test at MotionVectorOptions::noise_k = 4.5 sigmas
+//     instead of 3: a video reference is chosen for a baseline, so most motion vectors are long
+//     enough to test, and at 3 sigmas the test rejects 1.3 % of the rigid matches of rendered
+//     sequences, five times the 0.27 % of Gaussian noise;
+//   - the depth test at Options::depth_outlier_sigmas = 4.5: over that baseline a wrong match
+//     that slid along its epipolar line has a depth of its own.
+// docs/video.md ("The motion-vector bound", "The depth test") has the measurements.
 Options video_select_options();
 
 struct SequenceOptions {

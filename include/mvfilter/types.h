@@ -64,6 +64,10 @@ enum class Verdict : std::uint8_t {
   // moves off the rigid geometry (deforming tissue, a moving instrument): its neighbours' offsets
   // from their epipolar lines agree with its own (Options::label_coherent_motion).
   kCoherentMotion,
+  // Passed the epipolar and the motion-vector test, but its depth along the epipolar line
+  // disagrees with its neighbours' (Options::depth_outlier_sigmas): a wrong match slid along
+  // the line.
+  kDepthOutlier,
 };
 
 const char* to_string(Verdict verdict);

@@ -32,6 +32,7 @@ class Verdict:
     motion_vector_outlier: Verdict
     undetermined: Verdict
     coherent_motion: Verdict
+    depth_outlier: Verdict
     name: str
     value: int
 
@@ -139,6 +140,7 @@ class Options:
     calibrated_share: float
     rival_share: float
     label_coherent_motion: bool
+    depth_outlier_sigmas: float
     def __init__(self) -> None: ...
     @staticmethod
     def paper() -> Options: ...
@@ -169,6 +171,7 @@ class StageCounts:
     rejected_motion_vector: int
     undetermined: int
     rejected_coherent: int
+    rejected_depth: int
     rejected_backward: int
 
 class RivalGeometry:

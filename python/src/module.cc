@@ -220,7 +220,8 @@ PYBIND11_MODULE(_core, m) {
       .value("epipolar_outlier", Verdict::kEpipolarOutlier)
       .value("motion_vector_outlier", Verdict::kMotionVectorOutlier)
       .value("undetermined", Verdict::kUndetermined)
-      .value("coherent_motion", Verdict::kCoherentMotion);
+      .value("coherent_motion", Verdict::kCoherentMotion)
+      .value("depth_outlier", Verdict::kDepthOutlier);
   py::enum_<MinimalSolver>(m, "MinimalSolver", "The minimal solver inside RANSAC.")
       .value("eight_point", MinimalSolver::kEightPoint)
       .value("five_point", MinimalSolver::kFivePoint)
@@ -358,6 +359,10 @@ PYBIND11_MODULE(_core, m) {
                      "of an F fitted without K (0.95 suits rigid scenes under a nominal K)")
       .def_readwrite("label_coherent_motion", &Options::label_coherent_motion,
                      "label rejections of a spatially coherent group coherent_motion")
+      .def_readwrite("depth_outlier_sigmas", &Options::depth_outlier_sigmas,
+                     "a kept match whose depth along its epipolar line differs from its\n"
+                     "neighbours' by more than this many deviations becomes depth_outlier;\n"
+                     "0 = no such test (pairs; video_select_options() sets 4.5)")
       .def_static("paper", &Options::paper, "The paper's pipeline as published.");
   add_validate(options);
 
@@ -400,6 +405,8 @@ PYBIND11_MODULE(_core, m) {
                     "final verdicts undetermined, kept or not (no geometry: all N)")
       .def_readonly("rejected_coherent", &StageCounts::rejected_coherent,
                     "final verdicts coherent_motion (in neither of the two rejection counts)")
+      .def_readonly("rejected_depth", &StageCounts::rejected_depth,
+                    "final verdicts depth_outlier (in none of the counts above)")
       .def_readonly("rejected_backward", &StageCounts::rejected_backward,
                     "motion vectors pointing backwards, among the motion-vector test's\n"
                     "rejections before any is relabelled coherent_motion");
@@ -428,8 +435,8 @@ PYBIND11_MODULE(_core, m) {
             for (Verdict v : s.verdicts) names.append(to_string(v));
             return py::module_::import("numpy").attr("array")(names, "U21");
           },
-          "str (N,): kept, epipolar_outlier, motion_vector_outlier, undetermined or "
-          "coherent_motion")
+          "str (N,): kept, epipolar_outlier, motion_vector_outlier, undetermined, "
+          "coherent_motion or depth_outlier")
       .def_property_readonly(
           "group_offset_px", [](const Selection& s) { return array_of(s.group_offset_px); },
           "float (N,): for coherent_motion, the group's offset (its agreeing neighbours' mean "
@@ -520,7 +527,8 @@ PYBIND11_MODULE(_core, m) {
   add_validate(sequence_options);
   m.def("video_select_options", &video_select_options,
         "select()'s options for a video pair: the default mode's, with the noise-calibrated\n"
-        "motion-vector test at motion_vector.noise_k = 4.5 sigmas instead of 3");
+        "motion-vector test at motion_vector.noise_k = 4.5 sigmas instead of 3 and the depth\n"
+        "test at depth_outlier_sigmas = 4.5");
 
   py::class_<FrameResult>(m, "FrameResult", "One frame's result from Sequence.add().")
       .def_readonly("frame", &FrameResult::frame, "index of this frame, from 0")

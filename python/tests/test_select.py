@@ -37,7 +37,7 @@ def test_keeps_the_rigid_matches_and_flags_the_mismatches(scene):
     assert rotation_error_deg(s.R, R) < MAX_ROTATION_ERROR_DEG
     assert s.F.shape == (3, 3) and s.t.shape == (3,) and s.epipole.shape == (3,)
     assert set(s.verdicts) <= {"kept", "epipolar_outlier", "motion_vector_outlier", "undetermined",
-                               "coherent_motion"}
+                               "coherent_motion", "depth_outlier"}
     assert (s.verdicts == "kept").sum() <= s.counts.kept  # undetermined ones may be kept too
     assert s.counts.matches == len(x_a)
     assert np.isclose(np.linalg.norm(s.t), 1.0)
@@ -185,6 +185,14 @@ def test_a_video_pair_has_its_own_motion_vector_bound():
     video = mvfilter.video_select_options()
     assert mvfilter.SequenceOptions().select.motion_vector.noise_k == video.motion_vector.noise_k
     assert video.motion_vector.noise_k > mvfilter.Options().motion_vector.noise_k
+    assert mvfilter.Options().depth_outlier_sigmas == 0  # pairs: no depth test
+    assert video.depth_outlier_sigmas > 0
+    assert mvfilter.SequenceOptions().select.depth_outlier_sigmas == video.depth_outlier_sigmas
+    bad = mvfilter.Options()
+    bad.depth_outlier_sigmas = -1.0
+    x_a, x_b, _, _, _ = make_scene(n=100, outlier_ratio=0.0, seed=3)
+    with pytest.raises(mvfilter.InvalidInput, match="depth_outlier_sigmas"):
+        mvfilter.select(x_a, x_b, K, bad)
 
 
 def test_a_second_motion_is_a_rival_when_asked_for():
