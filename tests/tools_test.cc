@@ -1128,16 +1128,15 @@ TEST_F(ToolsTest, RenderTrackAndScoreASequence) {
   for (const char* row : {"| mvfilter_track |", "| true geometry at its references |",
                           "| OpenCV 5-point E, USAC_MAGSAC 1.5 px |"})
     EXPECT_NE(r.output.find(row), std::string::npos) << row << "\n" << r.output;
+  // The sum of a count over the records that hold it (those with a reference).
+  const auto total = [](const std::string& path, const nlohmann::json::json_pointer& key) {
+    long n = 0;
+    for (const nlohmann::json& j : read_lines(path))
+      if (j.contains(key)) n += j.at(key).get<long>();
+    return n;
+  };
   // The scored matches are the track's: the counts add up to the matches of its records.
-  long matches = 0;
-  {
-    std::ifstream in(track);
-    std::string line;
-    while (std::getline(in, line)) {
-      const std::size_t at = line.find("\"N\":");
-      if (at != std::string::npos) matches += std::atol(line.c_str() + at + 4);
-    }
-  }
+  const long matches = total(track, nlohmann::json::json_pointer("/N"));
   long rigid, nonrigid, tool, mismatch;
   ASSERT_EQ(std::sscanf(r.output.c_str(),
                         "5 pairs scored: %ld rigid, %ld nonrigid, %ld tool, %ld mismatch", &rigid,
@@ -1149,22 +1148,13 @@ TEST_F(ToolsTest, RenderTrackAndScoreASequence) {
 
   // --noise-k reaches the motion-vector test: the pair's 3 sigmas reject more than the video's
   // default 4.5.
-  const auto motion_vector_rejections = [](const std::string& path) {
-    long n = 0;
-    std::ifstream in(path);
-    std::string line;
-    while (std::getline(in, line)) {
-      const std::size_t at = line.find("\"motion_vector\":");
-      if (at != std::string::npos) n += std::atol(line.c_str() + at + 16);
-    }
-    return n;
-  };
   const std::string pair_bound = (dir / "pair_bound.jsonl").string();
   ASSERT_EQ(run(std::string(MVFILTER_TRACK) + " " + seq + "/frames --K " + seq + "/K.txt --out " +
                 pair_bound + " --quiet --noise-k 3")
                 .exit_code,
             0);
-  EXPECT_GT(motion_vector_rejections(pair_bound), motion_vector_rejections(track));
+  const nlohmann::json::json_pointer motion_vector("/rejected/motion_vector");
+  EXPECT_GT(total(pair_bound, motion_vector), total(track, motion_vector));
 
   // Input it cannot score is named, with exit 2.
   r = run(std::string(MVFILTER_EVALUATE) + " " + dir.string() + " --track " + track);

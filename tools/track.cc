@@ -263,7 +263,7 @@ int run(int argc, char** argv) {
   parse(app, argc, argv);
 
   sequence.warm_start = !no_warm_start;
-  sequence.select = options_from_flags(flags, flags.mode, SequenceOptions().select);
+  sequence.select = options_from_flags(flags, flags.mode, video_select_options());
   std::string why;
   if (!sequence.validate(&why)) throw UsageError(why);
   if (!(reader_settings.scale > 0.0)) throw UsageError("--scale must be in (0, 1]");

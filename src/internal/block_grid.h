@@ -14,8 +14,6 @@
 namespace mvfilter {
 namespace internal {
 
-// A uniform grid over a point set; a point's neighbours are the other points in the 3 x 3 cells
-// around its own.
 class BlockGrid {
  public:
   BlockGrid(const Points2& points, double cell) : points_(points) {
@@ -80,12 +78,18 @@ class BlockGrid {
   ScratchVector<int> start_, order_;
 };
 
-// The cell side for which a 3 x 3 block holds `per_block` of the n points spread over the box
-// [lo, hi] at their mean density; 0 when the box cannot be gridded (coordinates too far apart).
-inline double block_cell_for(const Point2& lo, const Point2& hi, std::size_t n, int per_block) {
+// The cell side for which a 3 x 3 block holds `per_block` of the points (at least one) at their
+// mean density over their bounding box; 0 when the box cannot be gridded (coordinates too far
+// apart).
+inline double block_cell_for(const Points2& points, int per_block) {
+  Point2 lo = points[0], hi = points[0];
+  for (const Point2& p : points) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
   const Eigen::Vector2d extent = (hi - lo).cwiseMax(Eigen::Vector2d::Constant(1.0));
   const double cell =
-      std::sqrt(extent.x() * extent.y() * per_block / (9.0 * static_cast<double>(n)));
+      std::sqrt(extent.x() * extent.y() * per_block / (9.0 * static_cast<double>(points.size())));
   return cell > 0.0 && std::isfinite(cell) ? cell : 0.0;
 }
 

@@ -20,19 +20,16 @@ Relabelled label_coherent_motion(const Points2& x_a, const Points2& x_b, const E
       !std::isfinite(sigma_px))
     return {};
   ScratchVector<double> offset(n), sigma(n);
-  Point2 lo = x_a[0], hi = x_a[0];
   for (std::size_t i = 0; i < n; ++i) {
     // The side of the epipolar line: the sign of x_b^T F x_a.
     const Eigen::Vector3d line = F * x_a[i].homogeneous();
     const double side = line.x() * x_b[i].x() + line.y() * x_b[i].y() + line.z();
     offset[i] = side < 0.0 ? -sampson_px[i] : sampson_px[i];
     sigma[i] = sigma_px * (scales.empty() ? 1.0 : scales[i]);
-    lo = lo.cwiseMin(x_a[i]);
-    hi = hi.cwiseMax(x_a[i]);
   }
   // Cells sized so that a 3 x 3 block holds kCoherenceNeighbours matches at the pair's mean
   // density.
-  const double cell = block_cell_for(lo, hi, n, kCoherenceNeighbours);
+  const double cell = block_cell_for(x_a, kCoherenceNeighbours);
   if (cell == 0.0) return {};  // coordinates too far apart to grid
   const BlockGrid grid(x_a, cell);
   // Relabelled only after every test, so that each match is judged on the first verdicts.

@@ -58,46 +58,41 @@ int flag_depth_outliers(const Points2& x_a, const Points2& x_b, const Eigen::Mat
   ScratchVector<std::size_t> tested;
   ScratchVector<double> rho, sd;
   Points2 at;
-  Point2 lo = Point2::Constant(0.0), hi = lo;
   for (std::size_t i = 0; i < x_a.size(); ++i) {
     if ((*verdicts)[i] != Verdict::kKept) continue;
     double r = 0.0, along = 0.0;
     if (!inverse_depth_on_line(x_a[i], x_b[i], H, c, &r, &along) || !(along > 0.0)) continue;
-    if (at.empty()) lo = hi = x_a[i];
-    lo = lo.cwiseMin(x_a[i]);
-    hi = hi.cwiseMax(x_a[i]);
     tested.push_back(i);
     rho.push_back(r);
     sd.push_back(M_SQRT2 * sigma_px / along);
     at.push_back(x_a[i]);
   }
   if (at.size() <= static_cast<std::size_t>(kDepthMinNeighbours)) return 0;
-  const double cell = block_cell_for(lo, hi, at.size(), kDepthNeighbours);
+  const double cell = block_cell_for(at, kDepthNeighbours);
   if (cell == 0.0) return 0;
   const BlockGrid grid(at, cell);
   // Each match's neighbourhood: the median and the MAD-sigma of its neighbours' inverse depths
   // (NaN with too few neighbours).
   ScratchVector<double> median(at.size()), spread(at.size());
-  std::vector<double> near, deviation, spreads;
+  std::vector<double> near, spreads;
   for (std::size_t j = 0; j < at.size(); ++j) {
     near.clear();
     grid.for_each_neighbour(static_cast<int>(j),
                             [&](int k) { near.push_back(rho[static_cast<std::size_t>(k)]); });
     median[j] = spread[j] = std::numeric_limits<double>::quiet_NaN();
     if (near.size() < static_cast<std::size_t>(kDepthMinNeighbours)) continue;
-    deviation = near;
-    median[j] = median_in_place(&near, 0.0);
-    for (double& v : deviation) v = std::abs(v - median[j]);
-    spread[j] = 1.4826 * median_in_place(&deviation, 0.0);
+    median[j] = median_in_place(&near, 0.0);  // reorders `near`, which then holds the deviations
+    for (double& v : near) v = std::abs(v - median[j]);
+    spread[j] = 1.4826 * median_in_place(&near, 0.0);
     spreads.push_back(spread[j]);
   }
   // A spread from a few neighbours can come out near zero by chance; none is taken below the
   // pair's median spread.
-  const double floor = median_in_place(&spreads, 0.0);
+  const double least_spread = median_in_place(&spreads, 0.0);
   ScratchVector<std::size_t> inconsistent;
   for (std::size_t j = 0; j < at.size(); ++j) {
     if (std::isnan(median[j])) continue;
-    const double w = std::max(spread[j], floor);
+    const double w = std::max(spread[j], least_spread);
     if (std::abs(rho[j] - median[j]) > sigmas * std::sqrt(sd[j] * sd[j] + w * w))
       inconsistent.push_back(tested[j]);
   }
