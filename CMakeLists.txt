@@ -46,6 +46,7 @@ add_library(mvfilter
   src/internal/checks.cc
   src/internal/coherence.cc
   src/internal/depth_consistency.cc
+  src/internal/focal.cc
   src/internal/motion_consistency.cc
   src/internal/estimators.cc
   src/internal/calibration.cc

@@ -31,6 +31,42 @@ bool DegeneracyOptions::validate(std::string* why) const {
   return true;
 }
 
+const char* to_string(FocalMode mode) {
+  switch (mode) {
+    case FocalMode::kGiven:
+      return "given";
+    case FocalMode::kEstimate:
+      return "estimate";
+    case FocalMode::kAuto:
+      return "auto";
+  }
+  return "unknown";
+}
+
+bool FocalOptions::validate(std::string* why) const {
+  if (mode != FocalMode::kGiven && mode != FocalMode::kEstimate && mode != FocalMode::kAuto) {
+    if (why) *why = "focal.mode must be given, estimate or auto";
+    return false;
+  }
+  if (!(prior_sd > 0.0) || !std::isfinite(prior_sd)) {
+    if (why) *why = "focal.prior_sd must be a finite number > 0";
+    return false;
+  }
+  if (!(search_factor > 1.0) || !std::isfinite(search_factor)) {
+    if (why) *why = "focal.search_factor must be a finite number > 1";
+    return false;
+  }
+  if (!(min_evidence >= 0.0) || !std::isfinite(min_evidence)) {
+    if (why) *why = "focal.min_evidence must be a finite number >= 0";
+    return false;
+  }
+  if (!(min_explained_share >= 0.0) || !std::isfinite(min_explained_share)) {
+    if (why) *why = "focal.min_explained_share must be a finite number >= 0";
+    return false;
+  }
+  return true;
+}
+
 Options Options::paper() {
   Options o;
   o.epipolar.epsilon_px = 2.0;
@@ -43,6 +79,7 @@ Options Options::paper() {
   o.use_noise_scales = false;
   o.adaptive_epsilon = false;
   o.check_calibration = false;
+  o.focal.mode = FocalMode::kGiven;
   o.label_coherent_motion = false;
   o.epipolar.ransac.final_refit = true;
   o.epipolar.ransac.local_optimization_points = 0;
@@ -83,7 +120,7 @@ bool Options::validate(std::string* why) const {
     return false;
   }
   return degeneracy.validate(why) && epipolar.validate(why) && essential.validate(why) &&
-         motion_vector.validate(why) && refine.validate(why);
+         motion_vector.validate(why) && refine.validate(why) && focal.validate(why);
 }
 
 }  // namespace mvfilter

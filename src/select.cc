@@ -9,6 +9,7 @@
 #include "internal/checks.h"
 #include "internal/coherence.h"
 #include "internal/depth_consistency.h"
+#include "internal/focal.h"
 #include "internal/gates.h"
 #include "internal/model_selection.h"
 #include "internal/rival.h"
@@ -279,6 +280,43 @@ void judge_uncalibrated(const Points2& x_a, const Points2& x_b, const Eigen::Mat
   s->epipole = svd.matrixU().col(2);
 }
 
+// Options::focal: the focal length's profile likelihood on the F fitted without K
+// (internal/focal.h). When the estimate is used, stages 2 and 3 run again under the K that carries
+// it, started from the pose at the estimate, and the check compares that K's model with the same
+// F. A pass that then finds no geometry gives the estimate up, and stages 2 and 3 run once more
+// under the given K.
+void estimate_focal(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
+                    const Options& options, const MatchPriors& priors,
+                    const std::vector<double>& scales, FirstPass* pass, Workspace* ws,
+                    Selection* s) {
+  internal::CalibrationCheck& check = ws->calibration;
+  const PairNoise noise =
+      pair_noise(check.uncalibrated.sampson_px, options, scales, options.adaptive_epsilon);
+  Pose at_estimate;
+  s->focal =
+      internal::estimate_focal(x_a, x_b, K, check.uncalibrated, noise.sigma_px, noise.epsilon_px,
+                               options.focal, options.essential, &at_estimate);
+  const FocalEstimate& f = s->focal;
+  const bool use = f.observable && f.evidence >= options.focal.min_evidence &&
+                   f.least_quadrant_evidence > 0.0 &&
+                   f.explained_share >= options.focal.min_explained_share;
+  if (!use) return;
+  const Eigen::Matrix3d K_f = internal::scale_focal(K, f.focal_px / K(0, 0));
+  FirstPass estimated =
+      first_pass(x_a, x_b, K_f, options, priors.distances, scales, &at_estimate, ws);
+  if (estimated.status != Status::kOk) {
+    *pass = first_pass(x_a, x_b, K, options, priors.distances, scales,
+                       priors.pose ? &*priors.pose : nullptr, ws);
+    return;
+  }
+  *pass = estimated;
+  s->K = K_f;
+  s->focal.used = true;
+  s->calibration = Calibration::kEstimated;
+  check.k_fits =
+      internal::k_fits(ws->epipolar.num_inliers, check.uncalibrated, options.calibrated_share);
+}
+
 }  // namespace
 
 Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
@@ -326,40 +364,48 @@ void select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
 
   Workspace& ws = thread_workspace(n);
   // Stages 2 and 3: RANSAC F (Eq. 1), E = K^T F K and its pose.
-  const FirstPass pass = first_pass(x_a, x_b, K, options, priors.distances, scales,
-                                    priors.pose ? &*priors.pose : nullptr, &ws);
+  FirstPass pass = first_pass(x_a, x_b, K, options, priors.distances, scales,
+                              priors.pose ? &*priors.pose : nullptr, &ws);
   const EpipolarResult& ransac_fit = ws.epipolar;
+  // The focal length from the matches, and an F without K to check K against.
+  s.K = K;
+  s.calibration = Calibration::kGiven;
+  const bool fit_f = options.check_calibration || options.focal.mode != FocalMode::kGiven;
+  if (pass.status == Status::kOk && fit_f) {
+    internal::check_calibration(x_a, x_b, ransac_fit, pass.epipolar_options, priors.distances,
+                                options.calibrated_share,
+                                options.focal.mode == FocalMode::kEstimate, &ws.calibration);
+    if (options.focal.mode != FocalMode::kGiven &&
+        ws.calibration.uncalibrated.status == Status::kOk)
+      estimate_focal(x_a, x_b, K, options, priors, scales, &pass, &ws, &s);
+  }
+  const Eigen::Matrix3d& K_used = s.K;
   s.epsilon_px = options.epipolar.epsilon_px;
   s.status = pass.status;
   s.ransac = ransac_fit.ransac;
   s.counts.epipolar_inliers = ransac_fit.num_inliers;
   s.counts.in_front = pass.essential.num_in_front;
   if (s.status == Status::kPureRotation)
-    judge_pure_rotation(x_a, x_b, K, pass.rotation, options, &s);
+    judge_pure_rotation(x_a, x_b, K_used, pass.rotation, options, &s);
   else if (s.status == Status::kNoMotion && options.degeneracy.model_selection)
     // A still camera: the model is the identity, and a match that moves does not fit it.
-    judge_pure_rotation(x_a, x_b, K, Eigen::Matrix3d::Identity(), options, &s);
+    judge_pure_rotation(x_a, x_b, K_used, Eigen::Matrix3d::Identity(), options, &s);
   else if (s.status != Status::kOk)
     s.counts.undetermined = s.counts.matches;  // no geometry: every verdict is undetermined
   if (s.status != Status::kOk) return finish();
 
   // A K that does not fit the matches gives the uncalibrated F and no motion-vector test.
-  if (options.check_calibration) {
-    internal::CalibrationCheck& check = ws.calibration;
-    internal::check_calibration(x_a, x_b, ransac_fit, pass.epipolar_options, priors.distances,
-                                options.calibrated_share, &check);
-    if (!check.k_fits) {
-      judge_uncalibrated(x_a, x_b, K, check, options, scales, &s);
-      label_coherent(x_a, x_b, options, scales, &s);
-      return finish();
-    }
+  if (options.check_calibration && !ws.calibration.k_fits) {
+    judge_uncalibrated(x_a, x_b, K_used, ws.calibration, options, scales, &s);
+    label_coherent(x_a, x_b, options, scales, &s);
+    return finish();
   }
 
   // Stages 4 and 5 under the RANSAC pose (Eqs. 2 and 3).
   Pose pose = pass.essential.b_from_a;
   s.sigma_px = pass.sigma_px;
   if (!options.refine.enabled) {
-    test_motion_vectors(x_a, x_b, K, pose, ransac_fit.inlier_mask, s.sigma_px, options, scales,
+    test_motion_vectors(x_a, x_b, K_used, pose, ransac_fit.inlier_mask, s.sigma_px, options, scales,
                         false, &ws);
     s.counts.motion_vector_kept = ws.motion_vector.num_kept;
     s.F = ransac_fit.F;
@@ -367,7 +413,7 @@ void select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
     s.sampson_px = ransac_fit.sampson_px;
     take_verdicts(ws.motion_vector, &s);
   } else {
-    test_motion_vectors(x_a, x_b, K, pose, ransac_fit.inlier_mask, s.sigma_px, options, scales,
+    test_motion_vectors(x_a, x_b, K_used, pose, ransac_fit.inlier_mask, s.sigma_px, options, scales,
                         true, &ws);
     Mask& keep = ws.keep;
     keep = ws.motion_vector.keep;
@@ -377,10 +423,10 @@ void select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
     // refined pose with an updated sigma, and repeat while the verdicts change.
     for (int round = 0; round < options.refine_rounds; ++round) {
       const RefineResult refined =
-          internal::refine_pose_core(x_a, x_b, keep, K, pose, options.refine);
+          internal::refine_pose_core(x_a, x_b, keep, K_used, pose, options.refine);
       if (round == 0 || refined.success) s.refine = refined;
       pose = refined.b_from_a;
-      const PosePass scored = score_pose(x_a, x_b, K, pose, options, scales, &ws);
+      const PosePass scored = score_pose(x_a, x_b, K_used, pose, options, scales, &ws);
       s.epsilon_px = scored.epsilon_px;
       s.F = scored.F;
       s.E = scored.E;
@@ -400,13 +446,14 @@ void select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
   }
   s.R = pose.R;
   s.t = pose.t;
-  s.epipole = K * pose.t;
+  s.epipole = K_used * pose.t;
   // The rival search looks at the epipolar rejections before any is relabelled.
-  s.rival = internal::find_rival(x_a, x_b, K, s, options, priors.distances);
+  s.rival = internal::find_rival(x_a, x_b, K_used, s, options, priors.distances);
   label_coherent(x_a, x_b, options, scales, &s);
   if (options.depth_outlier_sigmas > 0.0) {
-    const int moved = internal::flag_depth_outliers(
-        x_a, x_b, K, pose, s.sigma_px, options.depth_outlier_sigmas, &s.verdicts, &s.inlier_mask);
+    const int moved =
+        internal::flag_depth_outliers(x_a, x_b, K_used, pose, s.sigma_px,
+                                      options.depth_outlier_sigmas, &s.verdicts, &s.inlier_mask);
     s.counts.rejected_depth = moved;
     s.counts.kept -= moved;
   }
@@ -429,6 +476,12 @@ void select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K_a,
     select(x_a, x_b, K_a, options, priors, selection);
     return;
   }
+  if (options.focal.mode == FocalMode::kEstimate)
+    throw InvalidInput(
+        "select: focal.mode estimate needs one camera (K_a == K_b); with two cameras use given "
+        "or auto, which keeps K_a and K_b");
+  Options one_camera = options;
+  one_camera.focal.mode = FocalMode::kGiven;
   // B's pixels into a camera with K_a: x' = M x with M = K_a K_b^-1, an affine map (both are
   // upper triangular with the last row (0, 0, 1)). Then x_b'^T F' x_a = x_b^T (M^T F') x_a, and
   // an epipole e' = K_a t of B' is e = M^-1 e' = K_b t in B.
@@ -437,7 +490,7 @@ void select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K_a,
   x_b_in_a.reserve(x_b.size());
   for (const Point2& x : x_b)
     x_b_in_a.push_back(M.topLeftCorner<2, 2>() * x + M.topRightCorner<2, 1>());
-  select(x_a, x_b_in_a, K_a, options, priors, selection);
+  select(x_a, x_b_in_a, K_a, one_camera, priors, selection);
   Selection& s = *selection;
   const auto to_b = [&M](Eigen::Matrix3d* F) {
     if (F->isZero(0.0)) return;

@@ -85,7 +85,7 @@ bool SequenceOptions::validate(std::string* why) const {
 }
 
 bool ran_motion_vector_test(const Selection& s) {
-  return s.status == Status::kOk && s.calibration == Calibration::kGiven &&
+  return s.status == Status::kOk && s.calibration != Calibration::kUncalibrated &&
          2 * s.counts.undetermined <= s.counts.final_epipolar;
 }
 
@@ -177,6 +177,8 @@ FrameResult Sequence::add(OrbFeatures features) {
         options.check_calibration &&
         (!confirmed || pairs_since_check_ + 1 >= options_.calibration_recheck_interval);
     options.check_calibration = check;
+    // The focal length, too, belongs to the camera: it is estimated on the checked pairs only.
+    if (!check) options.focal.mode = FocalMode::kGiven;
     // The reference for a baseline (internal/reference_age.h); the pairs matched to find it are
     // kept for the candidates below.
     std::vector<std::pair<int, MatchResult>> probed;
@@ -221,7 +223,7 @@ FrameResult Sequence::add(OrbFeatures features) {
     const Frame& reference = window_[static_cast<std::size_t>(available - chosen_age)];
     last_reference_age_ = chosen_age;
     const Selection& cs = chosen.selection;
-    if (cs.status == Status::kOk && cs.calibration == Calibration::kGiven)
+    if (cs.status == Status::kOk && cs.calibration != Calibration::kUncalibrated)
       last_pose_ = Pose{cs.R, cs.t};
     else
       last_pose_.reset();
@@ -232,7 +234,7 @@ FrameResult Sequence::add(OrbFeatures features) {
     if (check) {
       pairs_since_check_ = 0;
       const Selection& cs = result.selection;
-      if (cs.calibration == Calibration::kUncalibrated)
+      if (cs.calibration != Calibration::kGiven)  // K as given does not fit this pair
         calibration_streak_ = 0;
       else if (cs.status == Status::kOk)
         ++calibration_streak_;  // statuses without a geometry say nothing about K

@@ -28,6 +28,8 @@ const char* to_string(Calibration calibration) {
       return "given";
     case Calibration::kUncalibrated:
       return "uncalibrated";
+    case Calibration::kEstimated:
+      return "estimated";
   }
   return "unknown";
 }

@@ -12,6 +12,7 @@ add_executable(mvfilter_tests
   motion_vector_test.cc
   refine_test.cc
   select_test.cc
+  focal_test.cc
   sequence_test.cc
   matching_test.cc
   thread_test.cc

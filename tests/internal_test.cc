@@ -620,7 +620,7 @@ TEST(CalibrationCheck, ManyMismatchesAreCheckedOnTheNearSet) {
           estimate_epipolar_core(scene.x_a, scene.x_b, &K, options, {});
       ASSERT_EQ(calibrated.status, Status::kOk) << "seed " << seed;
       CalibrationCheck check;
-      check_calibration(scene.x_a, scene.x_b, calibrated, options, {}, share, &check);
+      check_calibration(scene.x_a, scene.x_b, calibrated, options, {}, share, false, &check);
       EXPECT_EQ(check.k_fits, focal == 1.0) << "seed " << seed << ", focal x" << focal;
       EXPECT_LE(check.uncalibrated.ransac.iterations, kMaxCheckSamples) << "seed " << seed;
       checked += focal == 1.0 && check.uncalibrated.ransac.iterations > 0;

@@ -934,8 +934,9 @@ Eigen::Matrix3d focal_scaled(Eigen::Matrix3d K, double factor) {
 }
 
 // A K whose focal length is half the true one: no F = K^-T [t]x R K^-1 fits the rigid matches,
-// so the calibrated pipeline loses a large share of them. The check falls back to the F fitted
-// without K and judges by the epipolar test alone.
+// so the calibrated pipeline loses a large share of them. With K's focal length kept
+// (FocalMode::kGiven), the check falls back to the F fitted without K and judges by the epipolar
+// test alone.
 constexpr double kWrongKMinRigidKept = 0.97;
 constexpr double kWrongKMaxRigidKeptWithoutCheck = 0.9;
 constexpr double kWrongKFAgreement = 0.05;  // Frobenius distance of the unit-norm Fs
@@ -948,9 +949,11 @@ TEST(Select, AWrongKFallsBackToTheUncalibratedF) {
     o.seed = seed;
     const Scene scene = make_scene(o);
     const Eigen::Matrix3d K = focal_scaled(scene.K, 0.5);
-    Options unchecked;
+    Options checked;
+    checked.focal.mode = FocalMode::kGiven;
+    Options unchecked = checked;
     unchecked.check_calibration = false;
-    const Selection s = select(scene.x_a, scene.x_b, K);
+    const Selection s = select(scene.x_a, scene.x_b, K, checked);
     const Selection u = select(scene.x_a, scene.x_b, K, unchecked);
     ASSERT_EQ(s.status, Status::kOk) << "seed " << seed;
     EXPECT_EQ(s.calibration, Calibration::kUncalibrated) << "seed " << seed;
@@ -974,7 +977,7 @@ TEST(Select, AWrongKFallsBackToTheUncalibratedF) {
     const double agree = std::min((s.F - scene.F).norm(), (s.F + scene.F).norm());
     EXPECT_LT(agree, kWrongKFAgreement) << "seed " << seed;
     // With the true K the check keeps the calibrated pipeline.
-    EXPECT_EQ(select(scene.x_a, scene.x_b, scene.K).calibration, Calibration::kGiven);
+    EXPECT_EQ(select(scene.x_a, scene.x_b, scene.K, checked).calibration, Calibration::kGiven);
   }
   EXPECT_FALSE(Options::paper().check_calibration);
 }
@@ -983,7 +986,8 @@ TEST(Select, AWrongKFallsBackToTheUncalibratedF) {
 // focal length half the true one costs the calibrated model only part of F's inliers (E holds
 // 0.77-0.88 of them at seeds 1-6): the default share keeps K, COLMAP's 0.95 falls back to F, whose
 // distance to the true F (unit norm) is 0.0007-0.0028 against 0.0075-0.0157 for the calibrated
-// one. With the true K both keep it.
+// one. With the true K both keep it. K's focal length is kept (FocalMode::kGiven): the test is of
+// the share alone.
 constexpr double kColmapShare = 0.95;
 constexpr double kStrictFCloser = 3.0;  // measured: 5.6-13 times closer
 TEST(Select, TheCalibratedShareDecidesAMildlyWrongK) {
@@ -995,9 +999,11 @@ TEST(Select, TheCalibratedShareDecidesAMildlyWrongK) {
     o.seed = seed;
     const Scene scene = make_scene(o);
     const Eigen::Matrix3d K = focal_scaled(scene.K, 0.5);
-    Options colmap;
+    Options share;
+    share.focal.mode = FocalMode::kGiven;
+    Options colmap = share;
     colmap.calibrated_share = kColmapShare;
-    const Selection given = select(scene.x_a, scene.x_b, K);
+    const Selection given = select(scene.x_a, scene.x_b, K, share);
     const Selection strict = select(scene.x_a, scene.x_b, K, colmap);
     ASSERT_EQ(given.status, Status::kOk) << "seed " << seed;
     ASSERT_EQ(strict.status, Status::kOk) << "seed " << seed;
@@ -1124,6 +1130,10 @@ void expect_same_selection(const Selection& a, const Selection& b, const std::st
   SCOPED_TRACE(what);
   EXPECT_EQ(a.status, b.status);
   EXPECT_EQ(a.calibration, b.calibration);
+  EXPECT_EQ(a.K, b.K);
+  EXPECT_EQ(a.focal.used, b.focal.used);
+  EXPECT_TRUE(
+      same_values({a.focal.focal_px, a.focal.evidence}, {b.focal.focal_px, b.focal.evidence}));
   EXPECT_EQ(a.inlier_mask, b.inlier_mask);
   EXPECT_EQ(a.verdicts, b.verdicts);
   EXPECT_TRUE(same_values(a.sampson_px, b.sampson_px));
@@ -1189,7 +1199,7 @@ TEST(Select, ASelectionWrittenAgainEqualsAFreshOne) {
     std::thread([&] { fresh = select(scene.x_a, scene.x_b, *c.K); }).join();
     expect_same_selection(reused, fresh, c.what);
     if (c.K == &wrong_K) {
-      EXPECT_EQ(fresh.calibration, Calibration::kUncalibrated);
+      EXPECT_EQ(fresh.calibration, Calibration::kEstimated);  // the focal estimate's path
     }
   }
   EXPECT_EQ(reused.counts.matches, 700);

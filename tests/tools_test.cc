@@ -628,6 +628,55 @@ TEST_F(ToolsTest, SelectTakesImageBsOwnIntrinsics) {
   EXPECT_NE(bad.output.find("bad.txt"), std::string::npos) << bad.output;
 }
 
+// --focal: a K with half the true focal length. auto (the default) estimates it from the matches
+// and writes what it used; given keeps K's; another word exits 2 naming the flag.
+TEST_F(ToolsTest, SelectEstimatesAFocalLengthAndWritesIt) {
+  synthetic::SceneOptions o;
+  o.num_points = 500;
+  o.noise_px = 0.5;
+  o.outlier_ratio = 0.3;
+  o.rotation = Eigen::Vector3d(0.05, -0.08, 0.03);
+  o.seed = 1;
+  const synthetic::Scene scene = synthetic::make_scene(o);
+  Eigen::Matrix3d K = scene.K;
+  K(0, 0) *= 0.5;
+  K(1, 1) *= 0.5;
+  std::ostringstream csv;
+  csv << std::setprecision(10) << "xa,ya,xb,yb\n";
+  for (std::size_t i = 0; i < scene.x_a.size(); ++i)
+    csv << scene.x_a[i].x() << "," << scene.x_a[i].y() << "," << scene.x_b[i].x() << ","
+        << scene.x_b[i].y() << "\n";
+  write(dir_ / "m.csv", csv.str());
+  write(dir_ / "K.txt", format_intrinsics(K));
+  const fs::path json = dir_ / "s.json";
+  const std::string base = std::string(MVFILTER_SELECT) + " " + q(dir_ / "m.csv") + " --K " +
+                           q(dir_ / "K.txt") + " --json " + q(json);
+  ASSERT_EQ(run(base).exit_code, 0);
+  nlohmann::json j = nlohmann::json::parse(std::ifstream(json));
+  EXPECT_EQ(j.at("focal_mode"), "auto");
+  EXPECT_EQ(j.at("calibration"), "estimated");
+  const nlohmann::json& focal = j.at("focal");
+  EXPECT_EQ(focal.at("used"), true);
+  EXPECT_EQ(focal.at("observable"), true);
+  const double f = focal.at("focal_px").get<double>();
+  constexpr double kMaxFocalError = 0.03;  // as in focal_test.cc, on the same scene
+  EXPECT_LT(std::abs(std::log(f / scene.K(0, 0))), kMaxFocalError);
+  EXPECT_GT(focal.at("sd_log").get<double>(), 0.0);
+  EXPECT_EQ(j.at("K_used").get<std::vector<double>>()[0], f);
+  EXPECT_EQ(j.at("K").get<std::vector<double>>()[0], K(0, 0));  // the given K, as given
+
+  ASSERT_EQ(run(base + " --focal given").exit_code, 0);
+  j = nlohmann::json::parse(std::ifstream(json));
+  EXPECT_EQ(j.at("focal_mode"), "given");
+  EXPECT_NE(j.at("calibration"), "estimated");
+  EXPECT_TRUE(j.at("focal").is_null());
+  EXPECT_EQ(j.at("K_used").get<std::vector<double>>()[0], K(0, 0));
+
+  const Ran bad = run(base + " --focal maybe");
+  EXPECT_EQ(bad.exit_code, 2) << bad.output;
+  EXPECT_NE(bad.output.find("--focal"), std::string::npos) << bad.output;
+}
+
 TEST_F(ToolsTest, SelectBadCsvExitsTwoNamingTheLineAndWritesNothing) {
   write(dir_ / "K.txt", "500 0 320 0 500 240 0 0 1");
   const fs::path json = dir_ / "s.json", out = dir_ / "v.csv";

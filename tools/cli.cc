@@ -48,6 +48,11 @@ void add_select_flags(CLI::App* app, SelectFlags* f) {
                   "neighbours' by more than S deviations (default: the mode's; 0 = no such test "
                   "for pairs, 4.5 in mvfilter_track)")
       ->check(CLI::NonNegativeNumber);
+  app->add_option("--focal", f->focal,
+                  "the focal length: given (K's), estimate (from the matches, on every pair), or "
+                  "auto (estimated when K leaves near misses, used when the matches reject K's; "
+                  "default: the mode's, auto; given in paper mode)")
+      ->check(CLI::IsMember({"given", "estimate", "auto"}));
 }
 
 Options options_from_flags(const SelectFlags& f, const std::string& mode,
@@ -73,6 +78,9 @@ Options options_from_flags(const SelectFlags& f, const std::string& mode,
   if (f.no_refine) o.refine.enabled = false;
   o.rival_share = f.rival_share;
   if (!std::isnan(f.calibrated_share)) o.calibrated_share = f.calibrated_share;
+  if (f.focal == "given") o.focal.mode = FocalMode::kGiven;
+  if (f.focal == "estimate") o.focal.mode = FocalMode::kEstimate;
+  if (f.focal == "auto") o.focal.mode = FocalMode::kAuto;
   std::string why;
   if (!o.validate(&why)) throw UsageError("invalid options: " + why);
   return o;

@@ -33,8 +33,11 @@ Json document_head(const std::string& tool, const std::string& mode, const Optio
   j["mode"] = mode;
   j["seed"] = options.epipolar.ransac.seed;
   j["epsilon_px"] = options.epipolar.epsilon_px;
+  j["focal_mode"] = to_string(options.focal.mode);
   return j;
 }
+
+namespace {
 
 // Selection::rival: null, or its support and geometry.
 Json rival_json(const Selection& s) {
@@ -44,6 +47,23 @@ Json rival_json(const Selection& s) {
           {"t", row_major(s.rival->t)},
           {"F", row_major(s.rival->F)}};
 }
+
+// The focal-length estimate (Selection::focal), or null when none was made. Infinite or NaN
+// numbers are written as null.
+Json focal_json(const Selection& s) {
+  const FocalEstimate& f = s.focal;
+  if (!f.estimated) return nullptr;
+  const auto number = [](double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); };
+  return {{"used", f.used},
+          {"observable", f.observable},
+          {"focal_px", number(f.focal_px)},
+          {"sd_log", number(f.sd_log)},
+          {"evidence", number(f.evidence)},
+          {"least_quadrant_evidence", number(f.least_quadrant_evidence)},
+          {"explained_share", number(f.explained_share)}};
+}
+
+}  // namespace
 
 Json selection_json(const Selection& s, const Eigen::Matrix3d& K, const Eigen::Matrix3d* K_b) {
   Json j;
@@ -56,6 +76,8 @@ Json selection_json(const Selection& s, const Eigen::Matrix3d& K, const Eigen::M
   j["E"] = row_major(s.E);
   j["epipole"] = row_major(s.epipole);
   j["calibration"] = to_string(s.calibration);
+  j["K_used"] = row_major(s.K);
+  j["focal"] = focal_json(s);
   j["gate_px"] = s.epsilon_px;
   j["sigma_px"] = s.sigma_px;
   j["lambda"] = s.lambda;
@@ -97,6 +119,7 @@ Json frame_json(const FrameResult& r, const FrameTimes& times, const FrameJsonOp
     j["references_tried"] = r.references_tried;
     j["status"] = to_string(s.status);
     j["calibration"] = to_string(s.calibration);
+    j["focal"] = focal_json(s);
     j["motion_vector_test"] = r.motion_vector_tested;
     j["keypoints"] = r.num_keypoints;
     if (options.specular) j["specular_pixels"] = r.specular_pixels;

@@ -8,11 +8,16 @@
 //   final      = the epipolar and motion-vector tests again, with F(R*, t*)    (Eq. 4)
 //                (default mode: repeated with an updated noise sigma until the verdicts settle)
 //
+// The default mode also checks K against the matches: a focal length estimated from them
+// replaces K's when K's alone is wrong (Options::focal), and an F fitted without K replaces the
+// calibrated model when K does not fit at all (Options::check_calibration).
+//
 // Stage 1 (ORB matching) is in matching.h; select() takes the matched points, from any matcher.
 #ifndef MVFILTER_SELECT_H_
 #define MVFILTER_SELECT_H_
 
 #include <Eigen/Core>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -58,6 +63,66 @@ struct DegeneracyOptions {
   bool validate(std::string* why) const;
 };
 
+// Where the calibrated model's focal length comes from (Options::focal). An estimate replaces K's
+// focal length when the matches determine it and reject K's (FocalOptions::min_evidence).
+enum class FocalMode {
+  kGiven = 0,  // K's, as given
+  kEstimate,   // estimated on every pair, with an F fitted without K for it
+  // Estimated only when the calibrated model under K leaves a band of near misses (rigid matches
+  // that a K a little off moves off their epipolar lines; internal/calibration.h), from the F
+  // that the calibration check fits then.
+  kAuto,
+};
+
+const char* to_string(FocalMode mode);
+
+// A focal length estimated from the matches (internal/focal.h has the mathematics): the
+// maximum of its profile likelihood, with a Gaussian prior on ln(f / f_given). One focal length
+// for both images; the principal point, skew and aspect stay K's.
+struct FocalOptions {
+  FocalMode mode = FocalMode::kAuto;
+  // The prior's sd of ln(f / f_given): 0.7 puts a factor of two at one sd. A nominal focal length
+  // (1.2 max(w, h), a 60 degree field of view) is often off by that much.
+  double prior_sd = 0.7;
+  double search_factor = 4.0;  // f is searched in [f_given / factor, f_given factor]
+  // An observable estimate replaces K's focal length when it lowers the negative log-likelihood
+  // by at least this much, a likelihood-ratio test of the given focal length at the 99 % level
+  // (chi-square with one degree of freedom, 6.63 / 2), when it lowers it in each quadrant of the
+  // image (FocalEstimate::least_quadrant_evidence > 0) ...
+  double min_evidence = 3.3;
+  // ... and when it explains at least this share of what the F fitted without K gains over K's
+  // model (FocalEstimate::explained_share): a K wrong in its focal length alone is wrong in
+  // nothing else, while a deforming region or an instrument leaves most of the gap open.
+  double min_explained_share = 0.9;
+
+  bool validate(std::string* why) const;
+};
+
+// What the focal-length estimate found (Selection::focal).
+struct FocalEstimate {
+  bool estimated = false;  // the profile was computed (an F without K was fitted to profile)
+  // The matches constrain it: their part of the negative log-likelihood rises by more than 1.92
+  // (a 95 % likelihood-ratio bound) somewhere in the search range, and the posterior's one-sd
+  // interval ends inside the range. Where they do not (a translation without rotation, optical
+  // axes that meet, a shallow scene, few matches), K's focal length stays.
+  bool observable = false;
+  bool used = false;                                           // Selection::K holds the estimate
+  double focal_px = std::numeric_limits<double>::quiet_NaN();  // the estimate of K(0, 0)
+  // Its sd in ln f: half the one-sd interval of the profile (prior included); +inf when unbounded.
+  double sd_log = std::numeric_limits<double>::quiet_NaN();
+  // L(f_given) - L(f_estimate), the negative log-likelihoods of internal/focal.h.
+  double evidence = std::numeric_limits<double>::quiet_NaN();
+  // The least of its data part over the four quadrants of image A (split at the medians of the
+  // inliers). A wrong focal length moves every epipolar line, so the right one lowers the cost
+  // everywhere; a deforming region or an instrument that pulls the focal length lowers it in its
+  // own part of the image and raises it elsewhere.
+  double least_quadrant_evidence = std::numeric_limits<double>::quiet_NaN();
+  // evidence / (L_data(f_given) - L_data(F)), with L_data of the F fitted without K in the same
+  // units: the share of F's gain over K's model that the focal length accounts for (1 when the
+  // focal length is all that was wrong); NaN when F does not fit better than K's model.
+  double explained_share = std::numeric_limits<double>::quiet_NaN();
+};
+
 struct Options {
   DegeneracyOptions degeneracy;  // checks before any estimation
   // Stage 2: RANSAC F and epsilon. Without RANSAC's final least-squares refit: stage 6 refits the
@@ -90,6 +155,9 @@ struct Options {
   // uncalibrated F has no motion-vector test, hence 0.75. For rigid scenes under a nominal K,
   // 0.95 fits better (docs/real-data.md).
   double calibrated_share = 0.75;
+  // The focal length: given, or estimated from the matches (FocalOptions; paper(): given). A K
+  // with the estimate is checked against an F without K like the given one.
+  FocalOptions focal;
   // Use MatchPriors::noise_scales when given: match i's keypoint noise is sigma * s_i, so its
   // epsilon gate is epsilon * s_i and its motion-vector bound k sigma s_i (paper(): false, the
   // paper treats every keypoint alike).
@@ -172,7 +240,11 @@ struct Selection {
   std::vector<double> lambda_i;  // size N, per-match |cos| threshold; NaN where untested
   double lambda = 0.0;  // the motion-vector threshold applied (noise-calibrated: median lambda_i)
   double epsilon_px = 0.0;  // the epsilon gate applied (Options::adaptive_epsilon may widen it)
-  Calibration calibration = Calibration::kGiven;  // kUncalibrated: K did not fit the matches
+  // kEstimated: the focal length came from the matches; kUncalibrated: K did not fit them.
+  Calibration calibration = Calibration::kGiven;
+  // The K of the geometry: the given one, or with the estimated focal length (kEstimated).
+  Eigen::Matrix3d K = Eigen::Matrix3d::Identity();
+  FocalEstimate focal;  // Options::focal's estimate, when one was made
   // Keypoint noise sigma estimated from the final Sampson distances; with noise scales, the
   // sigma of a keypoint of scale 1 (match i's is sigma_px * s_i).
   double sigma_px = 0.0;
@@ -234,8 +306,10 @@ void select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
 // camera. R, t and E are those of the two cameras, and F (x_b^T F x_a = 0), the epipole and a
 // rival's F are returned in B's own pixels. Distances, thresholds and the noise (sampson_px,
 // epsilon_px, sigma_px, group_offset_px, the options' pixels) are in A's pixels on both sides.
-// With K_b == K_a the result is the one-camera call's. Throws as the one-camera call, and names
-// K_a or K_b when it is not an intrinsic matrix.
+// With K_b == K_a the result is the one-camera call's. With two different cameras no focal
+// length is estimated: FocalMode::kAuto keeps K_a and K_b (Selection::K is K_a), and
+// FocalMode::kEstimate throws InvalidInput, since one focal length cannot stand for two cameras.
+// Throws as the one-camera call, and names K_a or K_b when it is not an intrinsic matrix.
 Selection select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K_a,
                  const Eigen::Matrix3d& K_b, const Options& options = {},
                  const MatchPriors& priors = {});

@@ -76,7 +76,8 @@ struct SequenceOptions {
   // K belongs to the camera, not to a pair: once the calibration check (Options::
   // check_calibration) has found that K fits on this many consecutive pairs, it runs on every
   // calibration_recheck_interval-th pair only, and on every pair again after a pair it fails.
-  // 0 = check every pair.
+  // 0 = check every pair. The focal length (Options::focal) is estimated on the checked pairs
+  // only; a pair that takes an estimate (Calibration::kEstimated) is one on which K fails.
   int calibration_confirmations = 3;
   int calibration_recheck_interval = 25;
   // Warm start (MatchPriors::pose): a pair of the same age as the previous frame's chosen pair

@@ -50,6 +50,8 @@ enum class Calibration {
   kUncalibrated,  // K does not fit the matches (a nominal or wrong K): F is fitted without K,
                   // the matches are judged by the epipolar test alone, and R, t are only the
                   // decomposition of K^T F K
+  kEstimated,     // K with a focal length estimated from the matches (Selection::K,
+                  // Selection::focal): F = K^-T [t]x R K^-1 with that K, all stages ran
 };
 
 const char* to_string(Calibration calibration);

@@ -14,6 +14,9 @@ from ._core import (  # noqa: F401
     DegeneracyOptions,
     EpipolarOptions,
     EssentialOptions,
+    FocalEstimate,
+    FocalMode,
+    FocalOptions,
     InvalidInput,
     LambdaPolicy,
     MatchingOptions,
@@ -40,7 +43,8 @@ from ._core import (  # noqa: F401
 )
 
 __all__ = [
-    "Calibration", "DegeneracyOptions", "EpipolarOptions", "EssentialOptions", "InvalidInput", "LambdaPolicy",
+    "Calibration", "DegeneracyOptions", "EpipolarOptions", "EssentialOptions", "FocalEstimate",
+    "FocalMode", "FocalOptions", "InvalidInput", "LambdaPolicy",
     "MatchingOptions", "MatchResult", "MinimalSolver", "MotionVectorOptions", "Options",
     "RansacOptions", "RansacScoring", "RefineMethod", "RefineOptions", "RivalGeometry", "Selection",
     "Sequence", "SequenceOptions", "SequenceStats", "FrameResult", "StageCounts", "Status", "Verdict", "match_orb", "select",
@@ -65,11 +69,11 @@ def _enum_repr(value):
 
 
 for _cls in (Options, DegeneracyOptions, EpipolarOptions, RansacOptions, EssentialOptions,
-             MotionVectorOptions, RefineOptions, MatchingOptions, SequenceOptions, StageCounts,
-             SequenceStats):
+             MotionVectorOptions, RefineOptions, FocalOptions, MatchingOptions, SequenceOptions,
+             StageCounts, SequenceStats, FocalEstimate):
     _cls.__repr__ = _repr
 for _cls in (Status, Calibration, Verdict, MinimalSolver, RansacScoring, LambdaPolicy,
-             RefineMethod):
+             RefineMethod, FocalMode):
     _cls.__repr__ = _enum_repr
     _cls.__str__ = lambda value: value.name  # the C++ name: str(Status.ok) == "ok"
 

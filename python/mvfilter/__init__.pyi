@@ -12,6 +12,14 @@ class InvalidInput(ValueError): ...
 class Calibration:
     given: Calibration
     uncalibrated: Calibration
+    estimated: Calibration
+    name: str
+    value: int
+
+class FocalMode:
+    given: FocalMode
+    estimate: FocalMode
+    auto: FocalMode
     name: str
     value: int
 
@@ -126,6 +134,15 @@ class RefineOptions:
     def __init__(self) -> None: ...
     def validate(self) -> None: ...
 
+class FocalOptions:
+    mode: FocalMode
+    prior_sd: float
+    search_factor: float
+    min_evidence: float
+    min_explained_share: float
+    def __init__(self) -> None: ...
+    def validate(self) -> None: ...
+
 class Options:
     degeneracy: DegeneracyOptions
     epipolar: EpipolarOptions
@@ -138,6 +155,7 @@ class Options:
     epsilon_sigmas: float
     check_calibration: bool
     calibrated_share: float
+    focal: FocalOptions
     rival_share: float
     label_coherent_motion: bool
     depth_outlier_sigmas: float
@@ -181,9 +199,21 @@ class RivalGeometry:
     t: npt.NDArray[np.float64]
     inlier_mask: npt.NDArray[np.bool_]
 
+class FocalEstimate:
+    estimated: bool
+    observable: bool
+    used: bool
+    focal_px: float
+    sd_log: float
+    evidence: float
+    least_quadrant_evidence: float
+    explained_share: float
+
 class Selection:
     status: Status
     calibration: Calibration
+    K: npt.NDArray[np.float64]
+    focal: FocalEstimate
     inlier_mask: npt.NDArray[np.bool_]
     verdicts: npt.NDArray[np.str_]
     sampson_px: npt.NDArray[np.float64]

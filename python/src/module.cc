@@ -214,7 +214,12 @@ PYBIND11_MODULE(_core, m) {
       .value("no_structure", Status::kNoStructure);
   py::enum_<Calibration>(m, "Calibration", "Which camera model the returned geometry uses.")
       .value("given", Calibration::kGiven)
-      .value("uncalibrated", Calibration::kUncalibrated);
+      .value("uncalibrated", Calibration::kUncalibrated)
+      .value("estimated", Calibration::kEstimated);
+  py::enum_<FocalMode>(m, "FocalMode", "Where the calibrated model's focal length comes from.")
+      .value("given", FocalMode::kGiven)
+      .value("estimate", FocalMode::kEstimate)
+      .value("auto", FocalMode::kAuto);
   py::enum_<Verdict>(m, "Verdict", "Why a match was kept or dropped.")
       .value("kept", Verdict::kKept)
       .value("epipolar_outlier", Verdict::kEpipolarOutlier)
@@ -328,6 +333,22 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("rejection_px", &RefineOptions::rejection_px);
   add_validate(refine);
 
+  py::class_<FocalOptions> focal(m, "FocalOptions",
+                                 "A focal length from the matches: the maximum of its profile\n"
+                                 "likelihood, with a Gaussian prior on ln(f / f_given).");
+  focal.def(py::init<>())
+      .def_readwrite("mode", &FocalOptions::mode,
+                     "given; estimate (on every pair); auto (when K leaves near misses, used\n"
+                     "when the matches reject K's focal length)")
+      .def_readwrite("prior_sd", &FocalOptions::prior_sd, "the prior's sd of ln(f / f_given)")
+      .def_readwrite("search_factor", &FocalOptions::search_factor,
+                     "f is searched in [f_given / factor, f_given * factor]")
+      .def_readwrite("min_evidence", &FocalOptions::min_evidence,
+                     "the least drop of the negative log-likelihood that replaces K's")
+      .def_readwrite("min_explained_share", &FocalOptions::min_explained_share,
+                     "the least share of F's gain over K's model that the estimate must explain");
+  add_validate(focal);
+
   py::class_<Options> options(m, "Options",
                               "The options of select(); Options() is the default mode, "
                               "Options.paper() the published method.");
@@ -363,6 +384,8 @@ PYBIND11_MODULE(_core, m) {
                      "a kept match whose depth along its epipolar line differs from its\n"
                      "neighbours' by more than this many deviations becomes depth_outlier;\n"
                      "0 = no such test (pairs; video_select_options() sets 4.5)")
+      .def_readwrite("focal", &Options::focal,
+                     "the focal length: given, or estimated from the matches (FocalOptions)")
       .def_static("paper", &Options::paper, "The paper's pipeline as published.");
   add_validate(options);
 
@@ -421,10 +444,30 @@ PYBIND11_MODULE(_core, m) {
           "inlier_mask", [](const RivalGeometry& r) { return mask_array(r.inlier_mask); },
           "bool (N,): True = in the rival's group");
 
+  py::class_<FocalEstimate>(m, "FocalEstimate", "What the focal-length estimate found.")
+      .def_readonly("estimated", &FocalEstimate::estimated, "the profile was computed")
+      .def_readonly("observable", &FocalEstimate::observable,
+                    "the profile rises by more than 1/2 on both sides within the search range")
+      .def_readonly("used", &FocalEstimate::used, "Selection.K holds the estimate")
+      .def_readonly("focal_px", &FocalEstimate::focal_px, "the estimate of K[0, 0], pixels")
+      .def_readonly("sd_log", &FocalEstimate::sd_log, "its sd in ln f (inf: unbounded)")
+      .def_readonly("evidence", &FocalEstimate::evidence,
+                    "L(f_given) - L(f_estimate), negative log-likelihoods")
+      .def_readonly("least_quadrant_evidence", &FocalEstimate::least_quadrant_evidence,
+                    "the least of the evidence's data part over the image's four quadrants")
+      .def_readonly(
+          "explained_share", &FocalEstimate::explained_share,
+          "the share of the F without K's gain over K's model that the estimate explains");
+
   py::class_<Selection>(m, "Selection", "The result of select(); per-match fields have length N.")
       .def_readonly("status", &Selection::status)
       .def_readonly("calibration", &Selection::calibration,
-                    "given, or uncalibrated when K did not fit the matches")
+                    "given; estimated (K with a focal length from the matches, Selection.K); or\n"
+                    "uncalibrated when K did not fit the matches")
+      .def_property_readonly(
+          "K", [](const Selection& s) { return matrix_array(s.K); },
+          "(3, 3): the K of the geometry, the given one or with the estimated focal length")
+      .def_readonly("focal", &Selection::focal, "the focal-length estimate, when one was made")
       .def_property_readonly(
           "inlier_mask", [](const Selection& s) { return mask_array(s.inlier_mask); },
           "bool (N,): True = keep the match")

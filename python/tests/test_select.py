@@ -515,3 +515,38 @@ def test_select_takes_image_bs_own_intrinsics(scene):
         mvfilter.select(x_a, x_b2, K, K_b=np.eye(2))
     with pytest.raises(mvfilter.InvalidInput, match="K_b is not a valid intrinsic matrix"):
         mvfilter.select(x_a, x_b2, K, K_b=np.diag([1.0, -1.0, 1.0]))
+
+
+# A focal length 0.6 of the true one: the default options estimate it from the matches and run
+# the calibrated pipeline with it. Under the scene's 3 degree rotation the estimate is 3.5 % short
+# (1.2 of its own sd).
+MAX_FOCAL_ERROR = 0.06
+MAX_FOCAL_SDS = 3.0
+
+
+def test_a_wrong_focal_length_is_estimated_and_reported(scene):
+    x_a, x_b, outlier, R, _ = scene
+    K_wrong = K.copy()
+    K_wrong[0, 0] *= 0.6
+    K_wrong[1, 1] *= 0.6
+    s = mvfilter.select(x_a, x_b, K_wrong)
+    assert s.calibration == mvfilter.Calibration.estimated and str(s.calibration) == "estimated"
+    f = s.focal
+    assert f.estimated and f.observable and f.used
+    error = abs(np.log(f.focal_px / K[0, 0]))
+    assert error < MAX_FOCAL_ERROR and error < MAX_FOCAL_SDS * f.sd_log
+    assert f.sd_log > 0 and f.evidence >= mvfilter.Options().focal.min_evidence
+    assert f.least_quadrant_evidence > 0
+    assert f.explained_share >= mvfilter.Options().focal.min_explained_share
+    assert s.K.shape == (3, 3) and s.K[0, 0] == f.focal_px and s.K[0, 2] == K_wrong[0, 2]
+    assert s.inlier_mask[~outlier].mean() >= MIN_RIGID_KEPT
+    assert rotation_error_deg(s.R, R) < MAX_ROTATION_ERROR_DEG
+    given = mvfilter.Options()
+    given.focal.mode = mvfilter.FocalMode.given
+    kept = mvfilter.select(x_a, x_b, K_wrong, given)
+    assert not kept.focal.used and str(kept.calibration) != "estimated"
+    assert np.array_equal(kept.K, K_wrong)
+    bad = mvfilter.Options()
+    bad.focal.prior_sd = 0.0
+    with pytest.raises(ValueError, match="focal.prior_sd"):
+        bad.validate()

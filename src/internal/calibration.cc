@@ -69,19 +69,22 @@ EpipolarResult near_set_f(const Points2& x_a, const Points2& x_b,
 
 void check_calibration(const Points2& x_a, const Points2& x_b, const EpipolarResult& calibrated,
                        const EpipolarOptions& options, const std::vector<double>& distances,
-                       double calibrated_share, CalibrationCheck* out) {
+                       double calibrated_share, bool always_fit, CalibrationCheck* out) {
   out->k_fits = true;
   clear_keeping_storage(&out->uncalibrated);
   CalibrationCheck& check = *out;
   const double eps = options.epsilon_px;
   int near_miss = 0;
   for (double d : calibrated.sampson_px) near_miss += d >= eps && d < kNearMissBand * eps;
-  if (near_miss < kNearMissShare * calibrated.num_inliers) return;
+  if (near_miss < kNearMissShare * calibrated.num_inliers && !always_fit) return;
   // K fails when an F holds more than num_inliers / calibrated_share matches: the inlier ratio
   // such an F would have, and the samples that find it.
-  const double ratio = static_cast<double>(calibrated.num_inliers) /
-                       (calibrated_share * static_cast<double>(x_a.size()));
-  if (!(ratio < 1.0)) return;  // no F can hold that many
+  double ratio = static_cast<double>(calibrated.num_inliers) /
+                 (calibrated_share * static_cast<double>(x_a.size()));
+  if (!(ratio < 1.0)) {
+    if (!always_fit) return;  // no F can hold that many
+    ratio = static_cast<double>(calibrated.num_inliers) / static_cast<double>(x_a.size());
+  }
   EpipolarOptions f_options = options;
   f_options.solver = MinimalSolver::kEightPoint;
   f_options.ransac.final_refit = true;
@@ -95,8 +98,12 @@ void check_calibration(const Points2& x_a, const Points2& x_b, const EpipolarRes
   } else {
     check.uncalibrated = near_set_f(x_a, x_b, calibrated.sampson_px, f_options, distances);
   }
-  check.k_fits = check.uncalibrated.status != Status::kOk ||
-                 !(calibrated.num_inliers < calibrated_share * check.uncalibrated.num_inliers);
+  check.k_fits = k_fits(calibrated.num_inliers, check.uncalibrated, calibrated_share);
+}
+
+bool k_fits(int calibrated_inliers, const EpipolarResult& uncalibrated, double calibrated_share) {
+  return uncalibrated.status != Status::kOk ||
+         !(calibrated_inliers < calibrated_share * uncalibrated.num_inliers);
 }
 
 }  // namespace internal

@@ -31,9 +31,15 @@ struct CalibrationCheck {
 // mismatches), it draws on the matches near the calibrated model instead and counts the winner
 // on all of them (calibration.cc). Every field of *check is overwritten; the per-match storage of
 // check->uncalibrated is reused.
+// With always_fit, the uncalibrated F is estimated whatever the band holds (for a focal-length
+// estimate, Options::focal), with at least the samples that find the calibrated model's inliers.
 void check_calibration(const Points2& x_a, const Points2& x_b, const EpipolarResult& calibrated,
                        const EpipolarOptions& options, const std::vector<double>& distances,
-                       double calibrated_share, CalibrationCheck* check);
+                       double calibrated_share, bool always_fit, CalibrationCheck* check);
+
+// The rule on its own: K fits when the calibrated model holds at least calibrated_share of the
+// uncalibrated F's inliers (or no uncalibrated F was found).
+bool k_fits(int calibrated_inliers, const EpipolarResult& uncalibrated, double calibrated_share);
 
 }  // namespace internal
 }  // namespace mvfilter
