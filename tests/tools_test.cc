@@ -15,6 +15,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 #include <random>
+#include <regex>
 #include <sstream>
 #include <string>
 
@@ -626,6 +627,62 @@ TEST_F(ToolsTest, SelectTakesImageBsOwnIntrinsics) {
   const Ran bad = run(base + " --K-b " + q(dir_ / "bad.txt"));
   EXPECT_EQ(bad.exit_code, 2) << bad.output;
   EXPECT_NE(bad.output.find("bad.txt"), std::string::npos) << bad.output;
+}
+
+// K_b.txt in a pair folder: B's points seen through another camera (twice the focal length).
+// mvfilter_evaluate runs the two-camera select() and the compared methods with it; without the
+// file, A's K does not fit B and the check falls back to F.
+TEST_F(ToolsTest, EvaluateTakesImageBsOwnIntrinsicsFromThePairFolder) {
+  synthetic::SceneOptions o;
+  o.num_points = 600;
+  o.noise_px = 0.5;
+  o.outlier_ratio = 0.3;
+  o.seed = 12;
+  const synthetic::Scene scene = synthetic::make_scene(o);
+  Eigen::Matrix3d K_b = scene.K;
+  K_b(0, 0) *= 2.0;
+  K_b(1, 1) *= 2.0;
+  const Eigen::Matrix3d M = K_b * scene.K.inverse();
+  std::ostringstream csv;
+  csv << std::setprecision(10) << "xa,ya,xb,yb,outlier\n";
+  for (std::size_t i = 0; i < scene.x_a.size(); ++i) {
+    const Point2 b = (M * scene.x_b[i].homogeneous()).hnormalized();
+    csv << scene.x_a[i].x() << "," << scene.x_a[i].y() << "," << b.x() << "," << b.y() << ","
+        << int(scene.is_outlier[i]) << "\n";
+  }
+  const fs::path pair = dir_ / "two_cameras";
+  fs::create_directories(pair);
+  write(pair / "matches.csv", csv.str());
+  write(pair / "K.txt", format_intrinsics(scene.K));
+  write(pair / "K_b.txt", format_intrinsics(K_b));
+  const fs::path json = dir_ / "e.json";
+  const std::string base = std::string(MVFILTER_EVALUATE) + " " + q(pair) +
+                           " --quiet --compare default,epipolar,magsac --json " + q(json);
+  const Ran two = run(base);
+  ASSERT_EQ(two.exit_code, 0) << two.output;
+  nlohmann::json j = nlohmann::json::parse(std::ifstream(json));
+  const nlohmann::json& p = j.at("pairs").at(0);
+  EXPECT_EQ(p.at("calibration"), "given");
+  EXPECT_EQ(p.at("K_b").get<std::vector<double>>()[0], K_b(0, 0));
+  const std::vector<int> outlier = p.at("outlier").get<std::vector<int>>();
+  int flagged_rigid = 0, rigid = 0;
+  for (std::size_t i = 0; i < outlier.size(); ++i)
+    if (!scene.is_outlier[i]) ++rigid, flagged_rigid += outlier[i];
+  constexpr double kMaxRigidFlagged = 0.03;  // as with mvfilter_select --K-b
+  EXPECT_LE(flagged_rigid, kMaxRigidFlagged * rigid);
+  // The epipolar stage sees B through K_b too: it keeps the rigid matches (the table's FP rate,
+  // in percent, stays low).
+  const std::regex epipolar_row(
+      R"(\| mvfilter epipolar stage +\| +[0-9]+ \| +[0-9]+ \| +([0-9.]+) \|)");
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(two.output, m, epipolar_row)) << two.output;
+  constexpr double kMaxEpipolarFpPercent = 3.0;
+  EXPECT_LE(std::stod(m[1]), kMaxEpipolarFpPercent);
+  fs::remove(pair / "K_b.txt");
+  ASSERT_EQ(run(base).exit_code, 0);
+  j = nlohmann::json::parse(std::ifstream(json));
+  EXPECT_EQ(j.at("pairs").at(0).at("calibration"), "uncalibrated");
+  EXPECT_FALSE(j.at("pairs").at(0).contains("K_b"));
 }
 
 // --focal: a K with half the true focal length. auto (the default) estimates it from the matches

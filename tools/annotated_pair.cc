@@ -189,6 +189,8 @@ AnnotatedPair read_pair(const std::string& dir) {
   const fs::path csv = d / "matches.csv", k = d / "K.txt";
   if (!fs::is_regular_file(k)) throw FormatError(k.string(), 0, "missing");
   pair.K = read_intrinsics(k.string());
+  const fs::path k_b = d / "K_b.txt";
+  if (fs::is_regular_file(k_b)) pair.K_b = read_intrinsics(k_b.string());
   std::ifstream in(csv, std::ios::binary);
   if (!in) throw FormatError(csv.string(), 0, "missing or unreadable");
   parse_matches_csv(in, csv.string(), &pair);

@@ -4,6 +4,7 @@
 
 #include <Eigen/Core>
 #include <istream>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -28,6 +29,7 @@ struct AnnotatedPair {
   std::string name;  // the pair folder's name
   std::string dir;   // the pair folder's path
   Eigen::Matrix3d K = Eigen::Matrix3d::Identity();
+  std::optional<Eigen::Matrix3d> K_b;  // K_b.txt (optional): image B's own intrinsics
   Points2 x_a, x_b;
   bool has_labels = false;          // the file has the outlier column
   Mask outlier;                     // 1 = outlier (the paper's "true"); empty without labels

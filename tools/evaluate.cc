@@ -301,7 +301,7 @@ int run(int argc, char** argv) {
     if (!json_path.empty()) {
       Json e;
       e["name"] = pair.name;
-      e.update(selection_json(selection, pair.K));
+      e.update(selection_json(selection, pair.K, pair.K_b ? &*pair.K_b : nullptr));
       if (pair.has_labels) e["labels"] = confusion_json(confusion(pair.outlier, runs[0].flagged));
       if (pair.has_pose)
         e["rotation_error_deg"] = runs[0].has_pose ? rotation_error_deg(runs[0].R, pair.b_from_a.R)

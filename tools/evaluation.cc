@@ -30,6 +30,25 @@ std::vector<cv::Point2d> to_cv(const Points2& p) {
   return out;
 }
 
+// With K_b.txt: B's points seen through a camera with A's intrinsics, x -> K K_b^-1 x (the map
+// select() makes for two cameras), so that one K serves both; M is that map.
+struct OneCamera {
+  Eigen::Matrix3d M = Eigen::Matrix3d::Identity();
+  Points2 x_b;
+};
+
+OneCamera one_camera(const AnnotatedPair& pair) {
+  OneCamera c;
+  if (!pair.K_b) {
+    c.x_b = pair.x_b;
+    return c;
+  }
+  c.M = pair.K * pair.K_b->inverse();
+  for (const Point2& x : pair.x_b)
+    c.x_b.push_back(c.M.topLeftCorner<2, 2>() * x + c.M.topRightCorner<2, 1>());
+  return c;
+}
+
 }  // namespace
 
 double Confusion::fp_rate() const { return ratio(fp, fp + tn); }
@@ -70,7 +89,8 @@ MethodRun run_mvfilter(const AnnotatedPair& pair, const Options& options, const 
   MatchPriors priors;
   priors.distances = pair.distance;
   priors.noise_scales = pair.noise_scale;
-  const Selection s = select(pair.x_a, pair.x_b, pair.K, options, priors);
+  const Selection s = pair.K_b ? select(pair.x_a, pair.x_b, pair.K, *pair.K_b, options, priors)
+                               : select(pair.x_a, pair.x_b, pair.K, options, priors);
   run.ms = ms_since(start);
   run.status = to_string(s.status);
   run.flagged.resize(pair.x_a.size());
@@ -91,17 +111,19 @@ MethodRun run_mvfilter(const AnnotatedPair& pair, const Options& options, const 
 MethodRun run_epipolar_stage(const AnnotatedPair& pair, const Options& options) {
   MethodRun run;
   run.method = "mvfilter epipolar stage";
+  const OneCamera c = one_camera(pair);
   const Clock::time_point start = Clock::now();
   const EpipolarResult r =
-      estimate_epipolar(pair.x_a, pair.x_b, pair.K, options.epipolar, pair.distance);
+      estimate_epipolar(pair.x_a, c.x_b, pair.K, options.epipolar, pair.distance);
   run.ms = ms_since(start);
   run.status = to_string(r.status);
   run.flagged.assign(pair.x_a.size(), 1);
   if (r.status == Status::kOk) {
     for (std::size_t i = 0; i < pair.x_a.size(); ++i) run.flagged[i] = r.inlier_mask[i] ? 0 : 1;
     run.has_F = true;
-    run.F = r.F;
-    const EssentialResult e = recover_pose(r.F, pair.K, pair.x_a, pair.x_b, r.inlier_mask);
+    run.F = c.M.transpose() * r.F;  // in B's own pixels
+    run.F /= run.F.norm();
+    const EssentialResult e = recover_pose(r.F, pair.K, pair.x_a, c.x_b, r.inlier_mask);
     run.has_pose = e.status == Status::kOk;
     run.R = e.b_from_a.R;
     run.t = e.b_from_a.t;
@@ -136,12 +158,16 @@ MethodRun run_opencv_fundamental(const AnnotatedPair& pair, int method, double e
     run.flagged[i] = mask.at<unsigned char>(static_cast<int>(i)) ? 0 : 1;
   cv::cv2eigen(cv::Mat(F.rowRange(0, 3)), run.F);
   run.has_F = true;
-  cv::Mat K_cv;
+  // The pose in one camera (with K_b.txt, B's points mapped into A's: F' = M^-T F).
+  const OneCamera c = one_camera(pair);
+  cv::Mat K_cv, M_inv_t;
   cv::eigen2cv(pair.K, K_cv);
-  const cv::Mat E = K_cv.t() * F.rowRange(0, 3) * K_cv;
+  cv::eigen2cv(Eigen::Matrix3d(c.M.inverse().transpose()), M_inv_t);
+  const cv::Mat E = K_cv.t() * M_inv_t * F.rowRange(0, 3) * K_cv;
+  const std::vector<cv::Point2d> b_in_a = to_cv(c.x_b);
   cv::Mat R, t, pose_mask = mask.clone();
   try {
-    cv::recoverPose(E, a, b, K_cv, R, t, pose_mask);
+    cv::recoverPose(E, a, b_in_a, K_cv, R, t, pose_mask);
     cv::cv2eigen(R, run.R);
     Eigen::Vector3d tt;
     cv::cv2eigen(t, tt);
