@@ -369,7 +369,6 @@ void select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
   const EpipolarResult& ransac_fit = ws.epipolar;
   // The focal length from the matches, and an F without K to check K against.
   s.K = K;
-  s.calibration = Calibration::kGiven;
   const bool fit_f = options.check_calibration || options.focal.mode != FocalMode::kGiven;
   if (pass.status == Status::kOk && fit_f) {
     internal::check_calibration(x_a, x_b, ransac_fit, pass.epipolar_options, priors.distances,

@@ -10,16 +10,11 @@
 namespace mvfilter {
 namespace {
 
+using synthetic::focal_scaled;
 using synthetic::make_scene;
 using synthetic::rotation_error_deg;
 using synthetic::Scene;
 using synthetic::SceneOptions;
-
-Eigen::Matrix3d focal_scaled(Eigen::Matrix3d K, double factor) {
-  K(0, 0) *= factor;
-  K(1, 1) *= factor;
-  return K;
-}
 
 Scene turned_scene(std::uint64_t seed, double outlier_ratio) {
   SceneOptions o;

@@ -14,6 +14,7 @@
 namespace mvfilter {
 namespace {
 
+using synthetic::focal_scaled;
 using synthetic::make_scene;
 using synthetic::rotation_error_deg;
 using synthetic::Scene;
@@ -924,13 +925,6 @@ TEST(Options, PaperModeIsValidAndFaithful) {
   bad.epsilon_sigmas = 0.0;
   EXPECT_FALSE(bad.validate(&why));
   EXPECT_NE(why.find("epsilon_sigmas"), std::string::npos) << why;
-}
-
-// K with its focal length scaled by `factor` (a wrong calibration).
-Eigen::Matrix3d focal_scaled(Eigen::Matrix3d K, double factor) {
-  K(0, 0) *= factor;
-  K(1, 1) *= factor;
-  return K;
 }
 
 // A K whose focal length is half the true one: no F = K^-T [t]x R K^-1 fits the rigid matches,

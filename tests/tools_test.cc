@@ -582,26 +582,51 @@ TEST_F(ToolsTest, SelectFlagsTheMismatchesOfAnUnlabelledCsv) {
   EXPECT_EQ(written.kind[0], j.at("verdict")[0]);
 }
 
-// --K-b: B's points seen through another camera (twice the focal length), with its K given.
-TEST_F(ToolsTest, SelectTakesImageBsOwnIntrinsics) {
+// A scene of 600 matches (0.5 px noise, 30 % mismatches) whose image B is seen through a camera
+// of twice the focal length: K_b, and the matches as CSV in B's own pixels, with the outlier
+// label when `labels`.
+struct TwoCameraScene {
+  synthetic::Scene scene;
+  Eigen::Matrix3d K_b;
+  std::string csv;
+};
+
+TwoCameraScene two_camera_scene(bool labels) {
   synthetic::SceneOptions o;
   o.num_points = 600;
   o.noise_px = 0.5;
   o.outlier_ratio = 0.3;
   o.seed = 12;
-  const synthetic::Scene scene = synthetic::make_scene(o);
-  Eigen::Matrix3d K_b = scene.K;
-  K_b(0, 0) *= 2.0;
-  K_b(1, 1) *= 2.0;
-  const Eigen::Matrix3d M = K_b * scene.K.inverse();
+  TwoCameraScene t{synthetic::make_scene(o), Eigen::Matrix3d::Identity(), ""};
+  t.K_b = synthetic::focal_scaled(t.scene.K, 2.0);
+  const Eigen::Matrix3d M = t.K_b * t.scene.K.inverse();
   std::ostringstream csv;
-  csv << std::setprecision(10) << "xa,ya,xb,yb\n";
-  for (std::size_t i = 0; i < scene.x_a.size(); ++i) {
-    const Point2 b = (M * scene.x_b[i].homogeneous()).hnormalized();
-    csv << scene.x_a[i].x() << "," << scene.x_a[i].y() << "," << b.x() << "," << b.y() << "\n";
+  csv << std::setprecision(10) << (labels ? "xa,ya,xb,yb,outlier\n" : "xa,ya,xb,yb\n");
+  for (std::size_t i = 0; i < t.scene.x_a.size(); ++i) {
+    const Point2 b = (M * t.scene.x_b[i].homogeneous()).hnormalized();
+    csv << t.scene.x_a[i].x() << "," << t.scene.x_a[i].y() << "," << b.x() << "," << b.y();
+    if (labels) csv << "," << int(t.scene.is_outlier[i]);
+    csv << "\n";
   }
-  write(dir_ / "m.csv", csv.str());
-  write(dir_ / "K.txt", format_intrinsics(scene.K));
+  t.csv = csv.str();
+  return t;
+}
+
+// The share of the rigid matches that a tool's JSON flags as outliers.
+double rigid_flagged_share(const nlohmann::json& result, const synthetic::Scene& scene) {
+  const std::vector<int> outlier = result.at("outlier").get<std::vector<int>>();
+  int flagged_rigid = 0, rigid = 0;
+  for (std::size_t i = 0; i < outlier.size(); ++i)
+    if (!scene.is_outlier[i]) ++rigid, flagged_rigid += outlier[i];
+  return static_cast<double>(flagged_rigid) / rigid;
+}
+
+// --K-b: B's points seen through another camera (twice the focal length), with its K given.
+TEST_F(ToolsTest, SelectTakesImageBsOwnIntrinsics) {
+  const TwoCameraScene t = two_camera_scene(false);
+  const Eigen::Matrix3d& K_b = t.K_b;
+  write(dir_ / "m.csv", t.csv);
+  write(dir_ / "K.txt", format_intrinsics(t.scene.K));
   write(dir_ / "K_b.txt", format_intrinsics(K_b));
   const fs::path json = dir_ / "s.json";
   const std::string base = std::string(MVFILTER_SELECT) + " " + q(dir_ / "m.csv") + " --K " +
@@ -611,12 +636,8 @@ TEST_F(ToolsTest, SelectTakesImageBsOwnIntrinsics) {
   nlohmann::json j = nlohmann::json::parse(std::ifstream(json));
   EXPECT_EQ(j.at("calibration"), "given");
   EXPECT_EQ(j.at("K_b").get<std::vector<double>>()[0], K_b(0, 0));
-  const std::vector<int> outlier = j.at("outlier").get<std::vector<int>>();
-  int flagged_rigid = 0, rigid = 0;
-  for (std::size_t i = 0; i < outlier.size(); ++i)
-    if (!scene.is_outlier[i]) ++rigid, flagged_rigid += outlier[i];
   constexpr double kMaxRigidFlagged = 0.03;
-  EXPECT_LE(flagged_rigid, kMaxRigidFlagged * rigid);
+  EXPECT_LE(rigid_flagged_share(j, t.scene), kMaxRigidFlagged);
   // Without it, A's K does not fit B: the calibration check falls back to F.
   ASSERT_EQ(run(base).exit_code, 0);
   j = nlohmann::json::parse(std::ifstream(json));
@@ -633,27 +654,12 @@ TEST_F(ToolsTest, SelectTakesImageBsOwnIntrinsics) {
 // mvfilter_evaluate runs the two-camera select() and the compared methods with it; without the
 // file, A's K does not fit B and the check falls back to F.
 TEST_F(ToolsTest, EvaluateTakesImageBsOwnIntrinsicsFromThePairFolder) {
-  synthetic::SceneOptions o;
-  o.num_points = 600;
-  o.noise_px = 0.5;
-  o.outlier_ratio = 0.3;
-  o.seed = 12;
-  const synthetic::Scene scene = synthetic::make_scene(o);
-  Eigen::Matrix3d K_b = scene.K;
-  K_b(0, 0) *= 2.0;
-  K_b(1, 1) *= 2.0;
-  const Eigen::Matrix3d M = K_b * scene.K.inverse();
-  std::ostringstream csv;
-  csv << std::setprecision(10) << "xa,ya,xb,yb,outlier\n";
-  for (std::size_t i = 0; i < scene.x_a.size(); ++i) {
-    const Point2 b = (M * scene.x_b[i].homogeneous()).hnormalized();
-    csv << scene.x_a[i].x() << "," << scene.x_a[i].y() << "," << b.x() << "," << b.y() << ","
-        << int(scene.is_outlier[i]) << "\n";
-  }
+  const TwoCameraScene t = two_camera_scene(true);
+  const Eigen::Matrix3d& K_b = t.K_b;
   const fs::path pair = dir_ / "two_cameras";
   fs::create_directories(pair);
-  write(pair / "matches.csv", csv.str());
-  write(pair / "K.txt", format_intrinsics(scene.K));
+  write(pair / "matches.csv", t.csv);
+  write(pair / "K.txt", format_intrinsics(t.scene.K));
   write(pair / "K_b.txt", format_intrinsics(K_b));
   const fs::path json = dir_ / "e.json";
   const std::string base = std::string(MVFILTER_EVALUATE) + " " + q(pair) +
@@ -664,12 +670,8 @@ TEST_F(ToolsTest, EvaluateTakesImageBsOwnIntrinsicsFromThePairFolder) {
   const nlohmann::json& p = j.at("pairs").at(0);
   EXPECT_EQ(p.at("calibration"), "given");
   EXPECT_EQ(p.at("K_b").get<std::vector<double>>()[0], K_b(0, 0));
-  const std::vector<int> outlier = p.at("outlier").get<std::vector<int>>();
-  int flagged_rigid = 0, rigid = 0;
-  for (std::size_t i = 0; i < outlier.size(); ++i)
-    if (!scene.is_outlier[i]) ++rigid, flagged_rigid += outlier[i];
   constexpr double kMaxRigidFlagged = 0.03;  // as with mvfilter_select --K-b
-  EXPECT_LE(flagged_rigid, kMaxRigidFlagged * rigid);
+  EXPECT_LE(rigid_flagged_share(p, t.scene), kMaxRigidFlagged);
   // The epipolar stage sees B through K_b too: it keeps the rigid matches (the table's FP rate,
   // in percent, stays low).
   const std::regex epipolar_row(
@@ -695,9 +697,7 @@ TEST_F(ToolsTest, SelectEstimatesAFocalLengthAndWritesIt) {
   o.rotation = Eigen::Vector3d(0.05, -0.08, 0.03);
   o.seed = 1;
   const synthetic::Scene scene = synthetic::make_scene(o);
-  Eigen::Matrix3d K = scene.K;
-  K(0, 0) *= 0.5;
-  K(1, 1) *= 0.5;
+  const Eigen::Matrix3d K = synthetic::focal_scaled(scene.K, 0.5);
   std::ostringstream csv;
   csv << std::setprecision(10) << "xa,ya,xb,yb\n";
   for (std::size_t i = 0; i < scene.x_a.size(); ++i)

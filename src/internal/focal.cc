@@ -28,6 +28,7 @@ struct ProfilePoint {
   double cost = std::numeric_limits<double>::infinity();  // L, prior included; +inf: no pose
   double data = std::numeric_limits<double>::infinity();  // L without the prior
   Pose pose;
+  Eigen::Matrix3d F = Eigen::Matrix3d::Zero();  // the pose's F in pixels
 };
 
 // L(s) of internal/focal.h for one pair.
@@ -71,9 +72,9 @@ class Profile {
     const Eigen::Matrix3d K_inv = K_s.inverse();
     p.pose =
         fit_sampson(x_a_, x_b_, fit_index_.data(), fit_points(), K_inv, start.b_from_a, fit).pose;
-    const Eigen::Matrix3d F = pixel_fundamental(p.pose, K_inv);
+    p.F = pixel_fundamental(p.pose, K_inv);
     double data = 0.0;
-    for (std::size_t i = 0; i < x_a_.size(); ++i) data += truncated(F, i);
+    for (std::size_t i = 0; i < x_a_.size(); ++i) data += truncated(p.F, i);
     p.data = data * inv_two_var_;
     p.cost = p.data + prior(log_scale);
     return p;
@@ -109,14 +110,10 @@ class Profile {
     std::nth_element(xs.begin(), xs.begin() + xs.size() / 2, xs.end());
     std::nth_element(ys.begin(), ys.begin() + ys.size() / 2, ys.end());
     const double x_mid = xs[xs.size() / 2], y_mid = ys[ys.size() / 2];
-    const auto pixel_f = [this](const ProfilePoint& p) {
-      return pixel_fundamental(p.pose, scale_focal(K_, std::exp(p.log_scale)).inverse());
-    };
-    const Eigen::Matrix3d F_given = pixel_f(given), F_estimate = pixel_f(estimate);
     std::array<double, 4> evidence{{0.0, 0.0, 0.0, 0.0}};
     for (std::size_t i = 0; i < x_a_.size(); ++i) {
       const int quadrant = (x_a_[i].x() > x_mid) + 2 * (x_a_[i].y() > y_mid);
-      evidence[quadrant] += (truncated(F_given, i) - truncated(F_estimate, i)) * inv_two_var_;
+      evidence[quadrant] += (truncated(given.F, i) - truncated(estimate.F, i)) * inv_two_var_;
     }
     return evidence;
   }

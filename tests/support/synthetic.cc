@@ -83,6 +83,12 @@ Scene make_scene(const SceneOptions& o) {
 }
 
 // |R1 - R2|_F = 2 sqrt(2) sin(theta / 2): accurate near zero, where acos of the trace is not.
+Eigen::Matrix3d focal_scaled(Eigen::Matrix3d K, double factor) {
+  K(0, 0) *= factor;
+  K(1, 1) *= factor;
+  return K;
+}
+
 double rotation_error_deg(const Eigen::Matrix3d& R1, const Eigen::Matrix3d& R2) {
   const double s = std::min(1.0, (R1 - R2).norm() / (2.0 * std::sqrt(2.0)));
   return 2.0 * std::asin(s) * 180.0 / M_PI;

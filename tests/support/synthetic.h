@@ -43,6 +43,8 @@ struct Scene {
 enum Kind { kRigid = 0, kMismatch = 1, kNonRigid = 2 };
 
 Eigen::Matrix3d default_K();
+// K with both focal lengths scaled by `factor` (a wrong calibration, or a second camera).
+Eigen::Matrix3d focal_scaled(Eigen::Matrix3d K, double factor);
 Eigen::Matrix3d rotation_from_axis_angle(const Eigen::Vector3d& axis_angle);
 Scene make_scene(const SceneOptions& options);
 
