@@ -64,6 +64,48 @@ TEST(EightPoint, MinimalSampleIsExact) {
   for (int i = 0; i < 8; ++i) EXPECT_LT(std::sqrt(est.squared_error(models[0], i)), 1e-6);
 }
 
+// A noisy sample's model is the textbook one (HZ Alg. 11.1): the null vector of the normalised
+// design matrix by SVD, its nearest rank-2 matrix by SVD, denormalised; to round-off.
+constexpr double kSameModelTol = 1e-9;
+
+TEST(EightPoint, MinimalSampleIsTheNearestRankTwoMatrix) {
+  for (std::uint64_t seed = 1; seed <= 10; ++seed) {
+    SceneOptions o;
+    o.num_points = 40;
+    o.noise_px = 1.0;
+    o.seed = seed;
+    const auto scene = make_scene(o);
+    FundamentalEstimator est(scene.x_a, scene.x_b);
+    ASSERT_TRUE(est.valid());
+    const int sample[8] = {3, 5, 8, 13, 21, 26, 30, 34};
+    std::vector<Eigen::Matrix3d> models;
+    est.solve_minimal(sample, &models);
+    ASSERT_EQ(models.size(), 1u) << "seed " << seed;
+
+    Eigen::Matrix3d T_a, T_b;
+    ASSERT_TRUE(hartley_normalization(scene.x_a, &T_a));
+    ASSERT_TRUE(hartley_normalization(scene.x_b, &T_b));
+    Eigen::Matrix<double, 8, 9> A;
+    for (int k = 0; k < 8; ++k) {
+      const Eigen::Vector3d a = T_a * scene.x_a[sample[k]].homogeneous();
+      const Eigen::Vector3d b = T_b * scene.x_b[sample[k]].homogeneous();
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 3; ++c) A(k, 3 * r + c) = b(r) * a(c);
+    }
+    const Eigen::JacobiSVD<Eigen::Matrix<double, 8, 9>> null(A, Eigen::ComputeFullV);
+    const Eigen::Matrix<double, 9, 1> f = null.matrixV().col(8);
+    Eigen::Matrix3d F_n;
+    F_n << f(0), f(1), f(2), f(3), f(4), f(5), f(6), f(7), f(8);
+    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(F_n, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    Eigen::Vector3d sv = svd.singularValues();
+    sv(2) = 0.0;
+    Eigen::Matrix3d expected =
+        T_b.transpose() * svd.matrixU() * sv.asDiagonal() * svd.matrixV().transpose() * T_a;
+    expected /= expected.norm();
+    EXPECT_LT(aligned_difference(models[0], expected), kSameModelTol) << "seed " << seed;
+  }
+}
+
 TEST(EightPoint, NoisyNominal) {
   for (std::uint64_t seed = 1; seed <= 10; ++seed) {
     SceneOptions o;

@@ -65,6 +65,51 @@ bool solve_normal_equations(const Points2& n_a, const Points2& n_b, const std::v
   return true;
 }
 
+// The null vector of the 8x9 design matrix of the sampled normalised correspondences: the last
+// column of Q in A^T = QR, by Householder reflections written out for the fixed size on
+// contiguous columns (Eigen's QR forms all of Q through dynamic blocks, several times the cost).
+// False when it is not finite.
+bool null_vector_8x9(const Points2& n_a, const Points2& n_b, const int* sample, double f[9]) {
+  double A[8][9];  // A[k] = column k of A^T: the design row of sample k
+  for (int k = 0; k < 8; ++k) {
+    const Point2& a = n_a[sample[k]];
+    const Point2& b = n_b[sample[k]];
+    const double row[9] = {b.x() * a.x(), b.x() * a.y(), b.x(), b.y() * a.x(), b.y() * a.y(), b.y(),
+                           a.x(),         a.y(),         1.0};
+    for (int i = 0; i < 9; ++i) A[k][i] = row[i];
+  }
+  double beta[8];
+  for (int k = 0; k < 8; ++k) {
+    // Reflector I - beta v v^T (v stored over A[k][k..8]) mapping column k onto -sign * |x| e_k.
+    double* v = A[k];
+    double norm_sq = 0.0;
+    for (int i = k; i < 9; ++i) norm_sq += v[i] * v[i];
+    const double norm = std::sqrt(norm_sq);
+    const double alpha = v[k] > 0.0 ? -norm : norm;
+    v[k] -= alpha;
+    const double v_sq = norm_sq - 2.0 * alpha * (v[k] + alpha) + alpha * alpha;
+    beta[k] = v_sq > 0.0 ? 2.0 / v_sq : 0.0;
+    for (int c = k + 1; c < 8; ++c) {
+      double d = 0.0;
+      for (int i = k; i < 9; ++i) d += v[i] * A[c][i];
+      d *= beta[k];
+      for (int i = k; i < 9; ++i) A[c][i] -= d * v[i];
+    }
+  }
+  // Q e_8 = H_0 ... H_7 e_8.
+  for (int i = 0; i < 9; ++i) f[i] = i == 8 ? 1.0 : 0.0;
+  for (int k = 7; k >= 0; --k) {
+    const double* v = A[k];
+    double d = 0.0;
+    for (int i = k; i < 9; ++i) d += v[i] * f[i];
+    d *= beta[k];
+    for (int i = k; i < 9; ++i) f[i] -= d * v[i];
+  }
+  for (int i = 0; i < 9; ++i)
+    if (!std::isfinite(f[i])) return false;
+  return true;
+}
+
 }  // namespace
 
 bool internal::hartley_normalization(const Points2& points, Eigen::Matrix3d* T) {
@@ -111,15 +156,18 @@ internal::FundamentalEstimator::FundamentalEstimator(const Points2& x_a, const P
 
 void internal::FundamentalEstimator::solve_minimal(const int* sample,
                                                    std::vector<Model>* models) const {
-  // Null vector of the 8x9 design matrix: the last column of Q in A^T = QR.
-  Eigen::Matrix<double, 9, 8> At;
-  for (int k = 0; k < kSampleSize; ++k)
-    At.col(k) = design_row(n_a_[sample[k]], n_b_[sample[k]]).transpose();
-  Eigen::HouseholderQR<Eigen::Matrix<double, 9, 8>> qr(At);
-  const Eigen::Matrix<double, 9, 9> Q = qr.householderQ();
-  const Eigen::Matrix<double, 9, 1> f = Q.col(8);
-  if (!f.allFinite()) return;
-  models->push_back(denormalize(enforce_rank2(from_row_major(f)), T_a_, T_b_));
+  double f[9];
+  if (!null_vector_8x9(n_a_, n_b_, sample, f)) return;
+  Eigen::Matrix3d F_n;
+  F_n << f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7], f[8];
+  // The nearest rank-2 matrix (HZ Sec. 11.1.1) is F_n (I - v v^T), v the right singular vector
+  // of the smallest singular value: the eigenvector of F_n^T F_n of its smallest eigenvalue, in
+  // closed form for a 3x3 (on normalised points F_n's singular values are of one magnitude).
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
+  eig.computeDirect(F_n.transpose() * F_n);
+  const Eigen::Vector3d v = eig.eigenvectors().col(0);
+  if (!v.allFinite()) return;
+  models->push_back(denormalize(F_n - (F_n * v) * v.transpose(), T_a_, T_b_));
 }
 
 bool internal::FundamentalEstimator::refit(const std::vector<int>& inliers, Model* F) const {
