@@ -4,7 +4,9 @@
 // run time; third-party data, never committed), for mvfilter (default and paper mode) and
 // OpenCV findEssentialMat (RANSAC, 1 px, 0.999) + recoverPose, on the same ORB matches. The SfM
 // poses are a reference, not ground truth. --seed sets the RANSAC seed of both mvfilter modes
-// (default 0), to see how much of a difference between two runs is the random sampling.
+// (default 0), to see how much of a difference between two runs is the random sampling. The last
+// two columns hold the default mode's rotation sd (RefineResult::rotation_sd_deg) and its error
+// measured in that sd: how far the covariance under the keypoint noise is from the real error.
 #include <mvfilter/mvfilter.h>
 
 #include <CLI/CLI.hpp>
@@ -89,8 +91,9 @@ int main(int argc, char** argv) {
   }
   std::printf(
       "| sequence | gap | pairs | SfM rot deg (median) | mvfilter default | of which pure rotation "
-      "| mvfilter paper | OpenCV findEssentialMat |\n");
-  std::printf("|---|---|---|---|---|---|---|---|\n");
+      "| mvfilter paper | OpenCV findEssentialMat | default: rotation sd (median) | default: error "
+      "/ sd (median) |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|\n");
   for (const char* seq : kSequences) {
     const fs::path d = fs::path(root) / seq;
     std::ifstream poses(d / "DERIVED_poses_T_world_from_cam.txt");
@@ -124,7 +127,8 @@ int main(int argc, char** argv) {
     cv::eigen2cv(K, K_cv);
     for (int gap : gaps) {
       std::vector<double> sfm, e_default, e_paper, e_cv;
-      int pure_rotation = 0;  // default-mode pairs reported as pure rotation
+      std::vector<double> sd_default, error_in_sds;  // pairs with a rotation covariance
+      int pure_rotation = 0;                         // default-mode pairs reported as pure rotation
       for (std::size_t i = 0; i + 1 < ids.size(); ++i) {
         // Consecutive frame numbers only: seq2 also holds frames at stride 25.
         const int a_id = ids[i], b_id = a_id + gap;
@@ -155,6 +159,10 @@ int main(int argc, char** argv) {
                      : INFINITY;
         };
         e_default.push_back(error(sd));
+        if (sd.refine.has_covariance) {
+          sd_default.push_back(sd.refine.rotation_sd_deg);
+          error_in_sds.push_back(e_default.back() / sd.refine.rotation_sd_deg);
+        }
         e_paper.push_back(error(sp));
         pure_rotation += sd.status == mvfilter::Status::kPureRotation;
         double cv_err = INFINITY;
@@ -177,13 +185,15 @@ int main(int argc, char** argv) {
         e_cv.push_back(cv_err);
       }
       if (sfm.empty()) continue;
-      std::printf("| %s | %d | %zu | %.2f | %.2f | %d | %.2f | %.2f |\n", seq, gap, sfm.size(),
-                  median(sfm), median(e_default), pure_rotation, median(e_paper), median(e_cv));
+      std::printf("| %s | %d | %zu | %.2f | %.2f | %d | %.2f | %.2f | %.2f | %.1f |\n", seq, gap,
+                  sfm.size(), median(sfm), median(e_default), pure_rotation, median(e_paper),
+                  median(e_cv), median(sd_default), median(error_in_sds));
     }
   }
   std::printf(
       "\nMedian rotation error in degrees against the SfM poses; scale %.2f; ORB with the "
-      "field-of-view mask.\n",
+      "field-of-view mask.\nRotation sd: the default mode's (RefineResult::rotation_sd_deg), "
+      "over its pairs with one; error / sd: the error in those sds.\n",
       scale);
   return 0;
 }

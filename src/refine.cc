@@ -4,6 +4,7 @@
 
 #include <Eigen/Dense>
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <vector>
@@ -90,11 +91,43 @@ double huber_cost(double s, double delta) {
   return 0.5 * rho;
 }
 
+// RefineResult's covariance at result->b_from_a over the matches `index` (see refine.h).
+void pose_covariance(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K_inv,
+                     const internal::ScratchVector<int>& index, const RefineOptions& options,
+                     RefineResult* result) {
+  const int n = static_cast<int>(index.size());
+  if (n <= 5) return;
+  double squares = 0.0;
+  const Eigen::Matrix<double, 5, 5> H = internal::sampson_information(
+      x_a, x_b, index.data(), n, K_inv, result->b_from_a, options.huber_delta_px, &squares);
+  const Eigen::LDLT<Eigen::Matrix<double, 5, 5>> ldlt(H);
+  if (ldlt.info() != Eigen::Success || !ldlt.isPositive()) return;
+  const Eigen::Matrix<double, 5, 5> C =
+      (squares / (n - 5)) * ldlt.solve(Eigen::Matrix<double, 5, 5>::Identity());
+  if (!C.allFinite() || !(C.diagonal().minCoeff() > 0.0)) return;
+  // The tangent basis of the fit's parametrisation (internal/sampson_fit.h).
+  const Eigen::Vector3d t = result->b_from_a.t.normalized();
+  Eigen::Matrix<double, 3, 2> B;
+  B.col(0) = t.unitOrthogonal();
+  B.col(1) = t.cross(B.col(0));
+  result->rotation_covariance = C.topLeftCorner<3, 3>();
+  result->translation_covariance = B * C.bottomRightCorner<2, 2>() * B.transpose();
+  const auto largest_sd_deg = [](const Eigen::Matrix3d& M) {
+    const double l = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(M, Eigen::EigenvaluesOnly)
+                         .eigenvalues()
+                         .maxCoeff();
+    return std::sqrt(std::max(l, 0.0)) * 180.0 / M_PI;
+  };
+  result->rotation_sd_deg = largest_sd_deg(result->rotation_covariance);
+  result->translation_sd_deg = largest_sd_deg(result->translation_covariance);
+  result->has_covariance = true;
+}
+
 // The default method: Huber-robust Sampson distances on the essential manifold, two rounds with
 // the rejection of ORB-SLAM's scheme in between. result->b_from_a holds the start on entry.
 void refine_sampson(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K_inv,
                     const internal::ScratchVector<std::size_t>& chosen,
-                    const RefineOptions& options, RefineResult* result) {
+                    const RefineOptions& options, bool with_covariance, RefineResult* result) {
   internal::ScratchVector<int> index(chosen.begin(), chosen.end());
   internal::SampsonFitOptions fit;
   fit.huber_delta_px = options.huber_delta_px;
@@ -128,7 +161,10 @@ void refine_sampson(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3
   result->initial_cost = r.initial_cost;
   result->final_cost = std::min(r.final_cost, r.initial_cost);
   result->success = r.pose.R.allFinite() && r.pose.t.allFinite() && r.final_cost <= r.initial_cost;
-  if (result->success) result->b_from_a = r.pose;
+  if (result->success) {
+    result->b_from_a = r.pose;
+    if (with_covariance) pose_covariance(x_a, x_b, K_inv, index, options, result);
+  }
 }
 
 }  // namespace
@@ -162,7 +198,7 @@ RefineResult refine_pose(const Points2& x_a, const Points2& x_b, const Mask& use
 
 RefineResult internal::refine_pose_core(const Points2& x_a, const Points2& x_b, const Mask& use,
                                         const Eigen::Matrix3d& K, const Pose& initial,
-                                        const RefineOptions& options) {
+                                        const RefineOptions& options, bool with_covariance) {
   RefineResult result;
   result.b_from_a = initial;
   const Intrinsics k{K(0, 0), K(1, 1), K(0, 1), K(0, 2), K(1, 2)};
@@ -198,7 +234,7 @@ RefineResult internal::refine_pose_core(const Points2& x_a, const Points2& x_b, 
   if (points.size() < 5 || !options.enabled) return result;
 
   if (options.method == RefineMethod::kSampson) {
-    refine_sampson(x_a, x_b, K_inv, index, options, &result);
+    refine_sampson(x_a, x_b, K_inv, index, options, with_covariance, &result);
     return result;
   }
 

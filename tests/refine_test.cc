@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Dense>
+#include <Eigen/Geometry>
+
 #include "synthetic.h"
 
 namespace mvfilter {
@@ -153,6 +156,92 @@ TEST(Refine, SubsamplesToMaxPoints) {
         << "seed " << seed;
     EXPECT_LT(direction_error_deg(r.b_from_a.t, scene.b_from_a.t), 2 * kRefinedDirDeg)
         << "seed " << seed;
+  }
+}
+
+// The covariance (RefineResult::rotation_covariance, translation_covariance) against the scatter
+// of the refined pose over noise draws with known truth: the mean squared Mahalanobis distance of
+// the error is chi-square's mean, 3 for the rotation and 2 for the direction, when the covariance
+// is right. Over kDraws draws its sd is sqrt(2 k / kDraws) (0.17 and 0.14 at 200); the bounds
+// allow about four of them, and a covariance off by 30 % in scale leaves them. Measured: 2.78
+// and 2.02.
+constexpr int kDraws = 200;
+constexpr double kRotationChiSquareLow = 2.3, kRotationChiSquareHigh = 3.8;
+constexpr double kDirectionChiSquareLow = 1.45, kDirectionChiSquareHigh = 2.6;
+
+TEST(Refine, CovarianceMatchesTheScatterOfThePoseUnderNoise) {
+  double rotation_sum = 0.0, direction_sum = 0.0;
+  for (int draw = 1; draw <= kDraws; ++draw) {
+    SceneOptions o;
+    o.num_points = 300;
+    o.noise_px = 0.5;
+    o.seed = static_cast<std::uint64_t>(draw);
+    const auto scene = make_scene(o);
+    const RefineResult r = refine_pose(scene.x_a, scene.x_b, Mask(scene.x_a.size(), 1), scene.K,
+                                       perturbed(scene.b_from_a));
+    ASSERT_TRUE(r.success && r.has_covariance) << "draw " << draw;
+    // R_true = R exp([w]x): w = log(R^T R_true).
+    const Eigen::AngleAxisd e(r.b_from_a.R.transpose() * scene.b_from_a.R);
+    const Eigen::Vector3d w = e.angle() * e.axis();
+    rotation_sum += w.dot(r.rotation_covariance.ldlt().solve(w));
+    // The direction's error in the tangent plane at the estimate, in any orthonormal basis of it.
+    const Eigen::Vector3d t = r.b_from_a.t;
+    Eigen::Matrix<double, 3, 2> B;
+    B.col(0) = t.unitOrthogonal();
+    B.col(1) = t.cross(B.col(0));
+    const Eigen::Vector2d d = B.transpose() * scene.b_from_a.t.normalized();
+    const Eigen::Matrix2d C = B.transpose() * r.translation_covariance * B;
+    direction_sum += d.dot(C.ldlt().solve(d));
+    EXPECT_NEAR((r.translation_covariance * t).norm(), 0.0,
+                1e-12 * r.translation_covariance.norm());
+  }
+  EXPECT_GT(rotation_sum / kDraws, kRotationChiSquareLow);
+  EXPECT_LT(rotation_sum / kDraws, kRotationChiSquareHigh);
+  EXPECT_GT(direction_sum / kDraws, kDirectionChiSquareLow);
+  EXPECT_LT(direction_sum / kDraws, kDirectionChiSquareHigh);
+}
+
+// In a small baseline the points' parallax is small against their noise, and the translation's
+// direction is the less determined part of the pose: with the baseline cut from 0.3 to 0.02 (depth
+// 3-8) its sd grows by more than kSmallBaselineGrowth (measured 9-19 times, seeds 1-5), while
+// the rotation's stays within kRotationSdSpread of the wide baseline's (measured within 3 %): the
+// rotation shows in every point's motion, parallax or not.
+constexpr double kSmallBaselineGrowth = 5.0;
+constexpr double kRotationSdSpread = 1.5;
+
+TEST(Refine, ASmallBaselineLeavesTheTranslationUndetermined) {
+  for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+    double rotation_sd[2], translation_sd[2];
+    for (int small = 0; small < 2; ++small) {
+      SceneOptions o;
+      o.num_points = 300;
+      o.noise_px = 0.5;
+      o.seed = seed;
+      o.translation = small ? Eigen::Vector3d(0.02, 0.0, 0.0) : Eigen::Vector3d(0.3, 0.0, 0.0);
+      const auto scene = make_scene(o);
+      const RefineResult r =
+          refine_pose(scene.x_a, scene.x_b, Mask(scene.x_a.size(), 1), scene.K, scene.b_from_a);
+      ASSERT_TRUE(r.has_covariance) << "seed " << seed;
+      rotation_sd[small] = r.rotation_sd_deg;
+      translation_sd[small] = r.translation_sd_deg;
+    }
+    EXPECT_GT(translation_sd[1], kSmallBaselineGrowth * translation_sd[0]) << "seed " << seed;
+    EXPECT_LT(rotation_sd[1], kRotationSdSpread * rotation_sd[0]) << "seed " << seed;
+    EXPECT_GT(rotation_sd[1], rotation_sd[0] / kRotationSdSpread) << "seed " << seed;
+  }
+}
+
+TEST(Refine, OnlyTheSampsonMethodGivesACovariance) {
+  SceneOptions o;
+  o.noise_px = 0.5;
+  const auto scene = make_scene(o);
+  for (RefineMethod m : {RefineMethod::kTwoViewBundle, RefineMethod::kPoseOnly}) {
+    RefineOptions ro;
+    ro.method = m;
+    const RefineResult r = refine_pose(scene.x_a, scene.x_b, Mask(scene.x_a.size(), 1), scene.K,
+                                       perturbed(scene.b_from_a), ro);
+    EXPECT_TRUE(r.success);
+    EXPECT_FALSE(r.has_covariance);
   }
 }
 

@@ -561,6 +561,11 @@ TEST_F(ToolsTest, SelectFlagsTheMismatchesOfAnUnlabelledCsv) {
         "calibration", "gate_px", "sigma_px", "counts", "time_ms", "outlier", "verdict"})
     EXPECT_TRUE(j.contains(field)) << field;
   EXPECT_EQ(j.at("status"), "ok");
+  // The pose's uncertainty: sds in degrees and both covariances, row-major.
+  EXPECT_GT(j.at("rotation_sd_deg").get<double>(), 0.0);
+  EXPECT_GT(j.at("translation_sd_deg").get<double>(), 0.0);
+  EXPECT_EQ(j.at("pose_covariance").at("rotation").size(), 9u);
+  EXPECT_EQ(j.at("pose_covariance").at("translation").size(), 9u);
   const std::vector<int> outlier = j.at("outlier").get<std::vector<int>>();
   ASSERT_EQ(outlier.size(), scene.x_a.size());
   int mismatches = 0, flagged_mismatches = 0, rigid = 0, flagged_rigid = 0;
@@ -1140,6 +1145,8 @@ TEST_F(ToolsTest, TrackWritesARecordPerFrameAndAVideo) {
     EXPECT_EQ(j["R"].size(), 9u);
     EXPECT_EQ(j["t"].size(), 3u);
     EXPECT_GT(j["sigma_px"].get<double>(), 0.0);
+    EXPECT_GT(j["rotation_sd_deg"].get<double>(), 0.0);
+    EXPECT_GT(j["translation_sd_deg"].get<double>(), 0.0);
     for (const char* stage : {"read", "detect", "match", "select", "write"})
       EXPECT_TRUE(j["ms"].contains(stage)) << stage;
     // Tracked: matched again after a verdict in the reference's own pair.

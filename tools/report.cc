@@ -63,6 +63,11 @@ Json focal_json(const Selection& s) {
           {"explained_share", number(f.explained_share)}};
 }
 
+// The refined pose's sd (RefineResult's covariance), degrees; null without one.
+Json sd_json(const Selection& s, double sd_deg) {
+  return s.refine.has_covariance ? Json(sd_deg) : Json(nullptr);
+}
+
 }  // namespace
 
 Json selection_json(const Selection& s, const Eigen::Matrix3d& K, const Eigen::Matrix3d* K_b) {
@@ -78,6 +83,12 @@ Json selection_json(const Selection& s, const Eigen::Matrix3d& K, const Eigen::M
   j["calibration"] = to_string(s.calibration);
   j["K_used"] = row_major(s.K);
   j["focal"] = focal_json(s);
+  j["rotation_sd_deg"] = sd_json(s, s.refine.rotation_sd_deg);
+  j["translation_sd_deg"] = sd_json(s, s.refine.translation_sd_deg);
+  j["pose_covariance"] = s.refine.has_covariance
+                             ? Json{{"rotation", row_major(s.refine.rotation_covariance)},
+                                    {"translation", row_major(s.refine.translation_covariance)}}
+                             : Json(nullptr);
   j["gate_px"] = s.epsilon_px;
   j["sigma_px"] = s.sigma_px;
   j["lambda"] = s.lambda;
@@ -132,6 +143,8 @@ Json frame_json(const FrameResult& r, const FrameTimes& times, const FrameJsonOp
                      {"undetermined", s.counts.undetermined}};
     j["R"] = row_major(s.R);
     j["t"] = row_major(s.t);
+    j["rotation_sd_deg"] = sd_json(s, s.refine.rotation_sd_deg);
+    j["translation_sd_deg"] = sd_json(s, s.refine.translation_sd_deg);
     j["sigma_px"] = s.sigma_px;
     j["gate_px"] = s.epsilon_px;
     j["lambda"] = s.lambda;

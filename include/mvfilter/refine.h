@@ -63,6 +63,23 @@ struct RefineResult {
   int iterations = 0;    // Levenberg-Marquardt iterations, both rounds
   int num_points = 0;    // matches in the final problem
   int num_rejected = 0;  // matches dropped after the first round
+
+  // How well the matches determine the pose (kSampson, after a successful solve; false
+  // otherwise). First order, under independent keypoint noise of one sigma: the covariance of the
+  // five parameters is s^2 (J^T W J)^-1 at the solution, over the final point set (J the Sampson
+  // distances' Jacobian, W their Huber weights, s^2 = sum w r^2 / (n - 5)); with more survivors
+  // than max_points, that of the strided subset the fit used. Each block below is a
+  // marginal: what the other part of the pose can trade for it is in it. In a small baseline the
+  // translation's direction is what the matches leave open; the rotation shows in every point's
+  // motion. It is a bound from the noise alone: deformation, a wrong K or lens distortion add
+  // errors that it does not hold.
+  bool has_covariance = false;
+  // Of w in R_true = R exp([w]x) (w in camera A's frame), radians^2.
+  Eigen::Matrix3d rotation_covariance = Eigen::Matrix3d::Zero();
+  // Of the unit translation direction, in its tangent plane (rank 2, t^T C t = 0), radians^2.
+  Eigen::Matrix3d translation_covariance = Eigen::Matrix3d::Zero();
+  double rotation_sd_deg = 0;     // sqrt of rotation_covariance's largest eigenvalue, degrees
+  double translation_sd_deg = 0;  // the same for translation_covariance
 };
 
 // Stage 6 on its own, over the matches with use[i] = 1 that triangulate in front of both

@@ -225,6 +225,10 @@ class Selection:
     R: npt.NDArray[np.float64]
     t: npt.NDArray[np.float64]
     epipole: npt.NDArray[np.float64]
+    rotation_sd_deg: Optional[float]
+    translation_sd_deg: Optional[float]
+    rotation_covariance: Optional[npt.NDArray[np.float64]]
+    translation_covariance: Optional[npt.NDArray[np.float64]]
     lambda_: float
     sigma_px: float
     epsilon_px: float

@@ -506,6 +506,35 @@ PYBIND11_MODULE(_core, m) {
       .def_property_readonly(
           "epipole", [](const Selection& s) { return matrix_array(s.epipole); },
           "(3,): K t, homogeneous, in image B")
+      .def_property_readonly(
+          "rotation_sd_deg",
+          [](const Selection& s) -> py::object {
+            return s.refine.has_covariance ? py::cast(s.refine.rotation_sd_deg) : py::none();
+          },
+          "None, or the sqrt of the largest eigenvalue of rotation_covariance, degrees")
+      .def_property_readonly(
+          "translation_sd_deg",
+          [](const Selection& s) -> py::object {
+            return s.refine.has_covariance ? py::cast(s.refine.translation_sd_deg) : py::none();
+          },
+          "None, or the same for translation_covariance")
+      .def_property_readonly(
+          "rotation_covariance",
+          [](const Selection& s) -> py::object {
+            return s.refine.has_covariance ? py::object(matrix_array(s.refine.rotation_covariance))
+                                           : py::object(py::none());
+          },
+          "None, or (3, 3): the refined rotation's covariance, of w in R_true = R exp([w]x),\n"
+          "radians^2, under the pair's keypoint noise (first order; without a Sampson refinement:\n"
+          "None)")
+      .def_property_readonly(
+          "translation_covariance",
+          [](const Selection& s) -> py::object {
+            return s.refine.has_covariance
+                       ? py::object(matrix_array(s.refine.translation_covariance))
+                       : py::object(py::none());
+          },
+          "None, or (3, 3): the unit translation's covariance in its tangent plane, radians^2")
       .def_readonly("lambda_", &Selection::lambda, "the motion-vector threshold applied")
       .def_readonly("sigma_px", &Selection::sigma_px, "the keypoint noise sigma, pixels")
       .def_readonly("epsilon_px", &Selection::epsilon_px, "the epsilon gate applied, pixels")

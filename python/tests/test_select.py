@@ -550,3 +550,26 @@ def test_a_wrong_focal_length_is_estimated_and_reported(scene):
     bad.focal.prior_sd = 0.0
     with pytest.raises(ValueError, match="focal.prior_sd"):
         bad.validate()
+
+
+# The refined rotation's error on a scene with known truth lies within a few of its predicted
+# sds (the tests of refine_test.cc check the covariance's calibration over many draws).
+MAX_ROTATION_ERROR_IN_SDS = 5.0
+
+
+def test_the_pose_comes_with_its_uncertainty(scene):
+    x_a, x_b, _, R, _ = scene
+    s = mvfilter.select(x_a, x_b, K)
+    assert s.status == mvfilter.Status.ok
+    assert s.rotation_sd_deg > 0 and s.translation_sd_deg > 0
+    for C in (s.rotation_covariance, s.translation_covariance):
+        assert C.shape == (3, 3) and np.allclose(C, C.T)
+        assert np.linalg.eigvalsh(C).min() > -1e-15
+    assert np.isclose(np.degrees(np.sqrt(np.linalg.eigvalsh(s.rotation_covariance).max())),
+                      s.rotation_sd_deg)
+    assert abs(s.translation_covariance @ s.t).max() < 1e-12  # in the tangent plane of t
+    assert rotation_error_deg(s.R, R) < MAX_ROTATION_ERROR_IN_SDS * s.rotation_sd_deg
+    # Without a Sampson refinement there is none: too few matches, or paper mode's Eq. 5.
+    assert mvfilter.select(x_a[:5], x_b[:5], K).rotation_covariance is None
+    paper = mvfilter.select(x_a, x_b, K, mvfilter.Options.paper())
+    assert paper.rotation_sd_deg is None and paper.translation_covariance is None

@@ -34,7 +34,7 @@ Pose best_seed(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
   quick.enabled = true;
   const Eigen::Matrix3d K_inv = K.inverse();
   for (const Pose& seed : seeds) {
-    const RefineResult r = refine_pose_core(x_a, x_b, inliers, K, seed, quick);
+    const RefineResult r = refine_pose_core(x_a, x_b, inliers, K, seed, quick, false);
     const Eigen::Matrix3d F = fundamental_from_essential(essential_from_pose(r.b_from_a), K);
     const MidpointTriangulator triangulate(r.b_from_a);
     int support = 0;

@@ -95,6 +95,25 @@ class JacobianPass {
   Lanes d_[5][9];  // Dt
 };
 
+// Row j of the result is d vec(F) / dtheta_j (row-major vec of F = K^-T [t]x R K^-1) for the five
+// parameters at p, with (u, v) the tangent basis of t.
+Eigen::Matrix<double, 5, 9> parameter_derivatives(const Pose& p, const Eigen::Vector3d& u,
+                                                  const Eigen::Vector3d& v,
+                                                  const Eigen::Matrix3d& K_inv) {
+  Eigen::Matrix3d dE[5];
+  const Eigen::Matrix3d tR = skew(p.t) * p.R;
+  for (int j = 0; j < 3; ++j) dE[j] = tR * skew(Eigen::Vector3d::Unit(j));
+  dE[3] = skew(u) * p.R;
+  dE[4] = skew(v) * p.R;
+  Eigen::Matrix<double, 5, 9> Dt;
+  for (int j = 0; j < 5; ++j) {
+    const Eigen::Matrix3d dF = K_inv.transpose() * dE[j] * K_inv;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) Dt(j, 3 * r + c) = dF(r, c);
+  }
+  return Dt;
+}
+
 double total_cost(const Points2& x_a, const Points2& x_b, const int* index, int count,
                   const Eigen::Matrix3d& F, double delta) {
   double cost = 0.0;
@@ -121,6 +140,34 @@ double sampson_cost(const Points2& x_a, const Points2& x_b, const int* index, in
   return total_cost(x_a, x_b, index, count, pixel_fundamental(pose, K_inv), huber_delta_px);
 }
 
+Eigen::Matrix<double, 5, 5> sampson_information(const Points2& x_a, const Points2& x_b,
+                                                const int* index, int count,
+                                                const Eigen::Matrix3d& K_inv, const Pose& pose,
+                                                double huber_delta_px, double* weighted_squares) {
+  Pose p = pose;
+  p.t.normalize();
+  const Eigen::Vector3d u = p.t.unitOrthogonal(), v = p.t.cross(u);
+  const JacobianPass pass(pixel_fundamental(p, K_inv), parameter_derivatives(p, u, v, K_inv));
+  Eigen::Matrix<double, 5, 5> H = Eigen::Matrix<double, 5, 5>::Zero();
+  double squares = 0.0;
+  for (int k = 0; k < count; k += 2) {  // two matches per call, as in fit_sampson
+    const int lanes = count - k >= 2 ? 2 : 1;
+    const int i0 = index[k], i1 = index[k + lanes - 1];
+    MatchTerms t[2];
+    pass.run(MatchLanes(x_a[i0], x_b[i0], x_a[i1], x_b[i1]), t);
+    for (int lane = 0; lane < lanes; ++lane) {
+      const MatchTerms& m = t[lane];
+      if (!(m.gg > 0.0)) continue;
+      const double w = irls_weight(m.r * m.r, huber_delta_px);
+      const Eigen::Map<const Eigen::Matrix<double, 5, 1>> J(m.J);
+      H.noalias() += w * J * J.transpose();
+      squares += w * m.r * m.r;
+    }
+  }
+  *weighted_squares = squares;
+  return H;
+}
+
 SampsonFitResult fit_sampson(const Points2& x_a, const Points2& x_b, const int* index, int count,
                              const Eigen::Matrix3d& K_inv, const Pose& start,
                              const SampsonFitOptions& options) {
@@ -143,19 +190,7 @@ SampsonFitResult fit_sampson(const Points2& x_a, const Points2& x_b, const int* 
     const bool first = it == 0;
     const Pose& p = result.pose;
     const Eigen::Vector3d u = p.t.unitOrthogonal(), v = p.t.cross(u);
-    // dF/dtheta: columns are vec(K^-T dE K^-1) for the five parameters, row-major vec.
-    Eigen::Matrix3d dE[5];
-    const Eigen::Matrix3d tR = skew(p.t) * p.R;
-    for (int j = 0; j < 3; ++j) dE[j] = tR * skew(Eigen::Vector3d::Unit(j));
-    dE[3] = skew(u) * p.R;
-    dE[4] = skew(v) * p.R;
-    // Row j of Dt is d vec(F) / dtheta_j (row-major vec).
-    Eigen::Matrix<double, 5, 9> Dt;
-    for (int j = 0; j < 5; ++j) {
-      const Eigen::Matrix3d dF = K_inv.transpose() * dE[j] * K_inv;
-      for (int r = 0; r < 3; ++r)
-        for (int c = 0; c < 3; ++c) Dt(j, 3 * r + c) = dF(r, c);
-    }
+    const Eigen::Matrix<double, 5, 9> Dt = parameter_derivatives(p, u, v, K_inv);
 
     // Gauss-Newton normal equations, upper triangle of H (row by row) and g.
     double h[15] = {}, gv[5] = {};

@@ -43,6 +43,15 @@ SampsonFitResult fit_sampson(const Points2& x_a, const Points2& x_b, const int* 
 double sampson_cost(const Points2& x_a, const Points2& x_b, const int* index, int count,
                     const Eigen::Matrix3d& K_inv, const Pose& pose, double huber_delta_px);
 
+// The Gauss-Newton information of the Sampson distances of index[0 .. count) at `pose`, in the
+// fit's five parameters (w of R exp([w]x), then a, b of t + a u + b v with u =
+// t.unitOrthogonal(), v = t x u): sum_i w_i J_i J_i^T, w_i the Huber weights (delta <= 0: all 1).
+// *weighted_squares receives sum_i w_i r_i^2, pixels^2.
+Eigen::Matrix<double, 5, 5> sampson_information(const Points2& x_a, const Points2& x_b,
+                                                const int* index, int count,
+                                                const Eigen::Matrix3d& K_inv, const Pose& pose,
+                                                double huber_delta_px, double* weighted_squares);
+
 // The pose's F in pixels (unscaled): K^-T [t]x R K^-1.
 Eigen::Matrix3d pixel_fundamental(const Pose& pose, const Eigen::Matrix3d& K_inv);
 

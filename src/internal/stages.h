@@ -63,9 +63,10 @@ void motion_vector_core(const CompensationResult& compensated, const Points2& x_
                         const std::vector<double>& noise_scales, bool verdicts_only,
                         MotionVectorResult* result);
 
+// with_covariance = false skips RefineResult's covariance (a fit whose pose is only compared).
 RefineResult refine_pose_core(const Points2& x_a, const Points2& x_b, const Mask& use,
                               const Eigen::Matrix3d& K, const Pose& initial,
-                              const RefineOptions& options);
+                              const RefineOptions& options, bool with_covariance = true);
 
 }  // namespace internal
 }  // namespace mvfilter
