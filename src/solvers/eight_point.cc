@@ -7,6 +7,7 @@
 #include "internal/checks.h"
 #include "internal/estimators.h"
 #include "internal/geometry.h"
+#include "internal/null_space.h"
 #include "internal/sampson.h"
 #include "mvfilter/solvers.h"
 
@@ -66,9 +67,7 @@ bool solve_normal_equations(const Points2& n_a, const Points2& n_b, const std::v
 }
 
 // The null vector of the 8x9 design matrix of the sampled normalised correspondences: the last
-// column of Q in A^T = QR, by Householder reflections written out for the fixed size on
-// contiguous columns (Eigen's QR forms all of Q through dynamic blocks, several times the cost).
-// False when it is not finite.
+// column of Q in A^T = QR (internal/null_space.h). False when it is not finite.
 bool null_vector_8x9(const Points2& n_a, const Points2& n_b, const int* sample, double f[9]) {
   double A[8][9];  // A[k] = column k of A^T: the design row of sample k
   for (int k = 0; k < 8; ++k) {
@@ -78,35 +77,12 @@ bool null_vector_8x9(const Points2& n_a, const Points2& n_b, const int* sample, 
                            a.x(),         a.y(),         1.0};
     for (int i = 0; i < 9; ++i) A[k][i] = row[i];
   }
-  double beta[8];
-  for (int k = 0; k < 8; ++k) {
-    // Reflector I - beta v v^T (v stored over A[k][k..8]) mapping column k onto -sign * |x| e_k.
-    double* v = A[k];
-    double norm_sq = 0.0;
-    for (int i = k; i < 9; ++i) norm_sq += v[i] * v[i];
-    const double norm = std::sqrt(norm_sq);
-    const double alpha = v[k] > 0.0 ? -norm : norm;
-    v[k] -= alpha;
-    const double v_sq = norm_sq - 2.0 * alpha * (v[k] + alpha) + alpha * alpha;
-    beta[k] = v_sq > 0.0 ? 2.0 / v_sq : 0.0;
-    for (int c = k + 1; c < 8; ++c) {
-      double d = 0.0;
-      for (int i = k; i < 9; ++i) d += v[i] * A[c][i];
-      d *= beta[k];
-      for (int i = k; i < 9; ++i) A[c][i] -= d * v[i];
-    }
-  }
-  // Q e_8 = H_0 ... H_7 e_8.
-  for (int i = 0; i < 9; ++i) f[i] = i == 8 ? 1.0 : 0.0;
-  for (int k = 7; k >= 0; --k) {
-    const double* v = A[k];
-    double d = 0.0;
-    for (int i = k; i < 9; ++i) d += v[i] * f[i];
-    d *= beta[k];
-    for (int i = k; i < 9; ++i) f[i] -= d * v[i];
-  }
-  for (int i = 0; i < 9; ++i)
+  double Q[1][9];
+  internal::design_null_space<8>(A, Q);
+  for (int i = 0; i < 9; ++i) {
+    f[i] = Q[0][i];
     if (!std::isfinite(f[i])) return false;
+  }
   return true;
 }
 

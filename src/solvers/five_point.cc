@@ -5,6 +5,7 @@
 #include <array>
 #include <cmath>
 
+#include "internal/null_space.h"
 #include "internal/real_eigenvalues.h"
 #include "mvfilter/solvers.h"
 
@@ -66,46 +67,14 @@ inline void add_product(const Quadratic& q, const Linear& l, Cubic* c) {
     for (int j = 0; j < 4; ++j) (*c)[kProducts.quadratic_linear[i][j]] += q[i] * l[j];
 }
 
-// The last four columns of Q in A^T = QR for the 5x9 design matrix A of five correspondences
-// (rows b^T (x) a^T, row-major vec of E), i.e. an orthonormal basis of its null space, as the rows
-// of Q. Householder QR written out for the fixed size on contiguous columns; Eigen's goes through
-// dynamic blocks at several times the cost.
-void null_space_5x9(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5], double Q[4][9]) {
+// The null space of the 5x9 design matrix of five correspondences (rows b^T (x) a^T, row-major
+// vec of E) as the rows of Q: the last four columns of Q in A^T = QR (internal/null_space.h).
+void null_space_5x9(const Eigen::Vector3d n_a[5], const Eigen::Vector3d n_b[5], double (&Q)[4][9]) {
   double A[5][9];  // A[k] = column k of A^T
   for (int k = 0; k < 5; ++k)
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 3; ++c) A[k][3 * r + c] = n_b[k](r) * n_a[k](c);
-  double beta[5];
-  for (int k = 0; k < 5; ++k) {
-    // Reflector I - beta v v^T (v stored over A[k][k..8]) mapping column k onto -sign * |x| e_k.
-    double* v = A[k];
-    double norm_sq = 0.0;
-    for (int i = k; i < 9; ++i) norm_sq += v[i] * v[i];
-    const double norm = std::sqrt(norm_sq);
-    const double alpha = v[k] > 0.0 ? -norm : norm;
-    v[k] -= alpha;
-    const double v_sq =
-        norm_sq - 2.0 * alpha * (v[k] + alpha) + alpha * alpha;  // |x - alpha e_k|^2
-    beta[k] = v_sq > 0.0 ? 2.0 / v_sq : 0.0;
-    for (int c = k + 1; c < 5; ++c) {
-      double d = 0.0;
-      for (int i = k; i < 9; ++i) d += v[i] * A[c][i];
-      d *= beta[k];
-      for (int i = k; i < 9; ++i) A[c][i] -= d * v[i];
-    }
-  }
-  // Q e_{5+j} = H_0 ... H_4 e_{5+j}.
-  for (int j = 0; j < 4; ++j) {
-    double* q = Q[j];
-    for (int i = 0; i < 9; ++i) q[i] = i == 5 + j ? 1.0 : 0.0;
-    for (int k = 4; k >= 0; --k) {
-      const double* v = A[k];
-      double d = 0.0;
-      for (int i = k; i < 9; ++i) d += v[i] * q[i];
-      d *= beta[k];
-      for (int i = k; i < 9; ++i) q[i] -= d * v[i];
-    }
-  }
+  internal::design_null_space<5>(A, Q);
 }
 
 // Least-squares solution of the 6x5 system A u = rhs by Householder QR, written out for the fixed
