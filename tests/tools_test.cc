@@ -561,6 +561,11 @@ TEST_F(ToolsTest, SelectFlagsTheMismatchesOfAnUnlabelledCsv) {
         "calibration", "gate_px", "sigma_px", "counts", "time_ms", "outlier", "verdict"})
     EXPECT_TRUE(j.contains(field)) << field;
   EXPECT_EQ(j.at("status"), "ok");
+  // The summary line gives the pose's sds too, as the JSON has them.
+  char sds[96];
+  std::snprintf(sds, sizeof sds, "rotation sd %.3f deg, translation sd %.2f deg",
+                j.at("rotation_sd_deg").get<double>(), j.at("translation_sd_deg").get<double>());
+  EXPECT_NE(r.output.find(sds), std::string::npos) << r.output;
   // The pose's uncertainty: sds in degrees and both covariances, row-major.
   EXPECT_GT(j.at("rotation_sd_deg").get<double>(), 0.0);
   EXPECT_GT(j.at("translation_sd_deg").get<double>(), 0.0);

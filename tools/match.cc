@@ -144,11 +144,11 @@ int run(int argc, char** argv) {
                           : select(m.x_a, m.x_b, K, options, priors);
   std::printf(
       "%s: %d keypoints in A, %d in B, %zu matches; status %s; kept %d, epipolar %d, "
-      "motion vector %d, coherent motion %d, depth %d, undetermined %d; lambda %.4f; %.1f ms\n",
+      "motion vector %d, coherent motion %d, depth %d, undetermined %d; lambda %.4f%s; %.1f ms\n",
       flags.mode.c_str(), m.num_keypoints_a, m.num_keypoints_b, m.x_a.size(), to_string(s.status),
       s.counts.kept, s.counts.rejected_epipolar, s.counts.rejected_motion_vector,
       s.counts.rejected_coherent, s.counts.rejected_depth, s.counts.undetermined, s.lambda,
-      s.time_ms);
+      pose_sd_text(s).c_str(), s.time_ms);
 
   if (!out_path.empty())
     write_file_atomic(out_path, format_matches_csv(verdicts_as_pair(m.x_a, m.x_b, s, priors)));

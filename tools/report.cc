@@ -4,6 +4,7 @@
 
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
@@ -69,6 +70,14 @@ Json sd_json(const Selection& s, double sd_deg) {
 }
 
 }  // namespace
+
+std::string pose_sd_text(const Selection& s) {
+  if (!s.refine.has_covariance) return "";
+  char text[96];
+  std::snprintf(text, sizeof text, "; rotation sd %.3f deg, translation sd %.2f deg",
+                s.refine.rotation_sd_deg, s.refine.translation_sd_deg);
+  return text;
+}
 
 Json selection_json(const Selection& s, const Eigen::Matrix3d& K, const Eigen::Matrix3d* K_b) {
   Json j;

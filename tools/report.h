@@ -29,6 +29,10 @@ Json document_head(const std::string& tool, const std::string& mode, const Optio
 Json selection_json(const Selection& s, const Eigen::Matrix3d& K,
                     const Eigen::Matrix3d* K_b = nullptr);
 
+// The refined pose's sds for a summary line: "; rotation sd 0.108 deg, translation sd 0.98 deg",
+// or "" without a covariance (RefineResult::has_covariance).
+std::string pose_sd_text(const Selection& s);
+
 // Stage times of one frame that FrameResult does not hold: mvfilter_track's reader thread reads
 // and detects, and its main thread draws and writes.
 struct FrameTimes {

@@ -56,10 +56,11 @@ int run(int argc, char** argv) {
                           : select(pair.x_a, pair.x_b, K, options, priors);
   std::printf(
       "%s: %zu matches; status %s; kept %d, epipolar %d, motion vector %d, coherent motion %d, "
-      "depth %d, undetermined %d; sigma %.3f px; lambda %.4f; %.1f ms\n",
+      "depth %d, undetermined %d; sigma %.3f px; lambda %.4f%s; %.1f ms\n",
       flags.mode.c_str(), pair.x_a.size(), to_string(s.status), s.counts.kept,
       s.counts.rejected_epipolar, s.counts.rejected_motion_vector, s.counts.rejected_coherent,
-      s.counts.rejected_depth, s.counts.undetermined, s.sigma_px, s.lambda, s.time_ms);
+      s.counts.rejected_depth, s.counts.undetermined, s.sigma_px, s.lambda, pose_sd_text(s).c_str(),
+      s.time_ms);
 
   if (!out_path.empty())
     write_file_atomic(out_path,
