@@ -105,11 +105,7 @@ void pose_covariance(const Points2& x_a, const Points2& x_b, const Eigen::Matrix
   const Eigen::Matrix<double, 5, 5> C =
       (squares / (n - 5)) * ldlt.solve(Eigen::Matrix<double, 5, 5>::Identity());
   if (!C.allFinite() || !(C.diagonal().minCoeff() > 0.0)) return;
-  // The tangent basis of the fit's parametrisation (internal/sampson_fit.h).
-  const Eigen::Vector3d t = result->b_from_a.t.normalized();
-  Eigen::Matrix<double, 3, 2> B;
-  B.col(0) = t.unitOrthogonal();
-  B.col(1) = t.cross(B.col(0));
+  const Eigen::Matrix<double, 3, 2> B = internal::tangent_basis(result->b_from_a.t.normalized());
   result->rotation_covariance = C.topLeftCorner<3, 3>();
   result->translation_covariance = B * C.bottomRightCorner<2, 2>() * B.transpose();
   const auto largest_sd_deg = [](const Eigen::Matrix3d& M) {

@@ -95,6 +95,22 @@ class JacobianPass {
   Lanes d_[5][9];  // Dt
 };
 
+// Runs the pass over index[0 .. count), two matches per call, one per lane (an odd count's last
+// call repeats the last match in the second lane and uses only the first), and visits the terms
+// of every match with a gradient, in index order.
+template <typename Visit>
+void for_each_match(const JacobianPass& pass, const Points2& x_a, const Points2& x_b,
+                    const int* index, int count, Visit visit) {
+  for (int k = 0; k < count; k += 2) {
+    const int lanes = count - k >= 2 ? 2 : 1;
+    const int i0 = index[k], i1 = index[k + lanes - 1];
+    MatchTerms t[2];
+    pass.run(MatchLanes(x_a[i0], x_b[i0], x_a[i1], x_b[i1]), t);
+    for (int lane = 0; lane < lanes; ++lane)
+      if (t[lane].gg > 0.0) visit(t[lane]);
+  }
+}
+
 // Row j of the result is d vec(F) / dtheta_j (row-major vec of F = K^-T [t]x R K^-1) for the five
 // parameters at p, with (u, v) the tangent basis of t.
 Eigen::Matrix<double, 5, 9> parameter_derivatives(const Pose& p, const Eigen::Vector3d& u,
@@ -131,6 +147,13 @@ double total_cost(const Points2& x_a, const Points2& x_b, const int* index, int 
 
 }  // namespace
 
+Eigen::Matrix<double, 3, 2> tangent_basis(const Eigen::Vector3d& t) {
+  Eigen::Matrix<double, 3, 2> B;
+  B.col(0) = t.unitOrthogonal();
+  B.col(1) = t.cross(B.col(0));
+  return B;
+}
+
 Eigen::Matrix3d pixel_fundamental(const Pose& pose, const Eigen::Matrix3d& K_inv) {
   return K_inv.transpose() * skew(pose.t) * pose.R * K_inv;
 }
@@ -146,24 +169,17 @@ Eigen::Matrix<double, 5, 5> sampson_information(const Points2& x_a, const Points
                                                 double huber_delta_px, double* weighted_squares) {
   Pose p = pose;
   p.t.normalize();
-  const Eigen::Vector3d u = p.t.unitOrthogonal(), v = p.t.cross(u);
-  const JacobianPass pass(pixel_fundamental(p, K_inv), parameter_derivatives(p, u, v, K_inv));
+  const Eigen::Matrix<double, 3, 2> B = tangent_basis(p.t);
+  const JacobianPass pass(pixel_fundamental(p, K_inv),
+                          parameter_derivatives(p, B.col(0), B.col(1), K_inv));
   Eigen::Matrix<double, 5, 5> H = Eigen::Matrix<double, 5, 5>::Zero();
   double squares = 0.0;
-  for (int k = 0; k < count; k += 2) {  // two matches per call, as in fit_sampson
-    const int lanes = count - k >= 2 ? 2 : 1;
-    const int i0 = index[k], i1 = index[k + lanes - 1];
-    MatchTerms t[2];
-    pass.run(MatchLanes(x_a[i0], x_b[i0], x_a[i1], x_b[i1]), t);
-    for (int lane = 0; lane < lanes; ++lane) {
-      const MatchTerms& m = t[lane];
-      if (!(m.gg > 0.0)) continue;
-      const double w = irls_weight(m.r * m.r, huber_delta_px);
-      const Eigen::Map<const Eigen::Matrix<double, 5, 1>> J(m.J);
-      H.noalias() += w * J * J.transpose();
-      squares += w * m.r * m.r;
-    }
-  }
+  for_each_match(pass, x_a, x_b, index, count, [&](const MatchTerms& m) {
+    const double w = irls_weight(m.r * m.r, huber_delta_px);
+    const Eigen::Map<const Eigen::Matrix<double, 5, 1>> J(m.J);
+    H.noalias() += w * J * J.transpose();
+    squares += w * m.r * m.r;
+  });
   *weighted_squares = squares;
   return H;
 }
@@ -189,32 +205,23 @@ SampsonFitResult fit_sampson(const Points2& x_a, const Points2& x_b, const int* 
   for (int it = 0; it < options.max_iterations; ++it) {
     const bool first = it == 0;
     const Pose& p = result.pose;
-    const Eigen::Vector3d u = p.t.unitOrthogonal(), v = p.t.cross(u);
+    const Eigen::Matrix<double, 3, 2> B = tangent_basis(p.t);
+    const Eigen::Vector3d u = B.col(0), v = B.col(1);
     const Eigen::Matrix<double, 5, 9> Dt = parameter_derivatives(p, u, v, K_inv);
 
     // Gauss-Newton normal equations, upper triangle of H (row by row) and g.
     double h[15] = {}, gv[5] = {};
     const JacobianPass pass(F, Dt);
-    for (int k = 0; k < count; k += 2) {
-      // Two matches per call, one per lane; an odd count's last call repeats the last match in
-      // the second lane and uses only the first.
-      const int lanes = count - k >= 2 ? 2 : 1;
-      const int i0 = index[k], i1 = index[k + lanes - 1];
-      MatchTerms t[2];
-      pass.run(MatchLanes(x_a[i0], x_b[i0], x_a[i1], x_b[i1]), t);
-      for (int lane = 0; lane < lanes; ++lane) {
-        const MatchTerms& m = t[lane];
-        if (!(m.gg > 0.0)) continue;
-        if (first) cost += half_rho(m.e * m.e / m.gg, delta);
-        const double w = irls_weight(m.r * m.r, delta);
-        int slot = 0;
-        for (int row = 0; row < 5; ++row) {
-          const double wj = w * m.J[row];
-          gv[row] += wj * m.r;
-          for (int col = row; col < 5; ++col) h[slot++] += wj * m.J[col];
-        }
+    for_each_match(pass, x_a, x_b, index, count, [&](const MatchTerms& m) {
+      if (first) cost += half_rho(m.e * m.e / m.gg, delta);
+      const double w = irls_weight(m.r * m.r, delta);
+      int slot = 0;
+      for (int row = 0; row < 5; ++row) {
+        const double wj = w * m.J[row];
+        gv[row] += wj * m.r;
+        for (int col = row; col < 5; ++col) h[slot++] += wj * m.J[col];
       }
-    }
+    });
     if (first) {
       result.initial_cost = result.final_cost = cost;
       if (!std::isfinite(cost)) return result;

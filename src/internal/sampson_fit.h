@@ -43,10 +43,14 @@ SampsonFitResult fit_sampson(const Points2& x_a, const Points2& x_b, const int* 
 double sampson_cost(const Points2& x_a, const Points2& x_b, const int* index, int count,
                     const Eigen::Matrix3d& K_inv, const Pose& pose, double huber_delta_px);
 
+// The basis (u, v) of the tangent plane of the unit sphere at a unit t in which the fit moves t:
+// u = t.unitOrthogonal(), v = t x u, as the columns.
+Eigen::Matrix<double, 3, 2> tangent_basis(const Eigen::Vector3d& t);
+
 // The Gauss-Newton information of the Sampson distances of index[0 .. count) at `pose`, in the
-// fit's five parameters (w of R exp([w]x), then a, b of t + a u + b v with u =
-// t.unitOrthogonal(), v = t x u): sum_i w_i J_i J_i^T, w_i the Huber weights (delta <= 0: all 1).
-// *weighted_squares receives sum_i w_i r_i^2, pixels^2.
+// fit's five parameters (w of R exp([w]x), then a, b of t + a u + b v, (u, v) = tangent_basis(t)):
+// sum_i w_i J_i J_i^T, w_i the Huber weights (delta <= 0: all 1). *weighted_squares receives sum_i
+// w_i r_i^2, pixels^2.
 Eigen::Matrix<double, 5, 5> sampson_information(const Points2& x_a, const Points2& x_b,
                                                 const int* index, int count,
                                                 const Eigen::Matrix3d& K_inv, const Pose& pose,

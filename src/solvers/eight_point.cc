@@ -71,11 +71,8 @@ bool solve_normal_equations(const Points2& n_a, const Points2& n_b, const std::v
 bool null_vector_8x9(const Points2& n_a, const Points2& n_b, const int* sample, double f[9]) {
   double A[8][9];  // A[k] = column k of A^T: the design row of sample k
   for (int k = 0; k < 8; ++k) {
-    const Point2& a = n_a[sample[k]];
-    const Point2& b = n_b[sample[k]];
-    const double row[9] = {b.x() * a.x(), b.x() * a.y(), b.x(), b.y() * a.x(), b.y() * a.y(), b.y(),
-                           a.x(),         a.y(),         1.0};
-    for (int i = 0; i < 9; ++i) A[k][i] = row[i];
+    Eigen::Map<Eigen::Matrix<double, 1, 9>> row(A[k]);
+    row = design_row(n_a[sample[k]], n_b[sample[k]]);
   }
   double Q[1][9];
   internal::design_null_space<8>(A, Q);
