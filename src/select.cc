@@ -53,6 +53,17 @@ PairNoise pair_noise(const std::vector<double>& sampson_px, const Options& optio
   return noise;
 }
 
+// A refine / re-score round after the first is undone when its verdicts keep less than this share
+// of the matches its refinement was fitted to (select() says why).
+constexpr double kUndoneRoundShare = 0.5;
+
+// The matches set in `a` (and, when given, in `b` too).
+std::size_t count_kept(const Mask& a, const Mask& b = {}) {
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) n += a[i] && (b.empty() || b[i]);
+  return n;
+}
+
 // The epsilon test (Eq. 1): Sampson distance below epsilon times the match's noise scale.
 void epsilon_gate(const std::vector<double>& sampson_px, double epsilon_px,
                   const std::vector<double>& scales, Mask* gate) {
@@ -423,9 +434,15 @@ void select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
     for (int round = 0; round < options.refine_rounds; ++round) {
       const RefineResult refined =
           internal::refine_pose_core(x_a, x_b, keep, K_used, pose, options.refine);
+      const PosePass scored = score_pose(x_a, x_b, K_used, refined.b_from_a, options, scales, &ws);
+      // A later round is undone when its verdicts keep fewer than half of the matches its pose
+      // was fitted to: the matches then do not determine the pose (a translation the baseline
+      // leaves open, a K far off), and each round would fit a smaller remnant.
+      if (round > 0 && kUndoneRoundShare * static_cast<double>(count_kept(keep)) >
+                           static_cast<double>(count_kept(keep, ws.motion_vector.keep)))
+        break;
       if (round == 0 || refined.success) s.refine = refined;
       pose = refined.b_from_a;
-      const PosePass scored = score_pose(x_a, x_b, K_used, pose, options, scales, &ws);
       s.epsilon_px = scored.epsilon_px;
       s.F = scored.F;
       s.E = scored.E;

@@ -1069,6 +1069,73 @@ TEST(Select, TheGateFollowsThePairsNoise) {
             Options::paper().epipolar.epsilon_px);
 }
 
+// A wavy surface about 11 depth units away, seen by a camera that moves sideways by 0.04 of the
+// depth and turns by 0.74 degrees about a random axis; 0.4 px of noise, the first 60 of 600
+// matches random. rigid[i] = 1 for the others.
+struct LateralPair {
+  Points2 x_a, x_b;
+  Mask rigid;
+};
+LateralPair lateral_pair(std::uint64_t seed, const Eigen::Matrix3d& K) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  const Eigen::Vector3d axis(gauss(rng), gauss(rng), gauss(rng));
+  const Eigen::Matrix3d R = synthetic::rotation_from_axis_angle(axis.normalized() * 0.0129);
+  const Eigen::Vector3d t = Eigen::Vector3d(0.91, 0.42, 0.0) * 0.448 +
+                            0.02 * Eigen::Vector3d(gauss(rng), gauss(rng), gauss(rng));
+  LateralPair p;
+  constexpr int kMatches = 600, kMismatches = 60;
+  for (int i = 0; i < kMatches; ++i) {
+    const Eigen::Vector2d x(640.0 * u01(rng), 480.0 * u01(rng));
+    const double depth = 11.4 + 4.0 * (u01(rng) - 0.5) + 1.5 * std::sin(x.x() / 100.0);
+    const Eigen::Vector3d X = depth * (K.inverse() * x.homogeneous());
+    Eigen::Vector2d x_b = (K * (R * X + t)).hnormalized();
+    const Eigen::Vector2d x_a = x + 0.4 * Eigen::Vector2d(gauss(rng), gauss(rng));
+    x_b += 0.4 * Eigen::Vector2d(gauss(rng), gauss(rng));
+    if (i < kMismatches) x_b = Eigen::Vector2d(640.0 * u01(rng), 480.0 * u01(rng));
+    p.x_a.push_back(x_a);
+    p.x_b.push_back(x_b);
+    p.rigid.push_back(i >= kMismatches ? 1 : 0);
+  }
+  return p;
+}
+
+// Under a focal length 2.5 times the true one, the first refine / re-score round of these pairs
+// keeps 206-465 of the 540 rigid matches, and a second round refined on them keeps none: its
+// pose fits the tests to no match (seeds 69, 105 and 111, found among 200 with the rounds
+// unguarded). Such a round is undone (Options::refine_rounds), so the selection keeps what the
+// first round kept. With the true K the rounds settle on their own and keep nearly every rigid
+// match.
+constexpr double kUndoneRoundFocalFactor = 2.5;
+constexpr double kTrueKMinRigidKept = 0.95;
+TEST(Select, ARoundThatLosesThePoseIsUndone) {
+  Eigen::Matrix3d K;
+  K << 520.0, 0.0, 320.0, 0.0, 520.0, 240.0, 0.0, 0.0, 1.0;
+  for (const std::uint64_t seed : {69, 105, 111}) {
+    const LateralPair p = lateral_pair(seed, K);
+    const Eigen::Matrix3d wrong = focal_scaled(K, kUndoneRoundFocalFactor);
+    Options once;
+    once.refine_rounds = 1;
+    const Selection first = select(p.x_a, p.x_b, wrong, once);
+    const Selection s = select(p.x_a, p.x_b, wrong);
+    ASSERT_EQ(s.status, Status::kOk) << "seed " << seed;
+    int rigid = 0, kept_first = 0, kept = 0, kept_true_k = 0;
+    const Selection truth = select(p.x_a, p.x_b, K);
+    for (std::size_t i = 0; i < p.x_a.size(); ++i) {
+      if (!p.rigid[i]) continue;
+      ++rigid;
+      kept_first += first.inlier_mask[i];
+      kept += s.inlier_mask[i];
+      kept_true_k += truth.inlier_mask[i];
+    }
+    EXPECT_GT(kept_first, rigid / 3) << "seed " << seed;
+    EXPECT_EQ(kept, kept_first) << "seed " << seed;
+    EXPECT_EQ(s.refine_rounds, 1) << "seed " << seed;
+    EXPECT_GE(kept_true_k, kTrueKMinRigidKept * rigid) << "seed " << seed;
+  }
+}
+
 // A still camera (a scope held still while an instrument works): the background stays put up
 // to its keypoint noise, an instrument moves, and some matches are wrong. The median match moves
 // less than DegeneracyOptions::no_motion_px, so the pair has no epipolar geometry, and the
