@@ -20,6 +20,10 @@ bool DegeneracyOptions::validate(std::string* why) const {
     if (why) *why = "degeneracy.hopeless_iterations must be >= 0 (0 = never give up)";
     return false;
   }
+  if (seed_fit_points < 0) {
+    if (why) *why = "degeneracy.seed_fit_points must be >= 0 (0 = the refinement's settings)";
+    return false;
+  }
   if (!(no_motion_px >= 0.0) || !std::isfinite(no_motion_px)) {
     if (why) *why = "degeneracy.no_motion_px must be a finite number >= 0";
     return false;

@@ -56,6 +56,7 @@ Options video_select_options() {
   Options o;
   o.motion_vector.noise_k = 4.5;
   o.depth_outlier_sigmas = 4.5;
+  o.degeneracy.seed_fit_points = 300;
   return o;
 }
 

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <string>
 
 #include "mvfilter/select.h"
 #include "synthetic.h"
@@ -66,6 +67,36 @@ TEST(Degenerate, PlanarSceneGivesAGeometry) {
     EXPECT_GT(share_kept(scene, s, false), kMinRigidKept) << "seed " << seed;
     EXPECT_LT(share_kept(scene, s, true), kMaxMismatchKept) << "seed " << seed;
   }
+}
+
+// The plane's two pose candidates differ in their translation by tens of degrees; a fit on 300
+// of the 800 inliers (DegeneracyOptions::seed_fit_points, as video pairs use) must choose the
+// same one as the fit on all of them.
+constexpr int kSubsetSeedFitPoints = 300;
+constexpr double kSameCandidateDeg = 2.0;
+TEST(Degenerate, APlanarSceneChoosesTheSamePoseCandidateOnASubset) {
+  for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+    SceneOptions o;
+    o.num_points = 1000;
+    o.noise_px = 0.5;
+    o.outlier_ratio = 0.2;
+    o.min_depth = o.max_depth = 5.0;
+    o.seed = seed;
+    const Scene scene = make_scene(o);
+    Options subset;
+    subset.degeneracy.seed_fit_points = kSubsetSeedFitPoints;
+    const Selection full = select(scene.x_a, scene.x_b, scene.K);
+    const Selection s = select(scene.x_a, scene.x_b, scene.K, subset);
+    ASSERT_EQ(s.status, Status::kOk) << "seed " << seed;
+    EXPECT_LT(rotation_error_deg(s.R, scene.b_from_a.R), kPlanarRotErrDeg) << "seed " << seed;
+    EXPECT_LT(synthetic::direction_error_deg(s.t, full.t), kSameCandidateDeg) << "seed " << seed;
+    EXPECT_GT(share_kept(scene, s, false), kMinRigidKept) << "seed " << seed;
+  }
+  Options broken;
+  broken.degeneracy.seed_fit_points = -1;
+  std::string why;
+  EXPECT_FALSE(broken.validate(&why));
+  EXPECT_NE(why.find("seed_fit_points"), std::string::npos);
 }
 
 TEST(Degenerate, DuplicatedMatchesGetTheSameVerdict) {

@@ -49,6 +49,12 @@ struct DegeneracyOptions {
   double pure_rotation_share = 0.9;
   // Near-planar when the homography holds at least this share of the epipolar inliers.
   double planar_share = 0.7;
+  // A near-planar pair refines each candidate pose (E's and the homography's decompositions) to
+  // pick the one with the most support in front of both cameras. With seed_fit_points > 0 each
+  // candidate is refined on at most that many of the epipolar inliers, evenly strided, in one
+  // round; 0 = the refinement's own settings (RefineOptions::max_points, two rounds). Only the
+  // choice uses this fit: stage 6 refines the chosen pose on its full set.
+  int seed_fit_points = 0;
   // Reject a model whose support random matches could give: it must beat their binomial mean by
   // this many standard deviations (see select.cc); 0 = no test (the paper has none).
   double significance_sigmas = 5.0;

@@ -42,6 +42,9 @@ namespace mvfilter {
 //     sequences, five times the 0.27 % of Gaussian noise;
 //   - the depth test at Options::depth_outlier_sigmas = 4.5: over that baseline a wrong match
 //     that slid along its epipolar line has a depth of its own.
+//   - the near-planar pose candidates told apart on a fit of 300 matches in one round
+//     (DegeneracyOptions::seed_fit_points): a subset decides the choice as well, and select()
+//     takes a fifth less time on endo.mp4.
 // docs/video.md ("The motion-vector bound", "The depth test") has the measurements.
 Options video_select_options();
 

@@ -102,6 +102,7 @@ class DegeneracyOptions:
     planar_share: float
     significance_sigmas: float
     hopeless_iterations: int
+    seed_fit_points: int
     def __init__(self) -> None: ...
     def validate(self) -> None: ...
 

@@ -293,7 +293,8 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("pure_rotation_share", &DegeneracyOptions::pure_rotation_share)
       .def_readwrite("planar_share", &DegeneracyOptions::planar_share)
       .def_readwrite("significance_sigmas", &DegeneracyOptions::significance_sigmas)
-      .def_readwrite("hopeless_iterations", &DegeneracyOptions::hopeless_iterations);
+      .def_readwrite("hopeless_iterations", &DegeneracyOptions::hopeless_iterations)
+      .def_readwrite("seed_fit_points", &DegeneracyOptions::seed_fit_points);
   add_validate(degeneracy);
 
   py::class_<EssentialOptions> essential(m, "EssentialOptions", "Stage 3: cheirality.");

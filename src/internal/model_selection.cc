@@ -32,6 +32,10 @@ Pose best_seed(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
   double best_cost = std::numeric_limits<double>::infinity();
   RefineOptions quick = options.refine;
   quick.enabled = true;
+  if (options.degeneracy.seed_fit_points > 0) {
+    quick.max_points = options.degeneracy.seed_fit_points;
+    quick.rejection_px = 0.0;  // one round
+  }
   const Eigen::Matrix3d K_inv = K.inverse();
   for (const Pose& seed : seeds) {
     const RefineResult r = refine_pose_core(x_a, x_b, inliers, K, seed, quick, false);
