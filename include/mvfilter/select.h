@@ -256,7 +256,7 @@ struct Selection {
   // Keypoint noise sigma estimated from the final Sampson distances; with noise scales, the
   // sigma of a keypoint of scale 1 (match i's is sigma_px * s_i).
   double sigma_px = 0.0;
-  int refine_rounds = 0;  // refine / re-score rounds run
+  int refine_rounds = 0;  // refine / re-score rounds whose result stands (an undone one is not)
 
   // With Options::rival_share > 0, set when another geometry explains at least rival_share times
   // as many of the matches outside the epipolar gate as the gate keeps: the pair is ambiguous,
