@@ -52,15 +52,20 @@ TEST(Degenerate, PureRotationIsReportedAndFiltered) {
   EXPECT_LT(share_kept(scene, s, true), kMaxMismatchKept);
 }
 
+// Every point on the plane z = 5 of camera A, 0.5 px noise, 20 % mismatches.
+Scene planar_scene(int num_points, std::uint64_t seed) {
+  SceneOptions o;
+  o.num_points = num_points;
+  o.noise_px = 0.5;
+  o.outlier_ratio = 0.2;
+  o.min_depth = o.max_depth = 5.0;
+  o.seed = seed;
+  return make_scene(o);
+}
+
 TEST(Degenerate, PlanarSceneGivesAGeometry) {
   for (std::uint64_t seed = 1; seed <= 3; ++seed) {
-    SceneOptions o;
-    o.num_points = 400;
-    o.noise_px = 0.5;
-    o.outlier_ratio = 0.2;
-    o.min_depth = o.max_depth = 5.0;  // every point on the plane z = 5 of camera A
-    o.seed = seed;
-    const Scene scene = make_scene(o);
+    const Scene scene = planar_scene(400, seed);
     const Selection s = select(scene.x_a, scene.x_b, scene.K);
     ASSERT_EQ(s.status, Status::kOk) << "seed " << seed;
     EXPECT_LT(rotation_error_deg(s.R, scene.b_from_a.R), kPlanarRotErrDeg) << "seed " << seed;
@@ -76,13 +81,7 @@ constexpr int kSubsetSeedFitPoints = 300;
 constexpr double kSameCandidateDeg = 2.0;
 TEST(Degenerate, APlanarSceneChoosesTheSamePoseCandidateOnASubset) {
   for (std::uint64_t seed = 1; seed <= 5; ++seed) {
-    SceneOptions o;
-    o.num_points = 1000;
-    o.noise_px = 0.5;
-    o.outlier_ratio = 0.2;
-    o.min_depth = o.max_depth = 5.0;
-    o.seed = seed;
-    const Scene scene = make_scene(o);
+    const Scene scene = planar_scene(1000, seed);
     Options subset;
     subset.degeneracy.seed_fit_points = kSubsetSeedFitPoints;
     const Selection full = select(scene.x_a, scene.x_b, scene.K);

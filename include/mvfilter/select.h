@@ -144,8 +144,8 @@ struct Options {
   RefineOptions refine;               // stage 6: Huber refinement
   // Refine, re-score with an updated noise sigma, and repeat while more than 1 % of the
   // verdicts change, at most this many times (>= 1; the paper refines once). A round after the
-  // first whose verdicts keep fewer than half of the matches it refined on is undone, and the
-  // loop ends with the round before.
+  // first whose verdicts keep fewer than half of the matches it refined on is undone: the
+  // selection is that of the round before it, and no further round runs.
   int refine_rounds = 3;
   // The final passes' epsilon gate follows the pair's noise: max(epipolar.epsilon_px,
   // epsilon_sigmas sigma), sigma measured on the Sampson distances under the refined pose, at
