@@ -22,7 +22,9 @@
 #include "annotated_pair.h"
 #include "drawing.h"
 #include "evaluation.h"
+#include "frames.h"
 #include "gms.h"
+#include "luma_video.h"
 #include "mvfilter/epipolar.h"
 #include "mvfilter/essential.h"
 #include "synthetic.h"
@@ -1406,10 +1408,20 @@ TEST_F(ToolsTest, TrackCutOffMp4ExitsTwoWithNoRecordPastTheLastDecodedFrame) {
   r = run(std::string(MVFILTER_TRACK) + " " + q(cut) + " --K " + q(dir_ / "K.txt") + " --out " +
           q(dir_ / "f.jsonl") + " --quiet");
   EXPECT_EQ(r.exit_code, 2) << r.output;
-  const std::string said = "cut.mp4: truncated: frame " + std::to_string(decodable) +
+  // The tool reads grey frames from FFmpeg's decoder itself (luma_video.h), which gives out the
+  // frames it still holds when the data ends; OpenCV's reader stops at the packet the decoder
+  // rejects. So it decodes at least OpenCV's frames (LumaVideo.ACutOffVideoGivesOnlyWholeFrames
+  // checks that they are the whole file's).
+  const std::string lead = "cut.mp4: truncated: frame ";
+  const std::size_t at = r.output.find(lead);
+  ASSERT_NE(at, std::string::npos) << r.output;
+  const int decoded = std::stoi(r.output.substr(at + lead.size()));
+  EXPECT_GE(decoded, decodable);
+  EXPECT_LT(decoded, 30);
+  const std::string said = lead + std::to_string(decoded) +
                            " of the 30 its container announces cannot be decoded; the last frame "
                            "decoded is " +
-                           std::to_string(decodable - 1);
+                           std::to_string(decoded - 1);
   EXPECT_NE(r.output.find(said), std::string::npos) << r.output;
   // FFmpeg's complaints come as the one summary, not line by line.
   std::size_t lines = 0;
@@ -1417,8 +1429,137 @@ TEST_F(ToolsTest, TrackCutOffMp4ExitsTwoWithNoRecordPastTheLastDecodedFrame) {
   EXPECT_LE(lines, 1u) << r.output;
   EXPECT_EQ(r.output.find("Invalid NAL"), r.output.rfind("Invalid NAL")) << r.output;
   const std::vector<nlohmann::json> records = read_lines(dir_ / "f.jsonl");
-  ASSERT_EQ(records.size(), static_cast<std::size_t>(decodable));
+  ASSERT_EQ(records.size(), static_cast<std::size_t>(decoded));
   for (std::size_t k = 0; k < records.size(); ++k) EXPECT_EQ(records[k]["frame"], k);
+}
+
+// A colour video with no saturated colour: each channel an affine function of the rendered grey.
+std::vector<cv::Mat> colour_video(int n, const fs::path& k_path) {
+  std::vector<cv::Mat> frames;
+  for (const cv::Mat& g : render_video(n, k_path)) {
+    std::vector<cv::Mat> channels(3);
+    g.convertTo(channels[0], CV_8U, 0.85, 10.0);
+    g.convertTo(channels[1], CV_8U, 0.9, 5.0);
+    g.convertTo(channels[2], CV_8U, 0.8, 20.0);
+    cv::Mat bgr;
+    cv::merge(channels, bgr);
+    frames.push_back(bgr);
+  }
+  return frames;
+}
+
+// LumaVideo's grey levels y against cvtColor's g on OpenCV's BGR frames, as the least-squares
+// line g = a y + b: the same contrast to within 2 % (libswscale's fixed-point conversion rounds
+// differently, most for full-range MJPEG; a luma plane left at video range would give a = 255 /
+// 219 = 1.16), an offset of a level or two, which ORB does not see (its tests compare grey levels
+// with each other), and little scatter.
+constexpr double kGreyScaleTolerance = 0.02;
+constexpr double kGreyOffsetTolerance = 2.5;   // grey levels
+constexpr double kGreyScatterTolerance = 1.0;  // grey levels, RMS about the line
+
+TEST_F(ToolsTest, LumaVideoGivesOpenCvsGreyFrames) {
+  const std::vector<cv::Mat> video = colour_video(12, dir_ / "K.txt");
+  for (const auto& [name, fourcc] :
+       {std::pair<std::string, int>{"clip.mp4", cv::VideoWriter::fourcc('a', 'v', 'c', '1')},
+        std::pair<std::string, int>{"clip.avi", cv::VideoWriter::fourcc('M', 'J', 'P', 'G')}}) {
+    SCOPED_TRACE(name);
+    const fs::path path = dir_ / name;
+    {
+      cv::VideoWriter writer(path.string(), cv::CAP_FFMPEG, fourcc, 25.0, video[0].size(), true);
+      ASSERT_TRUE(writer.isOpened()) << "no encoder";
+      for (const cv::Mat& f : video) writer.write(f);
+    }
+    const std::unique_ptr<LumaVideo> luma = LumaVideo::open(path.string(), 2);
+    ASSERT_NE(luma, nullptr);
+    EXPECT_EQ(luma->count(), 12);
+    EXPECT_DOUBLE_EQ(luma->fps(), 25.0);
+    cv::VideoCapture capture(path.string(), cv::CAP_FFMPEG);
+    cv::Mat grey, colour, bgr, reference;
+    int frames = 0;
+    while (luma->next(&grey, &colour)) {
+      ASSERT_TRUE(capture.read(bgr));
+      EXPECT_EQ(cv::norm(colour, bgr, cv::NORM_INF), 0.0) << "frame " << frames;  // OpenCV's BGR
+      cv::cvtColor(bgr, reference, cv::COLOR_BGR2GRAY);
+      ASSERT_EQ(grey.type(), CV_8UC1);
+      ASSERT_EQ(grey.size(), reference.size());
+      double sy = 0, sg = 0, syy = 0, syg = 0;
+      const double n = static_cast<double>(grey.total());
+      for (int r = 0; r < grey.rows; ++r)
+        for (int c = 0; c < grey.cols; ++c) {
+          const double y = grey.at<unsigned char>(r, c), g = reference.at<unsigned char>(r, c);
+          sy += y, sg += g, syy += y * y, syg += y * g;
+        }
+      const double a = (n * syg - sy * sg) / (n * syy - sy * sy), b = (sg - a * sy) / n;
+      double squares = 0;
+      for (int r = 0; r < grey.rows; ++r)
+        for (int c = 0; c < grey.cols; ++c) {
+          const double e =
+              reference.at<unsigned char>(r, c) - (a * grey.at<unsigned char>(r, c) + b);
+          squares += e * e;
+        }
+      EXPECT_NEAR(a, 1.0, kGreyScaleTolerance) << "frame " << frames;
+      EXPECT_LE(std::abs(b), kGreyOffsetTolerance) << "frame " << frames;
+      EXPECT_LE(std::sqrt(squares / n), kGreyScatterTolerance) << "frame " << frames;
+      ++frames;
+    }
+    EXPECT_EQ(frames, 12);
+    EXPECT_FALSE(capture.read(bgr));
+  }
+}
+
+TEST_F(ToolsTest, LumaVideoDeclinesAStreamWithoutALumaPlane) {
+  // PNG frames in an AVI are RGB: OpenCV decodes those, and so does a grey FrameReader.
+  const std::vector<cv::Mat> video = colour_video(3, dir_ / "K.txt");
+  const fs::path path = dir_ / "rgb.avi";
+  {
+    cv::VideoWriter writer(path.string(), cv::CAP_FFMPEG,
+                           cv::VideoWriter::fourcc('M', 'P', 'N', 'G'), 25.0, video[0].size(),
+                           true);
+    ASSERT_TRUE(writer.isOpened()) << "no PNG encoder";
+    for (const cv::Mat& f : video) writer.write(f);
+  }
+  EXPECT_EQ(LumaVideo::open(path.string(), 2), nullptr);
+  FrameReader reader(path.string(), /*grey=*/true);
+  EXPECT_TRUE(reader.is_video());
+  cv::Mat frame;
+  std::string why;
+  for (int k = 0; k < 3; ++k) {
+    ASSERT_EQ(reader.next(&frame, &why), FrameReader::Outcome::kFrame) << why;
+    EXPECT_EQ(frame.channels(), 3);  // OpenCV's BGR
+  }
+  EXPECT_EQ(reader.next(&frame, &why), FrameReader::Outcome::kEnd);
+}
+
+TEST_F(ToolsTest, LumaVideoACutOffVideoGivesOnlyWholeFrames) {
+  const std::vector<cv::Mat> video = render_video(30, dir_ / "K.txt");
+  const fs::path mp4 = dir_ / "clip.mp4";
+  {
+    cv::VideoWriter writer(mp4.string(), cv::CAP_FFMPEG,
+                           cv::VideoWriter::fourcc('a', 'v', 'c', '1'), 25.0, video[0].size(),
+                           false);
+    ASSERT_TRUE(writer.isOpened()) << "no H.264 encoder";
+    for (const cv::Mat& f : video) writer.write(f);
+  }
+  std::ifstream in(mp4, std::ios::binary);
+  const std::string streamable = index_first(
+      std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>()));
+  const fs::path whole = dir_ / "whole.mp4", cut = dir_ / "cut.mp4";
+  write(whole, streamable);
+  write(cut, streamable.substr(0, streamable.size() * 6 / 10));
+  const std::unique_ptr<LumaVideo> from_whole = LumaVideo::open(whole.string(), 2);
+  const std::unique_ptr<LumaVideo> from_cut = LumaVideo::open(cut.string(), 2);
+  ASSERT_NE(from_whole, nullptr);
+  ASSERT_NE(from_cut, nullptr);
+  EXPECT_EQ(from_cut->count(), 30);  // as the container announces
+  cv::Mat a, b;
+  int frames = 0;
+  while (from_cut->next(&b)) {
+    ASSERT_TRUE(from_whole->next(&a)) << "frame " << frames;
+    EXPECT_EQ(cv::norm(a, b, cv::NORM_INF), 0.0) << "frame " << frames;  // decoded alike
+    ++frames;
+  }
+  EXPECT_GT(frames, 2);
+  EXPECT_LT(frames, 30);
 }
 
 TEST_F(ToolsTest, TrackRefusesBadInputWithExitTwoNamingIt) {

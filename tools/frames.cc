@@ -9,12 +9,14 @@
 #include <filesystem>
 #include <mutex>
 #include <opencv2/imgcodecs.hpp>
+#include <stdexcept>
 
 extern "C" {
 #include <libavutil/log.h>
 }
 
 #include "annotated_pair.h"
+#include "luma_video.h"
 
 namespace mvfilter {
 namespace tools {
@@ -78,7 +80,9 @@ std::string lower_case_extension(const std::string& path) {
   return ext;
 }
 
-FrameReader::FrameReader(const std::string& path) : path_(path) {
+FrameReader::~FrameReader() = default;
+
+FrameReader::FrameReader(const std::string& path, bool grey) : path_(path) {
   std::error_code ec;
   if (!fs::exists(path, ec)) throw FormatError(path, 0, "no such file or folder");
   if (fs::is_directory(path, ec)) {
@@ -91,6 +95,15 @@ FrameReader::FrameReader(const std::string& path) : path_(path) {
     return;
   }
   count_decoder_messages();
+  if (grey) {
+    // As many decoding threads as OpenCV's FFmpeg backend starts.
+    luma_ = LumaVideo::open(path, cv::getNumberOfCPUs());
+    if (luma_ != nullptr) {
+      count_ = luma_->count();
+      if (luma_->fps() > 0.0 && luma_->fps() < 1000.0) fps_ = luma_->fps();
+      return;
+    }
+  }
   if (!video_.open(path, cv::CAP_FFMPEG) || !video_.isOpened())
     throw FormatError(path, 0, "cannot open the video at frame 0 (not a video, or corrupt)");
   count_ = static_cast<int>(video_.get(cv::CAP_PROP_FRAME_COUNT));
@@ -104,7 +117,7 @@ std::string FrameReader::name(int i) const {
   return "frame " + std::to_string(i);
 }
 
-FrameReader::Outcome FrameReader::next(cv::Mat* frame, std::string* why) {
+FrameReader::Outcome FrameReader::next(cv::Mat* frame, std::string* why, cv::Mat* colour) {
   if (!files_.empty()) {
     if (index_ + 1 >= count_) return Outcome::kEnd;
     ++index_;
@@ -114,9 +127,21 @@ FrameReader::Outcome FrameReader::next(cv::Mat* frame, std::string* why) {
       *why = fs::path(file).filename().string() + " cannot be decoded (corrupt or not an image)";
       return Outcome::kSkipped;
     }
+    if (colour != nullptr) *colour = *frame;
   } else {
     ++index_;
-    if (!video_.read(*frame) || frame->empty()) {
+    bool read = false;
+    if (luma_ != nullptr) {
+      try {
+        read = luma_->next(frame, colour);
+      } catch (const std::runtime_error& e) {
+        throw FormatError(path_, 0, "frame " + std::to_string(index_) + ": " + e.what());
+      }
+    } else {
+      read = video_.read(*frame);
+      if (read && colour != nullptr) *colour = *frame;
+    }
+    if (!read || frame->empty()) {
       if (index_ >= count_) return Outcome::kEnd;
       // FFmpeg's decoder already steps over packets it cannot decode, so a read that fails
       // before the announced count means the data ended: a truncated file. (Seeking past that

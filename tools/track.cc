@@ -104,13 +104,13 @@ void read_frames(FrameReader* reader, const ReaderSettings& settings, bool keep_
   cv::Mat mask;
   // Without the images for --video, the frame buffers are reused from frame to frame: a new
   // 720p frame costs its page faults every time.
-  cv::Mat frame, full_grey, scaled_grey;
+  cv::Mat frame, colour, full_grey, scaled_grey;
   try {
     for (int n = 0; settings.max_frames == 0 || n < settings.max_frames; ++n) {
       Item item;
-      if (keep_images) frame = cv::Mat();  // the queued item may share it
+      if (keep_images) colour = cv::Mat();  // the queued item may share it
       auto start = Clock::now();
-      item.outcome = reader->next(&frame, &item.why);
+      item.outcome = reader->next(&frame, &item.why, keep_images ? &colour : nullptr);
       item.index = reader->index();
       if (item.outcome == FrameReader::Outcome::kFrame) {
         cv::Mat grey;
@@ -138,9 +138,9 @@ void read_frames(FrameReader* reader, const ReaderSettings& settings, bool keep_
         item.detect_ms = ms_since(start);
         if (keep_images) {  // the frame in colour, at the detection scale
           if (settings.scale < 1.0)
-            cv::resize(frame, item.image, grey.size(), 0, 0, cv::INTER_AREA);
+            cv::resize(colour, item.image, grey.size(), 0, 0, cv::INTER_AREA);
           else
-            item.image = frame;
+            item.image = colour;
         }
       }
       const bool end = item.outcome == FrameReader::Outcome::kEnd;
@@ -291,7 +291,8 @@ int run(int argc, char** argv) {
   }
   reader_settings.matching = sequence.matching;
 
-  FrameReader reader(input);
+  // A video's frames come straight from its luma plane, with a colour copy for --video.
+  FrameReader reader(input, /*grey=*/true);
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> out(nullptr, &std::fclose);
   if (!out_path.empty()) {
     out.reset(std::fopen(out_path.c_str(), "w"));
