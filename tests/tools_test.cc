@@ -1507,6 +1507,42 @@ TEST_F(ToolsTest, LumaVideoGivesOpenCvsGreyFrames) {
   }
 }
 
+// The verdicts do not depend on --video: the luma reader draws on libswscale's BGR copy, and a
+// stream it declines (PNG in AVI) is read through OpenCV, whose buffer the drawing must not share
+// with the next frame (the ThreadSanitizer run of this test would see it written while drawn).
+TEST_F(ToolsTest, TrackGivesTheSameVerdictsWithAndWithoutVideo) {
+  const std::vector<cv::Mat> video = colour_video(6, dir_ / "K.txt");
+  for (const auto& [name, fourcc] :
+       {std::pair<std::string, int>{"clip.mp4", cv::VideoWriter::fourcc('a', 'v', 'c', '1')},
+        std::pair<std::string, int>{"rgb.avi", cv::VideoWriter::fourcc('M', 'P', 'N', 'G')}}) {
+    SCOPED_TRACE(name);
+    const fs::path path = dir_ / name;
+    {
+      cv::VideoWriter writer(path.string(), cv::CAP_FFMPEG, fourcc, 25.0, video[0].size(), true);
+      ASSERT_TRUE(writer.isOpened()) << "no encoder";
+      for (const cv::Mat& f : video) writer.write(f);
+    }
+    const std::string command = std::string(MVFILTER_TRACK) + " " + q(path) + " --K " +
+                                q(dir_ / "K.txt") + " --quiet --out ";
+    Ran r = run(command + q(dir_ / "plain.jsonl"));
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    r = run(command + q(dir_ / "drawn.jsonl") + " --video " + q(dir_ / "drawn.avi"));
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    const std::vector<nlohmann::json> plain = read_lines(dir_ / "plain.jsonl");
+    const std::vector<nlohmann::json> drawn = read_lines(dir_ / "drawn.jsonl");
+    ASSERT_EQ(plain.size(), 6u);
+    ASSERT_EQ(drawn.size(), 6u);
+    for (std::size_t k = 1; k < plain.size(); ++k) {
+      EXPECT_EQ(plain[k]["kept"], drawn[k]["kept"]) << k;
+      EXPECT_EQ(plain[k]["R"], drawn[k]["R"]) << k;
+    }
+    cv::VideoCapture written((dir_ / "drawn.avi").string(), cv::CAP_FFMPEG);
+    int frames = 0;
+    for (cv::Mat f; written.read(f) && !f.empty();) ++frames;
+    EXPECT_EQ(frames, 6);
+  }
+}
+
 TEST_F(ToolsTest, LumaVideoDeclinesAStreamWithoutALumaPlane) {
   // PNG frames in an AVI are RGB: OpenCV decodes those, and so does a grey FrameReader.
   const std::vector<cv::Mat> video = colour_video(3, dir_ / "K.txt");

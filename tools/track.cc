@@ -108,7 +108,7 @@ void read_frames(FrameReader* reader, const ReaderSettings& settings, bool keep_
   try {
     for (int n = 0; settings.max_frames == 0 || n < settings.max_frames; ++n) {
       Item item;
-      if (keep_images) colour = cv::Mat();  // the queued item may share it
+      if (keep_images) frame = colour = cv::Mat();  // the queued item may share them
       auto start = Clock::now();
       item.outcome = reader->next(&frame, &item.why, keep_images ? &colour : nullptr);
       item.index = reader->index();
