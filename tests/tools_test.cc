@@ -1373,22 +1373,35 @@ std::string index_first(const std::string& mp4) {
   return head + moov + rest;
 }
 
-TEST_F(ToolsTest, TrackCutOffMp4ExitsTwoWithNoRecordPastTheLastDecodedFrame) {
-  const std::vector<cv::Mat> video = render_video(30, dir_ / "K.txt");
-  const fs::path mp4 = dir_ / "clip.mp4";
-  {
-    cv::VideoWriter writer(mp4.string(), cv::CAP_FFMPEG,
-                           cv::VideoWriter::fourcc('a', 'v', 'c', '1'), 25.0, video[0].size(),
-                           false);
-    ASSERT_TRUE(writer.isOpened()) << "no H.264 encoder";
-    for (const cv::Mat& f : video) writer.write(f);
-  }
+// Writes `frames` (all grey or all BGR) to `path` through FFmpeg at 25 fps; false when there is
+// no encoder for `fourcc`.
+bool write_video(const fs::path& path, int fourcc, const std::vector<cv::Mat>& frames) {
+  cv::VideoWriter writer(path.string(), cv::CAP_FFMPEG, fourcc, 25.0, frames[0].size(),
+                         frames[0].channels() == 3);
+  if (!writer.isOpened()) return false;
+  for (const cv::Mat& f : frames) writer.write(f);
+  return true;
+}
+
+// 30 frames of render_video() as a streamable H.264 MP4 (index first), written whole to
+// dir/whole.mp4 and cut at 60 % to dir/cut.mp4; false when there is no H.264 encoder.
+bool write_whole_and_cut_mp4(const fs::path& dir) {
+  const fs::path mp4 = dir / "clip.mp4";
+  if (!write_video(mp4, cv::VideoWriter::fourcc('a', 'v', 'c', '1'),
+                   render_video(30, dir / "K.txt")))
+    return false;
   std::ifstream in(mp4, std::ios::binary);
   const std::string streamable = index_first(
       std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>()));
+  std::ofstream(dir / "whole.mp4", std::ios::binary) << streamable;
+  std::ofstream(dir / "cut.mp4", std::ios::binary)
+      << streamable.substr(0, streamable.size() * 6 / 10);
+  return true;
+}
+
+TEST_F(ToolsTest, TrackCutOffMp4ExitsTwoWithNoRecordPastTheLastDecodedFrame) {
+  ASSERT_TRUE(write_whole_and_cut_mp4(dir_)) << "no H.264 encoder";
   const fs::path whole = dir_ / "whole.mp4", cut = dir_ / "cut.mp4";
-  write(whole, streamable);
-  write(cut, streamable.substr(0, streamable.size() * 6 / 10));
   // How many frames OpenCV itself decodes from the cut file.
   int decodable = 0;
   {
@@ -1464,11 +1477,7 @@ TEST_F(ToolsTest, LumaVideoGivesOpenCvsGreyFrames) {
         std::pair<std::string, int>{"clip.avi", cv::VideoWriter::fourcc('M', 'J', 'P', 'G')}}) {
     SCOPED_TRACE(name);
     const fs::path path = dir_ / name;
-    {
-      cv::VideoWriter writer(path.string(), cv::CAP_FFMPEG, fourcc, 25.0, video[0].size(), true);
-      ASSERT_TRUE(writer.isOpened()) << "no encoder";
-      for (const cv::Mat& f : video) writer.write(f);
-    }
+    ASSERT_TRUE(write_video(path, fourcc, video)) << "no encoder";
     const std::unique_ptr<LumaVideo> luma = LumaVideo::open(path.string(), 2);
     ASSERT_NE(luma, nullptr);
     EXPECT_EQ(luma->count(), 12);
@@ -1517,11 +1526,7 @@ TEST_F(ToolsTest, TrackGivesTheSameVerdictsWithAndWithoutVideo) {
         std::pair<std::string, int>{"rgb.avi", cv::VideoWriter::fourcc('M', 'P', 'N', 'G')}}) {
     SCOPED_TRACE(name);
     const fs::path path = dir_ / name;
-    {
-      cv::VideoWriter writer(path.string(), cv::CAP_FFMPEG, fourcc, 25.0, video[0].size(), true);
-      ASSERT_TRUE(writer.isOpened()) << "no encoder";
-      for (const cv::Mat& f : video) writer.write(f);
-    }
+    ASSERT_TRUE(write_video(path, fourcc, video)) << "no encoder";
     const std::string command = std::string(MVFILTER_TRACK) + " " + q(path) + " --K " +
                                 q(dir_ / "K.txt") + " --quiet --out ";
     Ran r = run(command + q(dir_ / "plain.jsonl"));
@@ -1547,13 +1552,8 @@ TEST_F(ToolsTest, LumaVideoDeclinesAStreamWithoutALumaPlane) {
   // PNG frames in an AVI are RGB: OpenCV decodes those, and so does a grey FrameReader.
   const std::vector<cv::Mat> video = colour_video(3, dir_ / "K.txt");
   const fs::path path = dir_ / "rgb.avi";
-  {
-    cv::VideoWriter writer(path.string(), cv::CAP_FFMPEG,
-                           cv::VideoWriter::fourcc('M', 'P', 'N', 'G'), 25.0, video[0].size(),
-                           true);
-    ASSERT_TRUE(writer.isOpened()) << "no PNG encoder";
-    for (const cv::Mat& f : video) writer.write(f);
-  }
+  ASSERT_TRUE(write_video(path, cv::VideoWriter::fourcc('M', 'P', 'N', 'G'), video))
+      << "no PNG encoder";
   EXPECT_EQ(LumaVideo::open(path.string(), 2), nullptr);
   FrameReader reader(path.string(), /*grey=*/true);
   EXPECT_TRUE(reader.is_video());
@@ -1567,21 +1567,8 @@ TEST_F(ToolsTest, LumaVideoDeclinesAStreamWithoutALumaPlane) {
 }
 
 TEST_F(ToolsTest, LumaVideoACutOffVideoGivesOnlyWholeFrames) {
-  const std::vector<cv::Mat> video = render_video(30, dir_ / "K.txt");
-  const fs::path mp4 = dir_ / "clip.mp4";
-  {
-    cv::VideoWriter writer(mp4.string(), cv::CAP_FFMPEG,
-                           cv::VideoWriter::fourcc('a', 'v', 'c', '1'), 25.0, video[0].size(),
-                           false);
-    ASSERT_TRUE(writer.isOpened()) << "no H.264 encoder";
-    for (const cv::Mat& f : video) writer.write(f);
-  }
-  std::ifstream in(mp4, std::ios::binary);
-  const std::string streamable = index_first(
-      std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>()));
+  ASSERT_TRUE(write_whole_and_cut_mp4(dir_)) << "no H.264 encoder";
   const fs::path whole = dir_ / "whole.mp4", cut = dir_ / "cut.mp4";
-  write(whole, streamable);
-  write(cut, streamable.substr(0, streamable.size() * 6 / 10));
   const std::unique_ptr<LumaVideo> from_whole = LumaVideo::open(whole.string(), 2);
   const std::unique_ptr<LumaVideo> from_cut = LumaVideo::open(cut.string(), 2);
   ASSERT_NE(from_whole, nullptr);

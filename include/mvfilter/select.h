@@ -144,8 +144,8 @@ struct Options {
   RefineOptions refine;               // stage 6: Huber refinement
   // Refine, re-score with an updated noise sigma, and repeat while more than 1 % of the
   // verdicts change, at most this many times (>= 1; the paper refines once). A round after the
-  // first whose verdicts keep fewer than half of the matches it refined on is undone: the
-  // selection is that of the round before it, and no further round runs.
+  // first whose verdicts keep fewer than half of the matches it refined on does not count: the
+  // selection is the previous round's, and the loop stops there.
   int refine_rounds = 3;
   // The final passes' epsilon gate follows the pair's noise: max(epipolar.epsilon_px,
   // epsilon_sigmas sigma), sigma measured on the Sampson distances under the refined pose, at
@@ -256,7 +256,7 @@ struct Selection {
   // Keypoint noise sigma estimated from the final Sampson distances; with noise scales, the
   // sigma of a keypoint of scale 1 (match i's is sigma_px * s_i).
   double sigma_px = 0.0;
-  int refine_rounds = 0;  // refine / re-score rounds whose result stands (an undone one is not)
+  int refine_rounds = 0;  // refine / re-score rounds whose result counts (see Options)
 
   // With Options::rival_share > 0, set when another geometry explains at least rival_share times
   // as many of the matches outside the epipolar gate as the gate keeps: the pair is ambiguous,

@@ -364,7 +364,7 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("refine_rounds", &Options::refine_rounds,
                      "refine, re-score with an updated noise sigma, and repeat while more than\n"
                      "1 % of the verdicts change, at most this many times (>= 1); a later round\n"
-                     "that keeps fewer than half of the matches it refined on is undone")
+                     "that keeps fewer than half of the matches it refined on does not count")
       .def_readwrite("use_noise_scales", &Options::use_noise_scales,
                      "use noise_scales when given: match i's noise is sigma * s_i")
       .def_readwrite("rival_share", &Options::rival_share,
