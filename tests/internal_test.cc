@@ -713,5 +713,46 @@ TEST(DepthConsistency, InverseDepthIsOneOverTheDepthUnderAUnitBaseline) {
   EXPECT_FALSE(inverse_depth(Point2(100, 100), (K * p.t).hnormalized(), K, p, &rho, &along));
 }
 
+// The neighbourhood statistics of the depth test, computed once per grid cell, are those of each
+// point's own neighbours: the upper median and MAD-sigma of the values of the other points in
+// its 3 x 3 cells, exactly (the same elements are chosen). Values are drawn from a few levels so
+// that ties occur, and points cluster so that cells hold one to dozens of points.
+TEST(DepthConsistency, NeighbourStatisticsPerCellEqualThoseOfEachPointsNeighbours) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int trial = 0; trial < 40; ++trial) {
+    const std::size_t count = 20 + static_cast<std::size_t>(trial) * 25;
+    Points2 points;
+    std::vector<double> values;
+    for (std::size_t i = 0; i < count; ++i) {
+      const double spread = trial % 2 == 0 ? 640.0 : 80.0 + 560.0 * (i % 3 == 0);
+      points.emplace_back(spread * u(rng), 0.75 * spread * u(rng));
+      values.push_back(trial % 3 == 0 ? std::floor(8.0 * u(rng)) : u(rng));
+    }
+    const BlockGrid grid(points, block_cell_for(points, 8 + trial % 4 * 8));
+    std::vector<double> median(count), spread(count);
+    neighbour_statistics(grid, values.data(), count, kDepthMinNeighbours, median.data(),
+                         spread.data());
+    int judged = 0;
+    for (std::size_t i = 0; i < count; ++i) {
+      std::vector<double> near;
+      grid.for_each_neighbour(static_cast<int>(i),
+                              [&](int k) { near.push_back(values[static_cast<std::size_t>(k)]); });
+      if (near.size() < static_cast<std::size_t>(kDepthMinNeighbours)) {
+        EXPECT_TRUE(std::isnan(median[i]) && std::isnan(spread[i])) << trial << " " << i;
+        continue;
+      }
+      std::sort(near.begin(), near.end());
+      const double m = near[near.size() / 2];
+      for (double& v : near) v = std::abs(v - m);
+      std::sort(near.begin(), near.end());
+      EXPECT_EQ(median[i], m) << trial << " " << i;
+      EXPECT_EQ(spread[i], 1.4826 * near[near.size() / 2]) << trial << " " << i;
+      ++judged;
+    }
+    EXPECT_GT(judged, 0) << trial;
+  }
+}
+
 }  // namespace
 }  // namespace mvfilter

@@ -40,6 +40,29 @@ class BlockGrid {
           static_cast<int>(j);
   }
 
+  // The cells, row-major: cell_count() of them, each with the points that fall in it.
+  int cell_count() const { return cols_ * rows_; }
+  int cell_size(int cell) const {
+    return start_[static_cast<std::size_t>(cell) + 1] - start_[static_cast<std::size_t>(cell)];
+  }
+  template <typename Visit>
+  void for_each_in_cell(int cell, Visit visit) const {
+    for (int e = start_[static_cast<std::size_t>(cell)];
+         e < start_[static_cast<std::size_t>(cell) + 1]; ++e)
+      visit(order_[static_cast<std::size_t>(e)]);
+  }
+  // Calls visit(j) for every point j in the 3 x 3 cells around `cell`, its own points included.
+  template <typename Visit>
+  void for_each_in_block(int cell, Visit visit) const {
+    const int c = cell % cols_, r = cell / cols_;
+    for (int y = std::max(r - 1, 0); y <= std::min(r + 1, rows_ - 1); ++y) {
+      const std::size_t first = static_cast<std::size_t>(y * cols_ + std::max(c - 1, 0));
+      const std::size_t last = static_cast<std::size_t>(y * cols_ + std::min(c + 1, cols_ - 1));
+      for (int e = start_[first]; e < start_[last + 1]; ++e)
+        visit(order_[static_cast<std::size_t>(e)]);
+    }
+  }
+
   // Calls visit(j) for every point j != i in the 3 x 3 cells around point i's.
   template <typename Visit>
   void for_each_neighbour(int i, Visit visit) const {

@@ -42,6 +42,53 @@ bool inverse_depth_on_line(const Point2& x_a, const Point2& x_b, const Eigen::Ma
 
 }  // namespace
 
+void neighbour_statistics(const BlockGrid& grid, const double* values, std::size_t count,
+                          int min_neighbours, double* median, double* spread) {
+  std::fill(median, median + count, std::numeric_limits<double>::quiet_NaN());
+  std::fill(spread, spread + count, std::numeric_limits<double>::quiet_NaN());
+  // The points of one cell share their neighbours but for themselves: each one's are the cell's
+  // block (its 3 x 3 cells) without it. Removing one value x from the sorted block v[0 .. n)
+  // leaves the upper median of n - 1 values at h = (n - 1) / 2, which is v[h] when x > v[h] and
+  // v[h + 1] otherwise. So a block gives every point of its cell its median from two order
+  // statistics, and its MAD in the same way from the two order statistics of the block's
+  // deviations from that median: the values that the per-point medians would give.
+  ScratchVector<double> block, deviation;
+  for (int c = 0; c < grid.cell_count(); ++c) {
+    if (grid.cell_size(c) == 0) continue;
+    block.clear();
+    grid.for_each_in_block(c, [&](int k) { block.push_back(values[static_cast<std::size_t>(k)]); });
+    const std::size_t n = block.size();
+    if (n < static_cast<std::size_t>(min_neighbours) + 1) continue;
+    const std::size_t h = (n - 1) / 2;
+    const double v_h = kth_smallest(block.data(), n, h);
+    const double v_h1 =
+        *std::min_element(block.begin() + static_cast<std::ptrdiff_t>(h) + 1, block.end());
+    // The order statistics h and h + 1 of |v - m| over the block, for m = v_h and m = v_h1.
+    double d_h[2] = {}, d_h1[2] = {};
+    bool done[2] = {false, false};
+    auto deviations = [&](int which) {
+      if (done[which]) return;
+      const double m = which == 0 ? v_h : v_h1;
+      deviation.resize(n);
+      for (std::size_t j = 0; j < n; ++j) deviation[j] = std::abs(block[j] - m);
+      d_h[which] = kth_smallest(deviation.data(), n, h);
+      d_h1[which] = *std::min_element(deviation.begin() + static_cast<std::ptrdiff_t>(h) + 1,
+                                      deviation.end());
+      done[which] = true;
+    };
+    grid.for_each_in_cell(c, [&](int i) {
+      const std::size_t at = static_cast<std::size_t>(i);
+      const double x = values[at];
+      const int which = x > v_h ? 0 : 1;
+      deviations(which);
+      const double m = which == 0 ? v_h : v_h1;
+      const double d = std::abs(x - m);
+      median[at] = m;
+      spread[at] = 1.4826 * (d > d_h[which] ? d_h[which] : d_h1[which]);
+    });
+  }
+}
+
 bool inverse_depth(const Point2& x_a, const Point2& x_b, const Eigen::Matrix3d& K,
                    const Pose& b_from_a, double* rho, double* px_per_rho) {
   return inverse_depth_on_line(x_a, x_b, K * b_from_a.R * K.inverse(), K * b_from_a.t, rho,
@@ -71,21 +118,12 @@ int flag_depth_outliers(const Points2& x_a, const Points2& x_b, const Eigen::Mat
   const double cell = block_cell_for(at, kDepthNeighbours);
   if (cell == 0.0) return 0;
   const BlockGrid grid(at, cell);
-  // Each match's neighbourhood: the median and the MAD-sigma of its neighbours' inverse depths
-  // (NaN with too few neighbours).
   ScratchVector<double> median(at.size()), spread(at.size());
-  std::vector<double> near, spreads;
-  for (std::size_t j = 0; j < at.size(); ++j) {
-    near.clear();
-    grid.for_each_neighbour(static_cast<int>(j),
-                            [&](int k) { near.push_back(rho[static_cast<std::size_t>(k)]); });
-    median[j] = spread[j] = std::numeric_limits<double>::quiet_NaN();
-    if (near.size() < static_cast<std::size_t>(kDepthMinNeighbours)) continue;
-    median[j] = median_in_place(&near, 0.0);  // reorders `near`, which then holds the deviations
-    for (double& v : near) v = std::abs(v - median[j]);
-    spread[j] = 1.4826 * median_in_place(&near, 0.0);
-    spreads.push_back(spread[j]);
-  }
+  neighbour_statistics(grid, rho.data(), at.size(), kDepthMinNeighbours, median.data(),
+                       spread.data());
+  std::vector<double> spreads;
+  for (double w : spread)
+    if (!std::isnan(w)) spreads.push_back(w);
   // A spread from a few neighbours can come out near zero by chance; none is taken below the
   // pair's median spread.
   const double least_spread = median_in_place(&spreads, 0.0);

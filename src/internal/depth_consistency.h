@@ -40,6 +40,7 @@
 #include <Eigen/Core>
 #include <vector>
 
+#include "internal/block_grid.h"
 #include "mvfilter/types.h"
 
 namespace mvfilter {
@@ -55,6 +56,13 @@ constexpr int kDepthMinNeighbours = 4;
 // no length).
 bool inverse_depth(const Point2& x_a, const Point2& x_b, const Eigen::Matrix3d& K,
                    const Pose& b_from_a, double* rho, double* px_per_rho);
+
+// For each point j of the grid: median[j] and spread[j], the upper median and the MAD-sigma
+// (1.4826 times the upper median of the absolute deviations) of values[k] over its neighbours k,
+// the other points of the 3 x 3 cells around its own; NaN for both with fewer than
+// min_neighbours of them.
+void neighbour_statistics(const BlockGrid& grid, const double* values, std::size_t count,
+                          int min_neighbours, double* median, double* spread);
 
 // Turns the kKept matches whose inverse depth disagrees with their neighbours' by more than
 // `sigmas` deviations into kDepthOutlier, and clears them in *keep. sigma_px: the keypoint noise
