@@ -67,15 +67,9 @@ class BlockGrid {
   template <typename Visit>
   void for_each_neighbour(int i, Visit visit) const {
     const Point2& p = points_[static_cast<std::size_t>(i)];
-    const int c = col(p.x()), r = row(p.y());
-    for (int y = std::max(r - 1, 0); y <= std::min(r + 1, rows_ - 1); ++y) {
-      const std::size_t first = static_cast<std::size_t>(y * cols_ + std::max(c - 1, 0));
-      const std::size_t last = static_cast<std::size_t>(y * cols_ + std::min(c + 1, cols_ - 1));
-      for (int e = start_[first]; e < start_[last + 1]; ++e) {
-        const int j = order_[static_cast<std::size_t>(e)];
-        if (j != i) visit(j);
-      }
-    }
+    for_each_in_block(row(p.y()) * cols_ + col(p.x()), [&](int j) {
+      if (j != i) visit(j);
+    });
   }
 
  private:
