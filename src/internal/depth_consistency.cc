@@ -63,27 +63,25 @@ void neighbour_statistics(const BlockGrid& grid, const double* values, std::size
     const double v_h = kth_smallest(block.data(), n, h);
     const double v_h1 =
         *std::min_element(block.begin() + static_cast<std::ptrdiff_t>(h) + 1, block.end());
-    // The order statistics h and h + 1 of |v - m| over the block, for m = v_h and m = v_h1.
+    // The two medians a point of the cell can have, and for each the order statistics h and
+    // h + 1 of the block's deviations from it (computed when a point needs them).
+    const double centre[2] = {v_h, v_h1};
     double d_h[2] = {}, d_h1[2] = {};
     bool done[2] = {false, false};
-    auto deviations = [&](int which) {
-      if (done[which]) return;
-      const double m = which == 0 ? v_h : v_h1;
-      deviation.resize(n);
-      for (std::size_t j = 0; j < n; ++j) deviation[j] = std::abs(block[j] - m);
-      d_h[which] = kth_smallest(deviation.data(), n, h);
-      d_h1[which] = *std::min_element(deviation.begin() + static_cast<std::ptrdiff_t>(h) + 1,
-                                      deviation.end());
-      done[which] = true;
-    };
     grid.for_each_in_cell(c, [&](int i) {
       const std::size_t at = static_cast<std::size_t>(i);
       const double x = values[at];
       const int which = x > v_h ? 0 : 1;
-      deviations(which);
-      const double m = which == 0 ? v_h : v_h1;
-      const double d = std::abs(x - m);
-      median[at] = m;
+      if (!done[which]) {
+        deviation.resize(n);
+        for (std::size_t j = 0; j < n; ++j) deviation[j] = std::abs(block[j] - centre[which]);
+        d_h[which] = kth_smallest(deviation.data(), n, h);
+        d_h1[which] = *std::min_element(deviation.begin() + static_cast<std::ptrdiff_t>(h) + 1,
+                                        deviation.end());
+        done[which] = true;
+      }
+      const double d = std::abs(x - centre[which]);
+      median[at] = centre[which];
       spread[at] = 1.4826 * (d > d_h[which] ? d_h[which] : d_h1[which]);
     });
   }
