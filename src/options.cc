@@ -111,6 +111,14 @@ bool Options::validate(std::string* why) const {
     if (why) *why = "epsilon_sigmas must be a finite number > 0";
     return false;
   }
+  if (!(final_epsilon_px >= 0.0) || !std::isfinite(final_epsilon_px)) {
+    if (why) *why = "final_epsilon_px must be a finite number >= 0 (0 = epipolar.epsilon_px)";
+    return false;
+  }
+  if (!(scaled_noise_share >= 0.0 && scaled_noise_share <= 1.0)) {
+    if (why) *why = "scaled_noise_share must be in [0, 1]";
+    return false;
+  }
   if (!(calibrated_share > 0.0 && calibrated_share <= 1.0)) {
     if (why) *why = "calibrated_share must be in (0, 1]";
     return false;

@@ -20,7 +20,8 @@
 namespace mvfilter {
 namespace {
 
-// The pair's epsilon gate and keypoint noise sigma from its Sampson distances. sigma is measured
+// The pair's epsilon gate and keypoint noise sigma from its Sampson distances, from the given
+// epsilon (Options::final_epsilon_px, or epipolar.epsilon_px without one). sigma is measured
 // on the distances below kNoiseWindow epsilons: wide enough that the gate does not truncate the
 // noise, narrow enough to leave outliers out. With `adapt` the gate widens to
 // epsilon_sigmas sigmas when the pair is noisier than epsilon assumes (real keypoints at full
@@ -37,7 +38,8 @@ struct PairNoise {
 };
 PairNoise pair_noise(const std::vector<double>& sampson_px, const Options& options,
                      const std::vector<double>& scales, bool adapt) {
-  const double given = options.epipolar.epsilon_px;
+  const double given =
+      options.final_epsilon_px > 0.0 ? options.final_epsilon_px : options.epipolar.epsilon_px;
   const double floor = options.motion_vector.noise_floor_px;
   PairNoise noise{given, estimate_noise_sigma(sampson_px, kNoiseWindow * given, floor, scales)};
   for (int round = 0; adapt && round < kEpsilonRounds; ++round) {
@@ -83,6 +85,7 @@ struct Workspace {
   MotionVectorResult motion_vector;        // stage 5
   std::vector<double> sampson_px;          // under the refined pose
   Mask gate, keep;                         // the epsilon gate; the matches the refinement uses
+  std::vector<double> noise_scales;        // under Options::scaled_noise_share < 1
 
   void release_surplus(std::size_t n) {
     release(&epipolar.inlier_mask, n);
@@ -98,6 +101,7 @@ struct Workspace {
     release(&sampson_px, n);
     release(&gate, n);
     release(&keep, n);
+    release(&noise_scales, n);
   }
   // Storage for more than twice n elements, and more than a small buffer's worth, is released.
   template <typename Vector>
@@ -106,6 +110,22 @@ struct Workspace {
     if (v->capacity() > 2 * n && bytes >= internal::kMinScratchBytes) Vector().swap(*v);
   }
 };
+
+// The matches' noise scales as the stages use them (Options::use_noise_scales and
+// scaled_noise_share): the priors' own, none, or sqrt((1 - share) + share s_i^2) into *storage.
+const std::vector<double>& noise_scales(const MatchPriors& priors, const Options& options,
+                                        std::vector<double>* storage) {
+  static const std::vector<double> kNoScales;
+  if (!options.use_noise_scales) return kNoScales;
+  const double share = options.scaled_noise_share;
+  if (share == 1.0 || priors.noise_scales.empty()) return priors.noise_scales;
+  storage->resize(priors.noise_scales.size());
+  for (std::size_t i = 0; i < storage->size(); ++i) {
+    const double s = priors.noise_scales[i];
+    (*storage)[i] = std::sqrt((1.0 - share) + share * s * s);
+  }
+  return *storage;
+}
 
 Workspace& thread_workspace(std::size_t n) {
   thread_local Workspace workspace;
@@ -353,9 +373,6 @@ void select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
   if (priors.pose) internal::check_pose(*priors.pose, "select");
   std::string why;
   internal::check_options(options.validate(&why), why);
-  static const std::vector<double> kNoScales;
-  const std::vector<double>& scales = options.use_noise_scales ? priors.noise_scales : kNoScales;
-
   const std::size_t n = x_a.size();
   if (!selection) throw InvalidInput("select: the selection to write into is null");
   internal::reset_keeping_storage(selection, &Selection::inlier_mask, &Selection::verdicts,
@@ -374,6 +391,7 @@ void select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
   };
 
   Workspace& ws = thread_workspace(n);
+  const std::vector<double>& scales = noise_scales(priors, options, &ws.noise_scales);
   // Stages 2 and 3: RANSAC F (Eq. 1), E = K^T F K and its pose.
   FirstPass pass = first_pass(x_a, x_b, K, options, priors.distances, scales,
                               priors.pose ? &*priors.pose : nullptr, &ws);

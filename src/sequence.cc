@@ -57,6 +57,8 @@ Options video_select_options() {
   o.motion_vector.noise_k = 4.5;
   o.depth_outlier_sigmas = 4.5;
   o.degeneracy.seed_fit_points = 300;
+  o.final_epsilon_px = 2.0;
+  o.scaled_noise_share = 0.25;
   return o;
 }
 

@@ -899,6 +899,120 @@ TEST(Select, NoiseScalesKeepTheCoarseKeypointsOfARigidScene) {
   }
 }
 
+// A scene whose keypoints' noise does not grow with their level: every match has 0.4 px, a third
+// of them come from level 6 (scale 3.0), and 60 of those have B moved 4 px across its true
+// epipolar line (a Sampson distance of about 2-3 px). Under the detector's model (share 1) the
+// coarse gate is 4.5 px, and only the motion-vector test catches some of them; with a share of
+// 0.25 the scale is sqrt(0.75 + 0.25 * 9) = 1.73 and the gate 2.6 px. Measured over these seeds:
+// 33-49 of the 60 kept under share 1, 0-1 under 0.25; none of the 180 rigid coarse matches
+// rejected under either.
+struct LevelFreeScene {
+  Scene scene;
+  std::vector<double> scales;
+  Mask slid;  // moved across its epipolar line
+};
+
+LevelFreeScene level_free_scene(std::uint64_t seed) {
+  SceneOptions o;
+  o.num_points = 900;
+  o.outlier_ratio = 0.2;
+  o.seed = seed;
+  LevelFreeScene t{make_scene(o), {}, {}};
+  std::mt19937_64 rng(seed + 200);
+  std::normal_distribution<double> noise(0.0, 0.4);
+  int slid = 0;
+  for (std::size_t i = 0; i < t.scene.x_a.size(); ++i) {
+    const bool coarse = i % 3 == 0;
+    t.scales.push_back(coarse ? 3.0 : 1.0);
+    t.scene.x_a[i] += Point2(noise(rng), noise(rng));
+    t.scene.x_b[i] += Point2(noise(rng), noise(rng));
+    const bool slide = coarse && !t.scene.is_outlier[i] && slid < 60;
+    t.slid.push_back(slide);
+    if (slide) {
+      const Eigen::Vector3d line = t.scene.F * t.scene.x_a[i].homogeneous();
+      t.scene.x_b[i] += 4.0 * line.head<2>().normalized();
+      ++slid;
+    }
+  }
+  return t;
+}
+
+constexpr int kSlidMatches = 60;
+constexpr double kMinSlidKeptUnderTheDetectorModel = 0.4;
+constexpr double kMaxSlidKeptWithAQuarterShare = 0.1;
+constexpr double kMaxCoarseRigidRejected = 0.03;
+
+TEST(Select, AQuarterOfTheNoiseScaledNarrowsTheCoarseGates) {
+  for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+    const LevelFreeScene t = level_free_scene(seed);
+    const Scene& scene = t.scene;
+    MatchPriors priors;
+    priors.noise_scales = t.scales;
+    Options detector;
+    detector.epipolar.ransac.seed = seed;
+    Options quarter = detector;
+    quarter.scaled_noise_share = 0.25;
+    const Selection d = select(scene.x_a, scene.x_b, scene.K, detector, priors);
+    const Selection q = select(scene.x_a, scene.x_b, scene.K, quarter, priors);
+    ASSERT_EQ(d.status, Status::kOk);
+    ASSERT_EQ(q.status, Status::kOk);
+    int slid = 0, slid_kept_d = 0, slid_kept_q = 0, coarse_rigid = 0, lost_d = 0, lost_q = 0;
+    for (std::size_t i = 0; i < scene.x_a.size(); ++i) {
+      if (t.slid[i]) {
+        ++slid;
+        slid_kept_d += d.inlier_mask[i];
+        slid_kept_q += q.inlier_mask[i];
+      } else if (!scene.is_outlier[i] && t.scales[i] > 1.0) {
+        ++coarse_rigid;
+        lost_d += !d.inlier_mask[i];
+        lost_q += !q.inlier_mask[i];
+      }
+    }
+    ASSERT_EQ(slid, kSlidMatches);
+    EXPECT_GE(slid_kept_d, kMinSlidKeptUnderTheDetectorModel * slid) << "seed " << seed;
+    EXPECT_LE(slid_kept_q, kMaxSlidKeptWithAQuarterShare * slid) << "seed " << seed;
+    EXPECT_LE(lost_d, kMaxCoarseRigidRejected * coarse_rigid) << "seed " << seed;
+    EXPECT_LE(lost_q, kMaxCoarseRigidRejected * coarse_rigid) << "seed " << seed;
+  }
+}
+
+// A share of 0 makes every scale 1: the result of a call without noise scales.
+TEST(Select, NoScaledNoiseShareIsACallWithoutNoiseScales) {
+  const LevelFreeScene t = level_free_scene(4);
+  MatchPriors priors;
+  priors.noise_scales = t.scales;
+  Options none;
+  none.scaled_noise_share = 0.0;
+  const Selection zero = select(t.scene.x_a, t.scene.x_b, t.scene.K, none, priors);
+  const Selection without = select(t.scene.x_a, t.scene.x_b, t.scene.K, Options{});
+  ASSERT_EQ(zero.status, Status::kOk);
+  EXPECT_EQ(zero.verdicts, without.verdicts);
+  EXPECT_EQ(zero.R, without.R);
+  EXPECT_EQ(zero.sigma_px, without.sigma_px);
+}
+
+// The final passes' gate starts from final_epsilon_px; RANSAC keeps epipolar.epsilon_px. With
+// 0.3 px of noise, 3 sigma stays below either epsilon, so the gates are the epsilons themselves.
+TEST(Select, TheFinalGateStartsFromFinalEpsilon) {
+  SceneOptions o;
+  o.num_points = 600;
+  o.noise_px = 0.3;
+  o.outlier_ratio = 0.2;
+  o.seed = 5;
+  const Scene scene = make_scene(o);
+  Options given;
+  Options wider = given;
+  wider.final_epsilon_px = 2.0;
+  const Selection g = select(scene.x_a, scene.x_b, scene.K, given);
+  const Selection w = select(scene.x_a, scene.x_b, scene.K, wider);
+  ASSERT_EQ(g.status, Status::kOk);
+  ASSERT_EQ(w.status, Status::kOk);
+  EXPECT_EQ(g.epsilon_px, given.epipolar.epsilon_px);
+  EXPECT_EQ(w.epsilon_px, 2.0);
+  EXPECT_EQ(w.counts.epipolar_inliers, g.counts.epipolar_inliers);  // RANSAC's threshold
+  EXPECT_GE(w.counts.final_epipolar, g.counts.final_epipolar);
+}
+
 TEST(Select, PaperModeIgnoresNoiseScales) {
   const TwoLevelScene t = two_level_scene(4);
   MatchPriors priors;
@@ -925,6 +1039,20 @@ TEST(Options, PaperModeIsValidAndFaithful) {
   bad.epsilon_sigmas = 0.0;
   EXPECT_FALSE(bad.validate(&why));
   EXPECT_NE(why.find("epsilon_sigmas"), std::string::npos) << why;
+  for (double share : {-0.1, 1.5, std::numeric_limits<double>::quiet_NaN()}) {
+    Options b;
+    b.scaled_noise_share = share;
+    EXPECT_FALSE(b.validate(&why)) << share;
+    EXPECT_NE(why.find("scaled_noise_share"), std::string::npos) << why;
+  }
+  for (double eps : {-1.0, std::numeric_limits<double>::infinity()}) {
+    Options b;
+    b.final_epsilon_px = eps;
+    EXPECT_FALSE(b.validate(&why)) << eps;
+    EXPECT_NE(why.find("final_epsilon_px"), std::string::npos) << why;
+  }
+  EXPECT_EQ(p.scaled_noise_share, 1.0);
+  EXPECT_EQ(p.final_epsilon_px, 0.0);
 }
 
 // A K whose focal length is half the true one: no F = K^-T [t]x R K^-1 fits the rigid matches,

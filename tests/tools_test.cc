@@ -1276,6 +1276,23 @@ TEST_F(ToolsTest, RenderTrackAndScoreASequence) {
   const nlohmann::json::json_pointer motion_vector("/rejected/motion_vector");
   EXPECT_GT(total(pair_bound, motion_vector), total(track, motion_vector));
 
+  // --final-epsilon reaches the gate after RANSAC: every pair with a geometry reports one at
+  // least that wide.
+  const std::string wide_gate = (dir / "wide_gate.jsonl").string();
+  ASSERT_EQ(run(std::string(MVFILTER_TRACK) + " " + seq + "/frames --K " + seq + "/K.txt --out " +
+                wide_gate + " --quiet --final-epsilon 3 --noise-share 1")
+                .exit_code,
+            0);
+  int gated = 0;
+  std::ifstream wide_lines(wide_gate);
+  for (std::string line; std::getline(wide_lines, line);) {
+    const nlohmann::json j = nlohmann::json::parse(line);
+    if (!j.contains("status") || j.at("status") != "ok") continue;
+    ++gated;
+    EXPECT_GE(j.at("gate_px").get<double>(), 3.0) << line;
+  }
+  EXPECT_GT(gated, 0);
+
   // Input it cannot score is named, with exit 2.
   r = run(std::string(MVFILTER_EVALUATE) + " " + dir.string() + " --track " + track);
   EXPECT_EQ(r.exit_code, 2) << r.output;
@@ -1606,6 +1623,8 @@ TEST_F(ToolsTest, TrackRefusesBadInputWithExitTwoNamingIt) {
       {q(frames) + k + " --mask " + q(dir_ / "small_mask.png"), "the mask is 10x10"},
       {q(frames) + k + " --max-age 0", "--max-age"},
       {q(frames) + k + " --noise-k 0", "--noise-k"},
+      {q(frames) + k + " --noise-share 2", "--noise-share"},
+      {q(frames) + k + " --final-epsilon 0", "--final-epsilon"},
       {q(frames) + k + " --mode paper --noise-k 4", "--noise-k sets the noise-calibrated"},
       {q(frames) + k + " --lambda 0.9 --noise-k 4", "--noise-k sets the noise-calibrated"},
   };

@@ -48,6 +48,15 @@ void add_select_flags(CLI::App* app, SelectFlags* f) {
                   "neighbours' by more than S deviations (default: the mode's; 0 = no such test "
                   "for pairs, 4.5 in mvfilter_track)")
       ->check(CLI::NonNegativeNumber);
+  app->add_option("--noise-share", f->noise_share,
+                  "of a match's noise variance, the share that grows with its keypoints' pyramid "
+                  "scale (default: the mode's; 1 for pairs, 0.25 in mvfilter_track; 0 = every "
+                  "level alike)")
+      ->check(CLI::Range(0.0, 1.0));
+  app->add_option("--final-epsilon", f->final_epsilon_px,
+                  "the epsilon in pixels from which the gate after RANSAC starts (default: the "
+                  "mode's; epsilon for pairs, 2 in mvfilter_track)")
+      ->check(CLI::PositiveNumber);
   app->add_option("--focal", f->focal,
                   "the focal length: given (K's), estimate (from the matches, on every pair), or "
                   "auto (estimated when K leaves near misses, used when the matches reject K's; "
@@ -60,7 +69,8 @@ Options options_from_flags(const SelectFlags& f, const std::string& mode,
   Options o = mode == "paper" ? Options::paper() : default_mode;
   if (!std::isnan(f.epsilon_px)) {
     o.epipolar.epsilon_px = f.epsilon_px;
-    o.adaptive_epsilon = false;  // an explicit gate is fixed
+    o.adaptive_epsilon = false;  // an explicit gate is fixed, and the same after RANSAC
+    o.final_epsilon_px = 0.0;
   }
   if (!std::isnan(f.lambda)) {
     o.motion_vector.lambda_policy = LambdaPolicy::kFixed;
@@ -74,6 +84,8 @@ Options options_from_flags(const SelectFlags& f, const std::string& mode,
     o.motion_vector.noise_k = f.noise_k;
   }
   if (!std::isnan(f.depth_sigmas)) o.depth_outlier_sigmas = f.depth_sigmas;
+  if (!std::isnan(f.noise_share)) o.scaled_noise_share = f.noise_share;
+  if (!std::isnan(f.final_epsilon_px)) o.final_epsilon_px = f.final_epsilon_px;
   o.epipolar.ransac.seed = f.seed;
   if (f.no_refine) o.refine.enabled = false;
   o.rival_share = f.rival_share;

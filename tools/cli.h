@@ -38,6 +38,8 @@ struct SelectFlags {
   double calibrated_share = std::numeric_limits<double>::quiet_NaN();  // NaN: the mode's
   double noise_k = std::numeric_limits<double>::quiet_NaN();           // NaN: the mode's
   double depth_sigmas = std::numeric_limits<double>::quiet_NaN();      // NaN: the mode's
+  double noise_share = std::numeric_limits<double>::quiet_NaN();       // NaN: the mode's
+  double final_epsilon_px = std::numeric_limits<double>::quiet_NaN();  // NaN: the mode's
   std::string focal;  // Options::focal.mode: given, estimate or auto; empty: the mode's
 };
 void add_select_flags(CLI::App* app, SelectFlags* flags);

@@ -153,6 +153,12 @@ struct Options {
   // pass keep epipolar.epsilon_px. false: a fixed gate (paper(), and select() without refine).
   bool adaptive_epsilon = true;
   double epsilon_sigmas = 3.0;
+  // The epsilon from which the gate of the passes after RANSAC starts (the adaptive widening
+  // above, and the window of 3 epsilons in which sigma is measured), instead of
+  // epipolar.epsilon_px. RANSAC's threshold and the transfer gates of a still camera or a pure
+  // rotation keep epipolar.epsilon_px. 0 = epipolar.epsilon_px (select()'s default and
+  // paper()); video_select_options() sets 2.
+  double final_epsilon_px = 0.0;
   // Check that K fits the matches (COLMAP's rule: the calibrated model must hold at least
   // calibrated_share of the inliers of an F fitted without K); when it does not, return the
   // uncalibrated F and judge the matches by the epipolar test alone, since rotation compensation
@@ -170,6 +176,14 @@ struct Options {
   // epsilon gate is epsilon * s_i and its motion-vector bound k sigma s_i (paper(): false, the
   // paper treats every keypoint alike).
   bool use_noise_scales = true;
+  // Of a match's noise variance, the share that grows with its keypoints' pyramid scale s_i
+  // (MatchPriors::noise_scales): match i's noise is sigma sqrt((1 - share) + share s_i^2), sigma
+  // being a level-0 match's. 1 is the detector's model, noise proportional to s_i (select()'s
+  // default); 0 treats every match alike. In video a match's residual also holds what does not
+  // depend on the level (blur, compression, tissue moving within the noise, the geometry's own
+  // error), and it grows more slowly than s_i (docs/video.md); video_select_options() sets 0.25.
+  // In [0, 1].
+  double scaled_noise_share = 1.0;
   // Two views sometimes cannot decide: a moving instrument can hold nearly as many matches as
   // the tissue, and consensus keeps the larger group. With rival_share > 0 (e.g. 0.6), RANSAC
   // then searches the matches outside the epipolar gate for a second calibrated geometry that

@@ -44,8 +44,12 @@ namespace mvfilter {
 //     that slid along its epipolar line has a depth of its own.
 //   - the near-planar pose candidates told apart on a fit of 300 matches in one round
 //     (DegeneracyOptions::seed_fit_points): a subset decides the choice as well, and select()
-//     takes a fifth less time on endo.mp4.
-// docs/video.md ("The motion-vector bound", "The depth test") has the measurements.
+//     takes a fifth less time on endo.mp4;
+//   - a match's noise growing more slowly with its keypoints' pyramid level
+//     (Options::scaled_noise_share = 0.25), with the final gate from 2 px instead of 1.5
+//     (Options::final_epsilon_px): the coarse levels' gates narrow and the fine levels' widen.
+// docs/video.md ("The motion-vector bound", "The depth test", "Noise by pyramid level") has the
+// measurements.
 Options video_select_options();
 
 struct SequenceOptions {

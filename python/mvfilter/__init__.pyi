@@ -152,8 +152,10 @@ class Options:
     refine: RefineOptions
     refine_rounds: int
     use_noise_scales: bool
+    scaled_noise_share: float
     adaptive_epsilon: bool
     epsilon_sigmas: float
+    final_epsilon_px: float
     check_calibration: bool
     calibrated_share: float
     focal: FocalOptions

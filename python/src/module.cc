@@ -367,6 +367,11 @@ PYBIND11_MODULE(_core, m) {
                      "that keeps fewer than half of the matches it refined on does not count")
       .def_readwrite("use_noise_scales", &Options::use_noise_scales,
                      "use noise_scales when given: match i's noise is sigma * s_i")
+      .def_readwrite("scaled_noise_share", &Options::scaled_noise_share,
+                     "of a match's noise variance, the share that grows with its pyramid scale\n"
+                     "s_i: its noise is sigma sqrt((1 - share) + share s_i^2); 1 = the\n"
+                     "detector's model (pairs), 0 = every level alike; video_select_options()\n"
+                     "sets 0.25")
       .def_readwrite("rival_share", &Options::rival_share,
                      "> 0: search for a second geometry (Selection.rival); 0 = no search")
       .def_readwrite("adaptive_epsilon", &Options::adaptive_epsilon,
@@ -374,6 +379,10 @@ PYBIND11_MODULE(_core, m) {
                      "at most 4 epipolar.epsilon_px; False = a fixed gate")
       .def_readwrite("epsilon_sigmas", &Options::epsilon_sigmas,
                      "the adaptive gate in noise sigmas")
+      .def_readwrite("final_epsilon_px", &Options::final_epsilon_px,
+                     "the epsilon from which the gate after RANSAC starts, instead of\n"
+                     "epipolar.epsilon_px; 0 = epipolar.epsilon_px (pairs);\n"
+                     "video_select_options() sets 2")
       .def_readwrite("check_calibration", &Options::check_calibration,
                      "check that K fits the matches; when it does not, return the uncalibrated F\n"
                      "and judge by the epipolar test alone (Selection.calibration)")
@@ -601,8 +610,9 @@ PYBIND11_MODULE(_core, m) {
   add_validate(sequence_options);
   m.def("video_select_options", &video_select_options,
         "select()'s options for a video pair: the default mode's, with the noise-calibrated\n"
-        "motion-vector test at motion_vector.noise_k = 4.5 sigmas instead of 3 and the depth\n"
-        "test at depth_outlier_sigmas = 4.5");
+        "motion-vector test at motion_vector.noise_k = 4.5 sigmas instead of 3, the depth\n"
+        "test at depth_outlier_sigmas = 4.5, scaled_noise_share = 0.25 and\n"
+        "final_epsilon_px = 2");
 
   py::class_<FrameResult>(m, "FrameResult", "One frame's result from Sequence.add().")
       .def_readonly("frame", &FrameResult::frame, "index of this frame, from 0")

@@ -188,10 +188,19 @@ def test_a_video_pair_has_its_own_motion_vector_bound():
     assert mvfilter.Options().depth_outlier_sigmas == 0  # pairs: no depth test
     assert video.depth_outlier_sigmas > 0
     assert mvfilter.SequenceOptions().select.depth_outlier_sigmas == video.depth_outlier_sigmas
+    # video: a match's noise grows more slowly with its pyramid level; the gate starts at 2 px
+    assert mvfilter.Options().scaled_noise_share == 1.0
+    assert 0.0 < video.scaled_noise_share < 1.0
+    assert mvfilter.Options().final_epsilon_px == 0.0
+    assert video.final_epsilon_px > mvfilter.Options().epipolar.epsilon_px
     bad = mvfilter.Options()
     bad.depth_outlier_sigmas = -1.0
     x_a, x_b, _, _, _ = make_scene(n=100, outlier_ratio=0.0, seed=3)
     with pytest.raises(mvfilter.InvalidInput, match="depth_outlier_sigmas"):
+        mvfilter.select(x_a, x_b, K, bad)
+    bad = mvfilter.Options()
+    bad.scaled_noise_share = 2.0
+    with pytest.raises(mvfilter.InvalidInput, match="scaled_noise_share"):
         mvfilter.select(x_a, x_b, K, bad)
 
 
