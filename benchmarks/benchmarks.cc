@@ -23,6 +23,7 @@
 #include <tuple>
 
 #include "internal/coherence.h"
+#include "internal/descriptor_search.h"
 #include "internal/estimators.h"
 #include "internal/ransac_impl.h"
 #include "internal/sampson.h"
@@ -512,6 +513,34 @@ void BM_MatchFeatures(benchmark::State& state) {
   state.counters["matches"] = static_cast<double>(matches);
 }
 BENCHMARK(BM_MatchFeatures)->Arg(0)->Arg(20)->Unit(benchmark::kMillisecond);
+
+// The windowed search with a cross check, 2000 x 2000 features, at the video's radii (16 px, and
+// 64 px for a reference 4 or more frames back): /R/0 searches each way (two searches, the peer),
+// /R/1 once with its reverse neighbours (what match_features() does).
+void BM_WindowedCrossCheck(benchmark::State& state) {
+  const VideoPair& v = video();
+  static const mvfilter::OrbFeatures a = mvfilter::detect_orb(v.a), b = mvfilter::detect_orb(v.b);
+  const double radius = static_cast<double>(state.range(0));
+  const bool one_search = state.range(1) != 0;
+  const double ratio = mvfilter::MatchingOptions().ratio;
+  std::vector<mvfilter::internal::Nearest> forward, backward;
+  for (auto _ : state) {
+    if (one_search) {
+      forward = mvfilter::internal::windowed_nearest(a, b, radius, ratio, &backward);
+    } else {
+      forward = mvfilter::internal::windowed_nearest(a, b, radius, ratio);
+      backward = mvfilter::internal::windowed_nearest(b, a, radius, 0.0);
+    }
+    benchmark::DoNotOptimize(forward.data());
+    benchmark::DoNotOptimize(backward.data());
+  }
+}
+BENCHMARK(BM_WindowedCrossCheck)
+    ->Args({16, 0})
+    ->Args({16, 1})
+    ->Args({64, 0})
+    ->Args({64, 1})
+    ->Unit(benchmark::kMillisecond);
 
 void BM_Pipeline640(benchmark::State& state) {
   cv::setNumThreads(1);

@@ -122,9 +122,9 @@ MatchResult match_features(const OrbFeatures& a, const OrbFeatures& b,
   // B feature.
   std::vector<Nearest> forward, backward;
   if (options.search_radius_px > 0.0) {
-    forward = internal::windowed_nearest(a, b, options.search_radius_px, options.ratio);
-    if (options.cross_check)
-      backward = internal::windowed_nearest(b, a, options.search_radius_px, 0.0);
+    // One search gives both directions: a pair within the radius is one pair either way.
+    forward = internal::windowed_nearest(a, b, options.search_radius_px, options.ratio,
+                                         options.cross_check ? &backward : nullptr);
   } else {
     cv::BFMatcher matcher(cv::NORM_HAMMING, false);
     std::vector<std::vector<cv::DMatch>> knn;

@@ -271,6 +271,52 @@ TEST(MatchFeatures, EveryBuildOfTheWindowedSearchGivesTheSameNeighbours) {
   if (builds == 0) GTEST_SKIP() << "this CPU has only the plain build";
 }
 
+// The reverse results of one windowed search are those of a second search the other way: for
+// every train keypoint the same nearest query and distance, ties included. The query set holds
+// each keypoint twice (a copy 0.5 px off, same descriptor), so that equally near queries abound.
+TEST(MatchFeatures, OneWindowedSearchGivesTheCrossChecksReverseNeighbours) {
+  const cv::Mat a = texture(640, 480, 23);
+  const cv::Mat M = (cv::Mat_<double>(2, 3) << 1, -0.01, 3, 0.01, 1, 4);
+  cv::Mat b;
+  cv::warpAffine(a, b, M, a.size());
+  const OrbFeatures fb = detect_orb(b);
+  OrbFeatures fa = detect_orb(a);
+  const std::size_t n = fa.keypoints.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    cv::KeyPoint twin = fa.keypoints[i];
+    twin.pt += cv::Point2f(0.5f, 0.0f);
+    fa.keypoints.push_back(twin);
+  }
+  cv::vconcat(fa.descriptors, fa.descriptors.clone(), fa.descriptors);
+  using internal::SearchBuild;
+  for (SearchBuild build : {SearchBuild::kPortable, SearchBuild::kPopcnt, SearchBuild::kAvx512}) {
+    if (!internal::search_build_available(build)) continue;
+    for (double radius : {5.0, 16.0, 64.0})
+      for (double ratio : {0.0, 0.8}) {
+        std::vector<internal::Nearest> reverse;
+        const auto forward = internal::windowed_nearest(fa, fb, radius, ratio, build, &reverse);
+        const auto alone = internal::windowed_nearest(fa, fb, radius, ratio, build);
+        const auto backward = internal::windowed_nearest(fb, fa, radius, 0.0, build);
+        ASSERT_EQ(reverse.size(), fb.keypoints.size());
+        ASSERT_EQ(backward.size(), fb.keypoints.size());
+        int found = 0, differing = 0, forward_differing = 0;
+        for (std::size_t j = 0; j < reverse.size(); ++j) {
+          found += backward[j].best >= 0;
+          differing += reverse[j].best != backward[j].best ||
+                       reverse[j].best_distance != backward[j].best_distance;
+        }
+        for (std::size_t i = 0; i < forward.size(); ++i)
+          forward_differing += forward[i].best != alone[i].best ||
+                               forward[i].best_distance != alone[i].best_distance ||
+                               forward[i].second_distance != alone[i].second_distance;
+        EXPECT_GT(found, 300) << "radius " << radius;
+        EXPECT_EQ(differing, 0) << "build " << static_cast<int>(build) << ", radius " << radius
+                                << ", ratio " << ratio;
+        EXPECT_EQ(forward_differing, 0) << "build " << static_cast<int>(build);
+      }
+  }
+}
+
 TEST(MatchOrb, BlankImagesGiveNoMatchesAndBadInputThrows) {
   const cv::Mat blank(240, 320, CV_8UC1, cv::Scalar(128));
   const MatchResult r = match_orb(blank, blank);

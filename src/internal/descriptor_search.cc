@@ -110,6 +110,17 @@ struct Running {
   int best = kFar, second = kFar, best_index = -1, rival = kFar;
 };
 
+// The reverse search folded into the forward one: per train entry (in the train grid's order),
+// the smallest distance to a query within the radius and that query's rank, the rank breaking
+// ties as the scan order of a search the other way does (see windowed_nearest()). Null arrays:
+// no reverse search.
+struct Reverse {
+  int* distance = nullptr;  // kFar: no query within the radius yet
+  int* rank = nullptr;
+  int query_rank = 0;  // the current query's
+};
+constexpr int kNoRank = std::numeric_limits<int>::max();
+
 // The scan over spans of train entries, one entry at a time. Each entry's ring (window, rival,
 // neither) selects its distance without a branch: a distance outside its ring counts as kFar.
 template <int Words>
@@ -133,8 +144,8 @@ class ScalarKernel {
   class Probe {
    public:
     Probe(const ScalarKernel& kernel, cv::Point2f p, const std::uint64_t* d, float r2,
-          float rival_r2)
-        : kernel_(kernel), p_(p), d_(d), r2_(r2), rival_r2_(rival_r2) {}
+          float rival_r2, Reverse reverse)
+        : kernel_(kernel), p_(p), d_(d), r2_(r2), rival_r2_(rival_r2), reverse_(reverse) {}
 
     // Entries from .. end - 1.
     void scan(int from, int end) {
@@ -153,6 +164,15 @@ class ScalarKernel {
         best_index = in < best ? e.index : best_index;
         best = std::min(best, in);
         rival = std::min(rival, out);
+        if (reverse_.distance != nullptr) {
+          int& entry_distance = reverse_.distance[k];
+          int& entry_rank = reverse_.rank[k];
+          if (in < entry_distance ||
+              (in == entry_distance && in != kFar && reverse_.query_rank < entry_rank)) {
+            entry_distance = in;
+            entry_rank = reverse_.query_rank;
+          }
+        }
       }
       run_ = Running{best, second, best_index, rival};
     }
@@ -164,10 +184,12 @@ class ScalarKernel {
     cv::Point2f p_;
     const std::uint64_t* d_;
     float r2_, rival_r2_;
+    Reverse reverse_;
     Running run_;
   };
-  Probe probe(cv::Point2f p, const std::uint64_t* d, float r2, float rival_r2) const {
-    return Probe(*this, p, d, r2, rival_r2);
+  Probe probe(cv::Point2f p, const std::uint64_t* d, float r2, float rival_r2,
+              Reverse reverse) const {
+    return Probe(*this, p, d, r2, rival_r2, reverse);
   }
 
  private:
@@ -186,14 +208,31 @@ class ScalarKernel {
 // rest of the rival reach, and they stop after a row once a rival has failed them. Within the
 // window the cells go row by row as in one scan of the reach, so that of equally distant
 // candidates the same one comes first and is kept.
+//
+// With `reverse`, every distance within the radius also goes to its train entry, which keeps the
+// nearest query. A search the other way would visit the same pairs: the window is symmetric, and
+// so are the squared distance's float arithmetic and the Hamming distance. That search keeps, of
+// equally near queries, the first in the order of a train grid built over the queries, so a
+// query's rank in that grid breaks the ties here.
 template <class Kernel>
 __attribute__((always_inline)) inline std::vector<Nearest> search(const OrbFeatures& query,
                                                                   const OrbFeatures& train,
-                                                                  double radius, double ratio) {
+                                                                  double radius, double ratio,
+                                                                  std::vector<Nearest>* reverse) {
   const Grid grid = make_grid(train.keypoints, radius / kCellsPerRadius);
   const Kernel kernel(train, grid);
   const std::vector<int> query_order = make_grid(query.keypoints, radius).order;
   const WordRows query_rows = copy_rows(query.descriptors, query_order);
+  // The reverse search's order of the queries, and its running results per train entry.
+  std::vector<int> reverse_order, query_rank, entry_distance, entry_rank;
+  if (reverse != nullptr) {
+    reverse_order = make_grid(query.keypoints, radius / kCellsPerRadius).order;
+    query_rank.resize(reverse_order.size());
+    for (std::size_t k = 0; k < reverse_order.size(); ++k)
+      query_rank[static_cast<std::size_t>(reverse_order[k])] = static_cast<int>(k);
+    entry_distance.assign(grid.order.size(), kFar);
+    entry_rank.assign(grid.order.size(), kNoRank);
+  }
 
   const float r2 = static_cast<float>(radius * radius);
   const double reach = kRivalReach * radius;
@@ -212,7 +251,10 @@ __attribute__((always_inline)) inline std::vector<Nearest> search(const OrbFeatu
     const int w_r0 = grid.row_of(p.y - radius - slack), w_r1 = grid.row_of(p.y + radius + slack);
     const int c0 = grid.col_of(p.x - reach), c1 = grid.col_of(p.x + reach);
     const int r0 = grid.row_of(p.y - reach), r1 = grid.row_of(p.y + reach);
-    auto probe = kernel.probe(p, query_rows.row(q), r2, rival_r2);
+    Reverse to_train;
+    if (reverse != nullptr)
+      to_train = Reverse{entry_distance.data(), entry_rank.data(), query_rank[i]};
+    auto probe = kernel.probe(p, query_rows.row(q), r2, rival_r2, to_train);
     auto scan = [&](int r, int from_col, int to_col) {
       const std::size_t row = static_cast<std::size_t>(r * grid.cols);
       probe.scan(grid.start[row + static_cast<std::size_t>(from_col)],
@@ -243,29 +285,38 @@ __attribute__((always_inline)) inline std::vector<Nearest> search(const OrbFeatu
     in_window.second_distance = std::min(window.second, probe.rival());
     nearest[i] = in_window;
   }
+  if (reverse != nullptr) {
+    reverse->assign(train.keypoints.size(), Nearest{});
+    for (std::size_t k = 0; k < grid.order.size(); ++k) {
+      if (entry_rank[k] == kNoRank) continue;
+      Nearest& n = (*reverse)[static_cast<std::size_t>(grid.order[k])];
+      n.best = reverse_order[static_cast<std::size_t>(entry_rank[k])];
+      n.best_distance = entry_distance[k];
+    }
+  }
   return nearest;
 }
 
 // ORB's 32-byte rows unrolled, any other length looped.
-__attribute__((always_inline)) inline std::vector<Nearest> search_scalar(const OrbFeatures& query,
-                                                                         const OrbFeatures& train,
-                                                                         double radius,
-                                                                         double ratio) {
-  if (query.descriptors.cols == 32) return search<ScalarKernel<4>>(query, train, radius, ratio);
-  return search<ScalarKernel<0>>(query, train, radius, ratio);
+__attribute__((always_inline)) inline std::vector<Nearest> search_scalar(
+    const OrbFeatures& query, const OrbFeatures& train, double radius, double ratio,
+    std::vector<Nearest>* reverse) {
+  if (query.descriptors.cols == 32)
+    return search<ScalarKernel<4>>(query, train, radius, ratio, reverse);
+  return search<ScalarKernel<0>>(query, train, radius, ratio, reverse);
 }
 
 std::vector<Nearest> search_portable(const OrbFeatures& query, const OrbFeatures& train,
-                                     double radius, double ratio) {
-  return search_scalar(query, train, radius, ratio);
+                                     double radius, double ratio, std::vector<Nearest>* reverse) {
+  return search_scalar(query, train, radius, ratio, reverse);
 }
 
 #if defined(__x86_64__) && defined(__GNUC__)
 #define MVFILTER_HAVE_X86_BUILDS 1
-__attribute__((target("popcnt"))) std::vector<Nearest> search_popcnt(const OrbFeatures& query,
-                                                                     const OrbFeatures& train,
-                                                                     double radius, double ratio) {
-  return search_scalar(query, train, radius, ratio);
+__attribute__((target("popcnt"))) std::vector<Nearest> search_popcnt(
+    const OrbFeatures& query, const OrbFeatures& train, double radius, double ratio,
+    std::vector<Nearest>* reverse) {
+  return search_scalar(query, train, radius, ratio, reverse);
 }
 
 #define MVFILTER_AVX512 "avx512f,avx512vl,avx512bw,avx512vpopcntdq,popcnt"
@@ -279,8 +330,8 @@ __attribute__((target("popcnt"))) std::vector<Nearest> search_popcnt(const OrbFe
 // of every lane's best and second.
 class Avx512Kernel {
  public:
-  __attribute__((target(MVFILTER_AVX512))) Avx512Kernel(const OrbFeatures& train,
-                                                        const Grid& grid) {
+  __attribute__((target(MVFILTER_AVX512)))
+  Avx512Kernel(const OrbFeatures& train, const Grid& grid) {
     const std::size_t n = grid.order.size();
     x_.resize(n);
     y_.resize(n);
@@ -300,10 +351,11 @@ class Avx512Kernel {
   // One query at p with descriptor words d: its words and position in every lane.
   class Probe {
    public:
-    __attribute__((target(MVFILTER_AVX512))) Probe(const Avx512Kernel& kernel, cv::Point2f p,
-                                                   const std::uint64_t* d, float r2,
-                                                   float rival_r2)
+    __attribute__((target(MVFILTER_AVX512)))
+    Probe(const Avx512Kernel& kernel, cv::Point2f p, const std::uint64_t* d, float r2,
+          float rival_r2, Reverse reverse)
         : kernel_(kernel),
+          reverse_(reverse),
           px_(_mm256_set1_ps(p.x)),
           py_(_mm256_set1_ps(p.y)),
           window_(_mm256_set1_ps(r2)),
@@ -319,6 +371,7 @@ class Avx512Kernel {
     __attribute__((target(MVFILTER_AVX512))) void scan(int from, int end) {
       const __m256i far = _mm256_set1_epi32(kFar);
       const __m256i lane_offsets = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+      const __m256i query_rank = _mm256_set1_epi32(reverse_.query_rank);
       __m256i best = best_, second = second_, rival = rival_, best_entry = best_entry_;
       for (int k = from; k < end; k += 8) {
         const __mmask8 lanes = end - k >= 8 ? static_cast<__mmask8>(0xFF)
@@ -338,9 +391,20 @@ class Avx512Kernel {
         rival = _mm256_min_epi32(rival, _mm256_mask_blend_epi32(out, far, distance));
         second = _mm256_min_epi32(second, _mm256_max_epi32(best, in_distance));
         const __mmask8 better = _mm256_cmplt_epi32_mask(in_distance, best);
-        best_entry = _mm256_mask_blend_epi32(
-            better, best_entry, _mm256_add_epi32(_mm256_set1_epi32(k), lane_offsets));
+        best_entry = _mm256_mask_blend_epi32(better, best_entry,
+                                             _mm256_add_epi32(_mm256_set1_epi32(k), lane_offsets));
         best = _mm256_min_epi32(best, in_distance);
+        if (reverse_.distance != nullptr) {  // each entry within the radius keeps its nearest
+          int* entry_distance = reverse_.distance + k;
+          int* entry_rank = reverse_.rank + k;
+          const __m256i held = _mm256_maskz_loadu_epi32(in, entry_distance);
+          const __mmask8 closer = _mm256_mask_cmplt_epi32_mask(in, distance, held);
+          const __mmask8 earlier =
+              _mm256_mask_cmplt_epi32_mask(_mm256_mask_cmpeq_epi32_mask(in, distance, held),
+                                           query_rank, _mm256_maskz_loadu_epi32(in, entry_rank));
+          _mm256_mask_storeu_epi32(entry_distance, closer | earlier, distance);
+          _mm256_mask_storeu_epi32(entry_rank, closer | earlier, query_rank);
+        }
       }
       best_ = best;
       second_ = second;
@@ -354,12 +418,11 @@ class Avx512Kernel {
       run.best = smallest(best_);
       // Of the lanes holding that best, the earliest entry; its lane's best is not a second.
       const __m256i max = _mm256_set1_epi32(std::numeric_limits<int>::max());
-      const int entry =
-          smallest(_mm256_mask_blend_epi32(_mm256_cmpeq_epi32_mask(best_, _mm256_set1_epi32(run.best)),
-                                           max, best_entry_));
-      const __m256i others = _mm256_mask_blend_epi32(
-          _mm256_cmpeq_epi32_mask(best_entry_, _mm256_set1_epi32(entry)), best_,
-          _mm256_set1_epi32(kFar));
+      const int entry = smallest(_mm256_mask_blend_epi32(
+          _mm256_cmpeq_epi32_mask(best_, _mm256_set1_epi32(run.best)), max, best_entry_));
+      const __m256i others =
+          _mm256_mask_blend_epi32(_mm256_cmpeq_epi32_mask(best_entry_, _mm256_set1_epi32(entry)),
+                                  best_, _mm256_set1_epi32(kFar));
       run.second = smallest(_mm256_min_epi32(others, second_));
       run.best_index = run.best == kFar ? -1 : kernel_.index_[static_cast<std::size_t>(entry)];
       run.rival = smallest(rival_);
@@ -371,7 +434,7 @@ class Avx512Kernel {
    private:
     // The differing bits between query word w and word w of entries k .. k + 7.
     __attribute__((target(MVFILTER_AVX512))) __m512i differing_bits(__mmask8 lanes, int w, int k,
-                                                                     __m512i q) const {
+                                                                    __m512i q) const {
       return _mm512_popcnt_epi64(
           _mm512_xor_si512(_mm512_maskz_loadu_epi64(lanes, kernel_.words_[w].data() + k), q));
     }
@@ -383,14 +446,16 @@ class Avx512Kernel {
     }
 
     const Avx512Kernel& kernel_;
+    Reverse reverse_;
     __m256 px_, py_, window_, reach_;
     __m512i q_[4];
     __m256i best_, second_, rival_;  // per lane
     __m256i best_entry_;             // per lane, the entry holding its best
   };
   __attribute__((target(MVFILTER_AVX512))) Probe probe(cv::Point2f p, const std::uint64_t* d,
-                                                       float r2, float rival_r2) const {
-    return Probe(*this, p, d, r2, rival_r2);
+                                                       float r2, float rival_r2,
+                                                       Reverse reverse) const {
+    return Probe(*this, p, d, r2, rival_r2, reverse);
   }
 
  private:
@@ -400,8 +465,9 @@ class Avx512Kernel {
 };
 
 __attribute__((target(MVFILTER_AVX512))) std::vector<Nearest> search_avx512(
-    const OrbFeatures& query, const OrbFeatures& train, double radius, double ratio) {
-  return search<Avx512Kernel>(query, train, radius, ratio);
+    const OrbFeatures& query, const OrbFeatures& train, double radius, double ratio,
+    std::vector<Nearest>* reverse) {
+  return search<Avx512Kernel>(query, train, radius, ratio, reverse);
 }
 #endif
 
@@ -438,25 +504,25 @@ bool search_build_available(SearchBuild build) {
 }
 
 std::vector<Nearest> windowed_nearest(const OrbFeatures& query, const OrbFeatures& train,
-                                      double radius, double ratio, SearchBuild build) {
+                                      double radius, double ratio, SearchBuild build,
+                                      std::vector<Nearest>* reverse) {
 #ifdef MVFILTER_HAVE_X86_BUILDS
   if (build == SearchBuild::kAvx512 && query.descriptors.cols == 32)
-    return search_avx512(query, train, radius, ratio);
-  if (build != SearchBuild::kPortable) return search_popcnt(query, train, radius, ratio);
+    return search_avx512(query, train, radius, ratio, reverse);
+  if (build != SearchBuild::kPortable) return search_popcnt(query, train, radius, ratio, reverse);
 #endif
-  return search_portable(query, train, radius, ratio);
+  return search_portable(query, train, radius, ratio, reverse);
 }
 
 // The fastest build for the CPU, chosen once at the first call (not by an ifunc resolver, which
 // runs before a sanitizer's runtime is up and crashes an instrumented executable).
 std::vector<Nearest> windowed_nearest(const OrbFeatures& query, const OrbFeatures& train,
-                                      double radius, double ratio) {
-  static const SearchBuild build = search_build_available(SearchBuild::kAvx512)
-                                       ? SearchBuild::kAvx512
-                                       : search_build_available(SearchBuild::kPopcnt)
-                                             ? SearchBuild::kPopcnt
-                                             : SearchBuild::kPortable;
-  return windowed_nearest(query, train, radius, ratio, build);
+                                      double radius, double ratio, std::vector<Nearest>* reverse) {
+  static const SearchBuild build =
+      search_build_available(SearchBuild::kAvx512)   ? SearchBuild::kAvx512
+      : search_build_available(SearchBuild::kPopcnt) ? SearchBuild::kPopcnt
+                                                     : SearchBuild::kPortable;
+  return windowed_nearest(query, train, radius, ratio, build, reverse);
 }
 
 }  // namespace internal

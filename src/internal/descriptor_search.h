@@ -40,8 +40,14 @@ struct Nearest {
 // passes the test, and where it fails it is a distance at which it fails (the window's second, or
 // the first rival found that fails it). ratio <= 0: no rivals are searched (the best alone is
 // wanted, as in a cross check).
+//
+// With `reverse`, it also receives, for each train keypoint, the nearest query keypoint within the
+// radius (best and best_distance; second_distance is not searched and stays INT_MAX): the best of
+// windowed_nearest(train, query, radius, 0), ties included, from the same distance tests, which
+// is what a cross check needs at the cost of one search instead of two.
 std::vector<Nearest> windowed_nearest(const OrbFeatures& query, const OrbFeatures& train,
-                                      double radius, double ratio);
+                                      double radius, double ratio,
+                                      std::vector<Nearest>* reverse = nullptr);
 
 // The builds of the search: plain C++, with the population-count instruction, and eight entries
 // at a time with AVX-512 (ORB's 32-byte rows; other lengths use the population-count build).
@@ -50,7 +56,8 @@ enum class SearchBuild { kPortable, kPopcnt, kAvx512 };
 bool search_build_available(SearchBuild build);
 // build: one that search_build_available() accepts.
 std::vector<Nearest> windowed_nearest(const OrbFeatures& query, const OrbFeatures& train,
-                                      double radius, double ratio, SearchBuild build);
+                                      double radius, double ratio, SearchBuild build,
+                                      std::vector<Nearest>* reverse = nullptr);
 
 }  // namespace internal
 }  // namespace mvfilter
