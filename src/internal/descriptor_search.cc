@@ -112,7 +112,7 @@ struct Running {
 
 // The reverse search folded into the forward one: per train entry (in the train grid's order),
 // the smallest distance to a query within the radius and that query's rank, the rank breaking
-// ties as the scan order of a search the other way does (see windowed_nearest()). Null arrays:
+// ties as the scan order of a search the other way does (see search() below). Null arrays:
 // no reverse search.
 struct Reverse {
   int* distance = nullptr;  // kFar: no query within the radius yet
