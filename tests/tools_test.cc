@@ -1661,6 +1661,19 @@ TEST_F(ToolsTest, JhuRotationRefusesBadInputWithExitTwoNamingIt) {
   EXPECT_NE(help.output.find("DATA_DIR"), std::string::npos) << help.output;
 }
 
+// mvfilter_select reads a CSV and writes text, so OpenCV's image codecs are not among the
+// libraries it needs: Debian's build of them loads over a hundred more (GDAL, GDCM, ...) at
+// start-up. A tool that reads images does need them, which shows that the check can see them.
+TEST_F(ToolsTest, SelectNeedsNoImageCodecs) {
+  const Ran select = run("readelf -d " + q(MVFILTER_SELECT));
+  ASSERT_EQ(select.exit_code, 0) << select.output;
+  EXPECT_NE(select.output.find("libopencv_core"), std::string::npos) << select.output;
+  EXPECT_EQ(select.output.find("libopencv_imgcodecs"), std::string::npos) << select.output;
+  const Ran match = run("readelf -d " + q(MVFILTER_MATCH));
+  ASSERT_EQ(match.exit_code, 0) << match.output;
+  EXPECT_NE(match.output.find("libopencv_imgcodecs"), std::string::npos) << match.output;
+}
+
 TEST_F(ToolsTest, TrackDetectOnlyReportsTheDetectionFrameRate) {
   const fs::path frames = dir_ / "frames";
   fs::create_directories(frames);

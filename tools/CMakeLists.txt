@@ -44,6 +44,9 @@ foreach(tool evaluate match render select track)
   add_executable(mvfilter_${tool} ${src})
   target_link_libraries(mvfilter_${tool} PRIVATE mvfilter_tools)
   target_compile_options(mvfilter_${tool} PRIVATE -Wall -Wextra)
+  # Each tool records only the libraries that it calls: mvfilter_select reads no images, and
+  # Debian's OpenCV image codecs load over a hundred more libraries (GDAL, GDCM, ...) at start-up.
+  target_link_options(mvfilter_${tool} PRIVATE -Wl,--as-needed)
 endforeach()
 
 # The tools go with the library: cmake --install puts them in bin/.

@@ -11,6 +11,7 @@
 
 #include "annotated_pair.h"
 #include "cli.h"
+#include "report.h"
 
 namespace mvfilter {
 namespace tools {
@@ -290,6 +291,15 @@ cv::Mat draw_cos_histogram(const std::vector<double>& abs_cos, const std::vector
   cv::putText(img, title + "  |cos alpha| (bar height ~ sqrt(count))", cv::Point(10, 18),
               cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
   return img;
+}
+
+void check_image_output_path(const std::string& path, const std::string& what) {
+  check_output_path(path, what);
+  const std::string ext = std::filesystem::path(path).extension().string();
+  if (ext.empty() || !cv::haveImageWriter(path))
+    throw FormatError(path, 0,
+                      what + ": the extension '" + ext +
+                          "' names no image format that can be written (use .png or .jpg)");
 }
 
 void write_image_atomic(const std::string& path, const std::string& ext, const cv::Mat& image) {

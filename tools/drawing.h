@@ -66,6 +66,11 @@ cv::Mat draw_cos_histogram(const std::vector<double>& abs_cos, const std::vector
                            double lambda, const std::string& title,
                            const std::vector<double>& lambda_i = {});
 
+// check_output_path (report.h), and the extension must name an image format OpenCV can write.
+// Image output lives here with the drawings, so that a tool without it does not link OpenCV's
+// image codecs, whose Debian build loads over a hundred more libraries at start-up.
+void check_image_output_path(const std::string& path, const std::string& what);
+
 // Encodes by the path's extension (".png", ".jpg" at quality 90, ...) and writes through a
 // temporary file and a rename.
 void write_image_atomic(const std::string& path, const cv::Mat& image);

@@ -7,7 +7,6 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
-#include <opencv2/imgcodecs.hpp>
 #include <vector>
 
 #include "annotated_pair.h"
@@ -240,15 +239,6 @@ void make_output_folder(const std::string& path, const std::string& what) {
         path, 0, what + ": cannot write in " + existing.string() + ": " + std::strerror(errno));
   fs::create_directories(path, ec);
   if (ec) throw FormatError(path, 0, what + ": cannot create the folder: " + ec.message());
-}
-
-void check_image_output_path(const std::string& path, const std::string& what) {
-  check_output_path(path, what);
-  const std::string ext = fs::path(path).extension().string();
-  if (ext.empty() || !cv::haveImageWriter(path))
-    throw FormatError(path, 0,
-                      what + ": the extension '" + ext +
-                          "' names no image format that can be written (use .png or .jpg)");
 }
 
 }  // namespace tools

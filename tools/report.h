@@ -73,9 +73,6 @@ void check_output_path(const std::string& path, const std::string& what);
 // `what` and the problem: a file where a folder must be, a folder that cannot be written.
 void make_output_folder(const std::string& path, const std::string& what);
 
-// check_output_path, and the extension must name an image format OpenCV can write.
-void check_image_output_path(const std::string& path, const std::string& what);
-
 }  // namespace tools
 }  // namespace mvfilter
 
