@@ -134,6 +134,21 @@ TEST(AnnotatedPairFormat, AcceptsCrlfBomBlankLinesAndExtraColumns) {
   EXPECT_TRUE(p.x_a.empty());
 }
 
+// Numbers read as strtod reads them: a leading '+', spaces around a field, exponents, hexadecimal
+// and signed zeros.
+TEST(AnnotatedPairFormat, ReadsNumbersAsStrtodDoes) {
+  std::istringstream in("xa,ya,xb,yb\n+1.5, 2 ,0x1p3,-0\n1e2,.25,-3.,0.1\n");
+  AnnotatedPair p;
+  parse_matches_csv(in, "m.csv", &p);
+  ASSERT_EQ(p.x_a.size(), 2u);
+  EXPECT_EQ(p.x_a[0], Point2(1.5, 2));
+  EXPECT_EQ(p.x_b[0].x(), 8.0);
+  EXPECT_EQ(p.x_b[0].y(), 0.0);
+  EXPECT_TRUE(std::signbit(p.x_b[0].y()));
+  EXPECT_EQ(p.x_a[1], Point2(100, 0.25));
+  EXPECT_EQ(p.x_b[1], Point2(-3, std::strtod("0.1", nullptr)));
+}
+
 void expect_format_error(const std::string& csv, const std::string& needle) {
   std::istringstream in(csv);
   AnnotatedPair p;
@@ -153,6 +168,10 @@ TEST(AnnotatedPairFormat, RefusesBadFilesNamingTheLine) {
                       "m.csv:3: xb 'x' is not a number");
   expect_format_error("xa,ya,xb,yb,outlier\n1,nan,3,4,0\n", "m.csv:2: ya 'nan' is not a finite");
   expect_format_error("xa,ya,xb,yb,outlier\n1,2,inf,4,0\n", "m.csv:2: xb 'inf' is not a finite");
+  expect_format_error("xa,ya,xb,yb,outlier\n1,2,1e999,4,0\n",
+                      "m.csv:2: xb '1e999' is not a finite");
+  expect_format_error("xa,ya,xb,yb,outlier\n1,2,3,+-4,0\n", "m.csv:2: yb '+-4' is not a number");
+  expect_format_error("xa,ya,xb,yb,outlier\n1,2,3,4e,0\n", "m.csv:2: yb '4e' is not a number");
   expect_format_error("xa,ya,xb,yb,outlier\n1,2,3,4\n", "m.csv:2: expected 5 fields, found 4");
   expect_format_error("xa,ya,xb,yb,outlier\n1,2,3,4,0,9\n", "m.csv:2: expected 5 fields, found 6");
   expect_format_error("xa,ya,xb,yb,outlier\n1,2,3,4,2\n",

@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cerrno>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -12,6 +13,8 @@
 #include <iomanip>
 #include <map>
 #include <sstream>
+#include <string_view>
+#include <system_error>
 
 namespace mvfilter {
 namespace tools {
@@ -23,50 +26,69 @@ std::string location(const std::string& file, int line) {
   return line > 0 ? file + ":" + std::to_string(line) : file;
 }
 
-std::string trim(const std::string& s) {
+// The field without the spaces and tabs around it.
+std::string_view trim(std::string_view s) {
   const auto b = s.find_first_not_of(" \t");
-  if (b == std::string::npos) return "";
+  if (b == std::string_view::npos) return {};
   const auto e = s.find_last_not_of(" \t");
   return s.substr(b, e - b + 1);
 }
 
-std::vector<std::string> split_commas(const std::string& line) {
-  std::vector<std::string> fields;
-  std::string field;
-  std::istringstream ss(line);
-  while (std::getline(ss, field, ',')) fields.push_back(trim(field));
-  if (!line.empty() && line.back() == ',') fields.emplace_back();
-  return fields;
+// The comma-separated fields of a line, trimmed, as views into the line: "a,,b" has three and
+// "a," two. A line has at least one field.
+void split_commas(std::string_view line, std::vector<std::string_view>* fields) {
+  fields->clear();
+  for (std::size_t start = 0;;) {
+    const std::size_t comma = line.find(',', start);
+    fields->push_back(trim(line.substr(
+        start, comma == std::string_view::npos ? std::string_view::npos : comma - start)));
+    if (comma == std::string_view::npos) return;
+    start = comma + 1;
+  }
 }
 
-// A finite decimal number, the whole field. Throws FormatError.
-double parse_number(const std::string& field, const std::string& what, const std::string& file,
+// A finite decimal number, the whole field, as strtod reads it. Throws FormatError.
+// std::from_chars reads the common case without strtod's locale and sign handling, which cost
+// the parse more than all else; what it does not take whole (a leading '+', hexadecimal, a
+// number out of range, zero, subnormal, not finite) goes to strtod, so that every field reads as
+// strtod reads it.
+double parse_number(std::string_view field, const std::string& what, const std::string& file,
                     int line) {
   if (field.empty()) throw FormatError(file, line, what + " is empty");
-  const char* begin = field.c_str();
-  char* end = nullptr;
+  double v = 0.0;
+  const char* const end = field.data() + field.size();
+  const std::from_chars_result fast = std::from_chars(field.data(), end, v);
+  if (fast.ec == std::errc() && fast.ptr == end && std::isnormal(v)) return v;
+  const std::string copy(field);  // strtod needs the terminating zero
+  const char* begin = copy.c_str();
+  char* stop = nullptr;
   errno = 0;
-  const double v = std::strtod(begin, &end);
-  if (end == begin || *end != '\0')
-    throw FormatError(file, line, what + " '" + field + "' is not a number");
+  v = std::strtod(begin, &stop);
+  if (stop == begin || *stop != '\0')
+    throw FormatError(file, line, what + " '" + copy + "' is not a number");
   if (!std::isfinite(v) || errno == ERANGE)
-    throw FormatError(file, line, what + " '" + field + "' is not a finite number");
+    throw FormatError(file, line, what + " '" + copy + "' is not a finite number");
   return v;
 }
 
-// Reads one line (without its end, CR stripped) of at most kMaxLineBytes. False at the end.
+// Reads one line (without its end, CR stripped) of at most kMaxLineBytes. False at the end. The
+// characters come from the stream's buffer directly: istream::get() builds a sentry for each.
 bool read_line(std::istream& in, std::string* line, const std::string& file, int number) {
   line->clear();
-  char c;
+  std::streambuf* buffer = in.rdbuf();
+  if (!in || buffer == nullptr) return false;
+  using Traits = std::streambuf::traits_type;
   bool any = false;
-  while (in.get(c)) {
+  for (Traits::int_type c = buffer->sbumpc(); !Traits::eq_int_type(c, Traits::eof());
+       c = buffer->sbumpc()) {
     any = true;
     if (c == '\n') break;
     if (line->size() >= kMaxLineBytes)
       throw FormatError(file, number,
                         "line longer than " + std::to_string(kMaxLineBytes) + " bytes");
-    line->push_back(c);
+    line->push_back(Traits::to_char_type(c));
   }
+  if (!any) in.setstate(std::ios::eofbit);
   if (!line->empty() && line->back() == '\r') line->pop_back();
   return any;
 }
@@ -81,7 +103,9 @@ void parse_matches_csv(std::istream& in, const std::string& file, AnnotatedPair*
   int number = 1;
   if (!read_line(in, &line, file, number)) throw FormatError(file, 0, "empty file, no header");
   if (line.compare(0, 3, "\xEF\xBB\xBF") == 0) line.erase(0, 3);  // UTF-8 BOM
-  const std::vector<std::string> header = split_commas(line);
+  std::vector<std::string_view> fields;
+  split_commas(line, &fields);
+  const std::vector<std::string> header(fields.begin(), fields.end());
   std::map<std::string, int> column;
   for (std::size_t i = 0; i < header.size(); ++i) column.emplace(header[i], static_cast<int>(i));
   for (const char* required : {"xa", "ya", "xb", "yb"})
@@ -90,6 +114,7 @@ void parse_matches_csv(std::istream& in, const std::string& file, AnnotatedPair*
           file, 1,
           std::string("header lacks the required column '") + required + "' (needs xa,ya,xb,yb)");
   auto col = [&](const char* name) { return column.count(name) ? column[name] : -1; };
+  const int c_xa = col("xa"), c_ya = col("ya"), c_xb = col("xb"), c_yb = col("yb");
   const int c_outlier = col("outlier");
   const int c_kind = col("kind"), c_dist = col("distance"), c_epi = col("epi_offset");
   pair->has_labels = c_outlier >= 0;
@@ -103,25 +128,28 @@ void parse_matches_csv(std::istream& in, const std::string& file, AnnotatedPair*
   pair->noise_scale.clear();
   while (read_line(in, &line, file, ++number)) {
     if (trim(line).empty()) continue;
-    const std::vector<std::string> f = split_commas(line);
+    split_commas(line, &fields);
+    const std::vector<std::string_view>& f = fields;
     if (f.size() != header.size())
       throw FormatError(file, number,
                         "expected " + std::to_string(header.size()) + " fields, found " +
                             std::to_string(f.size()));
-    auto num = [&](const char* name) { return parse_number(f[column[name]], name, file, number); };
-    pair->x_a.emplace_back(num("xa"), num("ya"));
-    pair->x_b.emplace_back(num("xb"), num("yb"));
+    auto num = [&](int c, const char* name) { return parse_number(f[c], name, file, number); };
+    const double xa = num(c_xa, "xa"), ya = num(c_ya, "ya");
+    const double xb = num(c_xb, "xb"), yb = num(c_yb, "yb");
+    pair->x_a.emplace_back(xa, ya);
+    pair->x_b.emplace_back(xb, yb);
     if (c_outlier >= 0) {
-      const std::string& label = f[c_outlier];
+      const std::string_view label = f[c_outlier];
       if (label != "0" && label != "1")
-        throw FormatError(file, number, "outlier label '" + label + "' is not 0 or 1");
+        throw FormatError(file, number, "outlier label '" + std::string(label) + "' is not 0 or 1");
       pair->outlier.push_back(label == "1" ? 1 : 0);
     }
-    if (c_kind >= 0) pair->kind.push_back(f[c_kind]);
-    if (c_dist >= 0) pair->distance.push_back(parse_number(f[c_dist], "distance", file, number));
-    if (c_epi >= 0) pair->epi_offset.push_back(parse_number(f[c_epi], "epi_offset", file, number));
+    if (c_kind >= 0) pair->kind.emplace_back(f[c_kind]);
+    if (c_dist >= 0) pair->distance.push_back(num(c_dist, "distance"));
+    if (c_epi >= 0) pair->epi_offset.push_back(num(c_epi, "epi_offset"));
     if (c_scale >= 0) {
-      const double v = parse_number(f[c_scale], "noise_scale", file, number);
+      const double v = num(c_scale, "noise_scale");
       if (!(v > 0.0)) throw FormatError(file, number, "noise_scale must be > 0");
       pair->noise_scale.push_back(v);
     }
