@@ -1641,6 +1641,7 @@ TEST_F(ToolsTest, TrackRefusesBadInputWithExitTwoNamingIt) {
       {q(frames) + k + " --out " + q(dir_ / "no" / "such" / "f.jsonl"), "--out"},
       {q(frames) + k + " --mask " + q(dir_ / "small_mask.png"), "the mask is 10x10"},
       {q(frames) + k + " --max-age 0", "--max-age"},
+      {q(frames) + k + " --fast 0", "--fast"},
       {q(frames) + k + " --noise-k 0", "--noise-k"},
       {q(frames) + k + " --noise-share 2", "--noise-share"},
       {q(frames) + k + " --final-epsilon 0", "--final-epsilon"},
@@ -1691,6 +1692,30 @@ TEST_F(ToolsTest, SelectNeedsNoImageCodecs) {
   const Ran match = run("readelf -d " + q(MVFILTER_MATCH));
   ASSERT_EQ(match.exit_code, 0) << match.output;
   EXPECT_NE(match.output.find("libopencv_imgcodecs"), std::string::npos) << match.output;
+}
+
+// --fast is the FAST threshold of every frame's detection: a higher one keeps fewer corners of
+// the rendered texture (at 10 the frame has the 2000 it asks for).
+TEST_F(ToolsTest, TrackFastSetsTheDetectorsThreshold) {
+  const fs::path frames = dir_ / "frames";
+  fs::create_directories(frames);
+  const std::vector<cv::Mat> video = render_video(2, dir_ / "K.txt");
+  for (std::size_t k = 0; k < video.size(); ++k)
+    cv::imwrite((frames / ("f" + std::to_string(k) + ".png")).string(), video[k]);
+  int keypoints[2] = {0, 0};
+  const char* thresholds[2] = {"10", "40"};
+  for (int run_index = 0; run_index < 2; ++run_index) {
+    const fs::path out = dir_ / ("fast_" + std::string(thresholds[run_index]) + ".jsonl");
+    const Ran r = run(std::string(MVFILTER_TRACK) + " " + q(frames) + " --K " + q(dir_ / "K.txt") +
+                      " --fast " + thresholds[run_index] + " --quiet --out " + q(out));
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    const std::vector<nlohmann::json> lines = read_lines(out);
+    ASSERT_EQ(lines.size(), 2u);
+    keypoints[run_index] = lines[0].at("keypoints").get<int>();
+  }
+  EXPECT_EQ(keypoints[0], 2000);
+  EXPECT_GT(keypoints[1], 0);
+  EXPECT_LT(keypoints[1], keypoints[0] / 2);
 }
 
 TEST_F(ToolsTest, TrackDetectOnlyReportsTheDetectionFrameRate) {

@@ -226,6 +226,9 @@ int run(int argc, char** argv) {
                  "(.mp4, .avi)");
   app.add_option("--features", sequence.matching.num_features, "ORB features per frame")
       ->capture_default_str();
+  app.add_option("--fast", sequence.matching.fast_threshold, "FAST corner threshold, grey levels")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   app.add_option("--specular", sequence.matching.specular_level,
                  "detect no keypoint within a few pixels of a pixel this bright or brighter (a "
                  "glint; grey levels, 0 = no such test)")
