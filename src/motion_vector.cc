@@ -96,9 +96,11 @@ namespace {
 // The noise-calibrated verdict of one match (see the header). Returns false when it has no
 // rigid direction (x_a' on the epipole). *perp_ok / *along_ok say which test it passed;
 // *lambda_i is written when lambda_i is not null.
+// V (null: none) is the compensated point's covariance from the rotation's uncertainty
+// (internal::RotationUncertainty), pixels^2.
 bool calibrated_test(const Point2& x_a_rot, const Point2& x_b, const Eigen::Vector3d& e,
-                     double sigma, double k, double min_epipole_distance_px, bool* perp_ok,
-                     bool* along_ok, double* lambda_i) {
+                     double sigma, double k, double min_epipole_distance_px,
+                     const Eigen::Matrix2d* V, bool* perp_ok, bool* along_ok, double* lambda_i) {
   // With g = e_xy - e_z x_a' (the rigid direction, unnormalised): perp = |mv x g| / |g|,
   // along = mv.g / |g|, s = |e_z x_b - e_xy| / |g|. The comparisons below are these, squared and
   // multiplied through by |g|^2, so that a match costs one square root and one division.
@@ -110,13 +112,21 @@ bool calibrated_test(const Point2& x_a_rot, const Point2& x_b, const Eigen::Vect
   const Eigen::Vector2d mv = x_b - x_a_rot;
   const double cross = mv.x() * g.y() - mv.y() * g.x();
   const double dot = mv.dot(g);
-  // sigma_perp^2 |g|^2 = sigma^2 (|g|^2 + |e_z x_b - e_xy|^2).
-  const double sigma_perp_sq_g_sq =
-      sigma * sigma * (g_sq + (e.z() * x_b - e.head<2>()).squaredNorm());
+  // sigma_perp^2 |g|^2 = sigma^2 (|g|^2 + |e_z x_b - e_xy|^2): x_b's noise, and x_a''s, which
+  // turns the line about the epipole and so moves it at x_b by s times as much.
+  const double h_sq = (e.z() * x_b - e.head<2>()).squaredNorm();  // s^2 |g|^2
+  double sigma_perp_sq_g_sq = sigma * sigma * (g_sq + h_sq);
+  // The variance along the line, times |g|^2: 2 sigma^2 (both keypoints).
+  double along_var_g_sq = 2.0 * sigma * sigma * g_sq;
+  if (V) {  // x_a' moved by the rotation's error: s^2 n^T V n across the line, g^T V g along it
+    const Eigen::Vector2d normal(-g.y(), g.x());  // |normal| = |g|
+    sigma_perp_sq_g_sq += h_sq * normal.dot(*V * normal) / g_sq;
+    along_var_g_sq += g.dot(*V * g);
+  }
   const double bound_sq_g_sq = k * k * sigma_perp_sq_g_sq;  // (k sigma_perp)^2 |g|^2
   *perp_ok = cross * cross <= bound_sq_g_sq;
-  // along >= -k sqrt(2) sigma.
-  *along_ok = dot >= 0.0 || dot * dot <= 2.0 * k * k * sigma * sigma * g_sq;
+  // along >= -k sqrt(2 sigma^2 + g^T V g).
+  *along_ok = dot >= 0.0 || dot * dot <= k * k * along_var_g_sq;
   if (!lambda_i) return true;
   const double mv_sq = mv.squaredNorm();
   // ratio = k sigma_perp / |mv|; lambda_i = sqrt(1 - ratio^2), 0 once ratio >= 1.
@@ -126,6 +136,19 @@ bool calibrated_test(const Point2& x_a_rot, const Point2& x_b, const Eigen::Vect
 }
 
 }  // namespace
+
+// V = A C_B A^T at x_a' (internal/stages.h, RotationUncertainty, has its derivation).
+Eigen::Matrix2d internal::rotation_move_covariance(const RotationUncertainty& rotation,
+                                                   const Point2& x_a_rot) {
+  const Eigen::Matrix3d& K = rotation.K;
+  const Eigen::Vector3d X = K.triangularView<Eigen::Upper>().solve(x_a_rot.homogeneous());
+  Eigen::Matrix<double, 2, 3> J_pi;  // at X with X_z = 1
+  J_pi << K(0, 0), K(0, 1), K(0, 2) - x_a_rot.x(), 0.0, K(1, 1), K(1, 2) - x_a_rot.y();
+  Eigen::Matrix3d X_cross;
+  X_cross << 0.0, -X.z(), X.y(), X.z(), 0.0, -X.x(), -X.y(), X.x(), 0.0;
+  const Eigen::Matrix<double, 2, 3> A = J_pi * X_cross;
+  return A * rotation.covariance_b * A.transpose();
+}
 
 MotionVectorResult motion_vector_test(const CompensationResult& compensated, const Points2& x_b,
                                       const Eigen::Vector3d& epipole, const Mask& candidates,
@@ -153,7 +176,7 @@ void internal::motion_vector_core(const CompensationResult& compensated, const P
                                   const Eigen::Vector3d& epipole, const Mask& candidates,
                                   const MotionVectorOptions& options, double sigma_px,
                                   const std::vector<double>& noise_scales, bool verdicts_only,
-                                  MotionVectorResult* result) {
+                                  MotionVectorResult* result, const RotationUncertainty* rotation) {
   const std::size_t n = x_b.size();
   const bool calibrated = options.lambda_policy == LambdaPolicy::kNoiseCalibrated;
   // Only the calibrated verdicts can do without |cos alpha| (the other policies' lambda is made
@@ -193,9 +216,11 @@ void internal::motion_vector_core(const CompensationResult& compensated, const P
       bool perp_ok, along_ok;
       double lambda_i;
       const double sigma_i = sigma_px * internal::noise_scale(noise_scales, i);
+      Eigen::Matrix2d V;
+      if (rotation) V = internal::rotation_move_covariance(*rotation, compensated.x_a_rotated[i]);
       if (!calibrated_test(compensated.x_a_rotated[i], x_b[i], epipole, sigma_i, options.noise_k,
-                           options.min_epipole_distance_px, &perp_ok, &along_ok,
-                           lean ? nullptr : &lambda_i)) {
+                           options.min_epipole_distance_px, rotation ? &V : nullptr, &perp_ok,
+                           &along_ok, lean ? nullptr : &lambda_i)) {
         r.verdicts[i] = Verdict::kUndetermined;
         continue;
       }

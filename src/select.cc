@@ -203,13 +203,24 @@ FirstPass first_pass(const Points2& x_a, const Points2& x_b, const Eigen::Matrix
 
 // Stages 4 and 5 under a pose: rotation compensation (Eq. 2) and the motion-vector test (Eq. 3)
 // on the matches in `candidates`, into ws->motion_vector.
+// With `refined` (the refinement that gave `pose`), its rotation's covariance enters the test
+// (MotionVectorOptions::rotation_uncertainty).
 void test_motion_vectors(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
                          const Pose& pose, const Mask& candidates, double sigma_px,
                          const Options& options, const std::vector<double>& scales,
-                         bool verdicts_only, Workspace* ws) {
+                         bool verdicts_only, Workspace* ws, const RefineResult* refined = nullptr) {
   internal::compensate_rotation_core(x_a, K, pose.R, &ws->compensated);
+  internal::RotationUncertainty rotation;
+  const bool uncertain = refined && refined->has_covariance &&
+                         options.motion_vector.rotation_uncertainty &&
+                         options.motion_vector.lambda_policy == LambdaPolicy::kNoiseCalibrated;
+  if (uncertain) {
+    rotation.K = K;
+    rotation.covariance_b = pose.R * refined->rotation_covariance * pose.R.transpose();
+  }
   internal::motion_vector_core(ws->compensated, x_b, K * pose.t, candidates, options.motion_vector,
-                               sigma_px, scales, verdicts_only, &ws->motion_vector);
+                               sigma_px, scales, verdicts_only, &ws->motion_vector,
+                               uncertain ? &rotation : nullptr);
 }
 
 // The final pass under a refined pose: Sampson distances to F(R, t) (into ws->sampson_px), the
@@ -221,8 +232,9 @@ struct PosePass {
 };
 
 PosePass score_pose(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
-                    const Pose& pose, const Options& options, const std::vector<double>& scales,
-                    Workspace* ws) {
+                    const RefineResult& refined, const Options& options,
+                    const std::vector<double>& scales, Workspace* ws) {
+  const Pose& pose = refined.b_from_a;
   PosePass p;
   p.E = essential_from_pose(pose);
   p.F = fundamental_from_essential(p.E, K);
@@ -233,7 +245,8 @@ PosePass score_pose(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3
   p.epsilon_px = noise.epsilon_px;
   p.sigma_px = noise.sigma_px;
   epsilon_gate(ws->sampson_px, p.epsilon_px, scales, &ws->gate);
-  test_motion_vectors(x_a, x_b, K, pose, ws->gate, p.sigma_px, options, scales, false, ws);
+  test_motion_vectors(x_a, x_b, K, pose, ws->gate, p.sigma_px, options, scales, false, ws,
+                      &refined);
   return p;
 }
 
@@ -452,7 +465,7 @@ void select(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
     for (int round = 0; round < options.refine_rounds; ++round) {
       const RefineResult refined =
           internal::refine_pose_core(x_a, x_b, keep, K_used, pose, options.refine);
-      const PosePass scored = score_pose(x_a, x_b, K_used, refined.b_from_a, options, scales, &ws);
+      const PosePass scored = score_pose(x_a, x_b, K_used, refined, options, scales, &ws);
       // A later round is undone when its verdicts keep fewer than half of the matches its pose
       // was fitted to: the matches then do not determine the pose (a translation the baseline
       // leaves open, a K far off), and each round would fit a smaller remnant.

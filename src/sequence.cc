@@ -59,6 +59,7 @@ Options video_select_options() {
   o.degeneracy.seed_fit_points = 300;
   o.final_epsilon_px = 2.0;
   o.scaled_noise_share = 0.25;
+  o.motion_vector.rotation_uncertainty = true;
   return o;
 }
 

@@ -412,6 +412,44 @@ TEST(MotionVectorCore, SurvivorsAreTheFullTestsKeepMask) {
   }
 }
 
+// The compensated point's covariance from the rotation's (RotationUncertainty): against the
+// Jacobian of x_a'(w) = pi(K R exp([w]x) K^-1 x_a) by central differences, mapped through a
+// covariance C of w in camera A's frame, at points across the image of a K with skew.
+constexpr double kDifferenceStep = 1e-6;             // radians
+constexpr double kMoveCovarianceRelativeTol = 1e-6;  // of V's largest entry
+TEST(MotionVectorCore, TheRotationsUncertaintyMovesTheCompensatedPointAsItsJacobianSays) {
+  Eigen::Matrix3d K;
+  K << 700.0, 1.5, 330.0, 0.0, 690.0, 250.0, 0.0, 0.0, 1.0;
+  const Eigen::Matrix3d R = synthetic::rotation_from_axis_angle(Eigen::Vector3d(0.05, -0.2, 0.1));
+  Eigen::Matrix3d L;
+  L << 2e-3, 0.0, 0.0, 5e-4, 1e-3, 0.0, -3e-4, 2e-4, 3e-3;
+  const Eigen::Matrix3d C = L * L.transpose();
+  RotationUncertainty rotation;
+  rotation.K = K;
+  rotation.covariance_b = R * C * R.transpose();
+  const auto compensated = [&](const Point2& x_a, const Eigen::Vector3d& w) {
+    const Eigen::Vector3d X =
+        K * R * synthetic::rotation_from_axis_angle(w) * K.inverse() * x_a.homogeneous();
+    return Point2(X.x() / X.z(), X.y() / X.z());
+  };
+  for (const Point2& x_a : {Point2(10, 20), Point2(320, 240), Point2(630, 470), Point2(50, 400)}) {
+    Eigen::Matrix<double, 2, 3> D;
+    for (int k = 0; k < 3; ++k) {
+      Eigen::Vector3d h = Eigen::Vector3d::Zero();
+      h(k) = kDifferenceStep;
+      D.col(k) = (compensated(x_a, h) - compensated(x_a, -h)) / (2.0 * kDifferenceStep);
+    }
+    const Eigen::Matrix2d expected = D * C * D.transpose();
+    const Eigen::Matrix2d V =
+        rotation_move_covariance(rotation, compensated(x_a, Eigen::Vector3d::Zero()));
+    EXPECT_LE((V - expected).cwiseAbs().maxCoeff(),
+              kMoveCovarianceRelativeTol * expected.cwiseAbs().maxCoeff())
+        << "at " << x_a.transpose() << "\n"
+        << V << "\n"
+        << expected;
+  }
+}
+
 // Matches of points in front of both cameras of `pose`, drawn from [-2, 2]^2 x [z_min, z_max] in
 // camera A's frame (the draws behind camera B are discarded); false when too few fall in front.
 bool add_matches(const Pose& pose, const Eigen::Matrix3d& K, int count, double z_min, double z_max,

@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "mvfilter/matching.h"
+#include "mvfilter/sequence.h"
 #include "synthetic.h"
 
 namespace mvfilter {
@@ -1478,6 +1479,51 @@ TEST(Select, TwoCamerasNameTheKThatIsNoIntrinsicMatrix) {
           << e.what();
     }
   }
+}
+
+// A camera that pans by a degree and moves a little sideways, seen through a K whose focal length
+// is 30 % too long (a nominal K): the matches leave the rotation less determined than the
+// keypoint noise, and under the wrong focal length the compensated points of far and near
+// matches move by different amounts along their lines. Without the refined rotation's
+// uncertainty the motion-vector test drops rigid matches for it; with it
+// (MotionVectorOptions::rotation_uncertainty, video_select_options()) it drops fewer, and on no
+// scene more. Over seeds 1-20, 53 rigid matches dropped without it and 7 with it.
+constexpr int kPanSeeds = 20;
+constexpr int kMinRigidDroppedWithout = 30;    // the scenes show the effect
+constexpr double kMaxShareDroppedWith = 0.25;  // of those dropped without it
+
+TEST(Select, TheRotationsUncertaintyKeepsTheRigidMatchesOfAPan) {
+  EXPECT_FALSE(Options().motion_vector.rotation_uncertainty);  // a pair's default: off
+  EXPECT_TRUE(video_select_options().motion_vector.rotation_uncertainty);
+  int dropped[2] = {0, 0};  // rigid matches rejected by the motion-vector test: without, with
+  for (std::uint64_t seed = 1; seed <= kPanSeeds; ++seed) {
+    SceneOptions o;
+    o.num_points = 600;
+    o.noise_px = 0.5;
+    o.seed = seed;
+    o.rotation = Eigen::Vector3d(0.0017, 0.0175, 0.0009);
+    o.translation = Eigen::Vector3d(0.12, 0.0, 0.02);
+    o.min_depth = 6.0;
+    o.max_depth = 20.0;
+    const Scene scene = make_scene(o);
+    const Eigen::Matrix3d K = focal_scaled(scene.K, 1.3);
+    int per_scene[2] = {0, 0};
+    for (int with = 0; with < 2; ++with) {
+      Options options = video_select_options();
+      options.focal.mode = FocalMode::kGiven;
+      options.motion_vector.rotation_uncertainty = with == 1;
+      options.epipolar.ransac.seed = seed;
+      const Selection s = select(scene.x_a, scene.x_b, K, options);
+      ASSERT_EQ(s.status, Status::kOk) << "seed " << seed;
+      for (std::size_t i = 0; i < scene.x_a.size(); ++i)
+        per_scene[with] += s.verdicts[i] == Verdict::kMotionVectorOutlier;
+    }
+    EXPECT_LE(per_scene[1], per_scene[0]) << "seed " << seed;
+    dropped[0] += per_scene[0];
+    dropped[1] += per_scene[1];
+  }
+  EXPECT_GE(dropped[0], kMinRigidDroppedWithout);
+  EXPECT_LE(dropped[1], kMaxShareDroppedWith * dropped[0]);
 }
 
 }  // namespace

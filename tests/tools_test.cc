@@ -1647,6 +1647,9 @@ TEST_F(ToolsTest, TrackRefusesBadInputWithExitTwoNamingIt) {
       {q(frames) + k + " --final-epsilon 0", "--final-epsilon"},
       {q(frames) + k + " --mode paper --noise-k 4", "--noise-k sets the noise-calibrated"},
       {q(frames) + k + " --lambda 0.9 --noise-k 4", "--noise-k sets the noise-calibrated"},
+      {q(frames) + k + " --mode paper --rotation-uncertainty on",
+       "--rotation-uncertainty sets the noise-calibrated"},
+      {q(frames) + k + " --rotation-uncertainty maybe", "--rotation-uncertainty"},
   };
   for (const Case& c : cases) {
     const Ran r = run(head + c.args + " --quiet");

@@ -62,6 +62,11 @@ void add_select_flags(CLI::App* app, SelectFlags* f) {
                   "auto (estimated when K leaves near misses, used when the matches reject K's; "
                   "default: the mode's, auto; given in paper mode)")
       ->check(CLI::IsMember({"given", "estimate", "auto"}));
+  app->add_option("--rotation-uncertainty", f->rotation_uncertainty,
+                  "on: the refined rotation's covariance adds to each match's noise in the "
+                  "noise-calibrated motion-vector test (default: the mode's; off for pairs, on in "
+                  "mvfilter_track)")
+      ->check(CLI::IsMember({"on", "off"}));
 }
 
 Options options_from_flags(const SelectFlags& f, const std::string& mode,
@@ -82,6 +87,13 @@ Options options_from_flags(const SelectFlags& f, const std::string& mode,
           "--noise-k sets the noise-calibrated motion-vector test of the default mode; with "
           "--mode paper or --lambda the test has a fixed lambda");
     o.motion_vector.noise_k = f.noise_k;
+  }
+  if (!f.rotation_uncertainty.empty()) {
+    if (o.motion_vector.lambda_policy != LambdaPolicy::kNoiseCalibrated)
+      throw UsageError(
+          "--rotation-uncertainty sets the noise-calibrated motion-vector test of the default "
+          "mode; with --mode paper or --lambda the test has a fixed lambda");
+    o.motion_vector.rotation_uncertainty = f.rotation_uncertainty == "on";
   }
   if (!std::isnan(f.depth_sigmas)) o.depth_outlier_sigmas = f.depth_sigmas;
   if (!std::isnan(f.noise_share)) o.scaled_noise_share = f.noise_share;

@@ -41,6 +41,8 @@ struct SelectFlags {
   double noise_share = std::numeric_limits<double>::quiet_NaN();       // NaN: the mode's
   double final_epsilon_px = std::numeric_limits<double>::quiet_NaN();  // NaN: the mode's
   std::string focal;  // Options::focal.mode: given, estimate or auto; empty: the mode's
+  // MotionVectorOptions::rotation_uncertainty: on or off; empty: the mode's
+  std::string rotation_uncertainty;
 };
 void add_select_flags(CLI::App* app, SelectFlags* flags);
 

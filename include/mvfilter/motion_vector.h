@@ -24,6 +24,14 @@
 // Signed direction: a rigid point in front of both cameras moves along +g (away from the epipole
 // for forward motion, towards it for backward motion). MV . g / |g| < -k sqrt(2) sigma means
 // negative depth, so the match is an outlier too; |cos alpha| throws this sign away.
+// The pose's uncertainty: the rotation that compensates x_a is an estimate, and its error moves
+// x_a' by f times the angle, the same for neighbouring matches. Under select(), with
+// rotation_uncertainty, the refined rotation's covariance C (RefineResult) adds the covariance V
+// of that move to x_a''s noise: s^2 n^T V n to sigma_perp^2 and g^T V g to the 2 sigma^2 of the
+// signed test (n, g the unit normal and direction of the line). A pair whose rotation the matches
+// pin down (a wide baseline, many matches) has a V far below the keypoint noise; in a weakly
+// determined one (a camera that pans, a nominal K) the test no longer rejects the background for
+// the rotation's error (docs/video.md, "The rotation's uncertainty").
 #ifndef MVFILTER_MOTION_VECTOR_H_
 #define MVFILTER_MOTION_VECTOR_H_
 
@@ -55,6 +63,11 @@ struct MotionVectorOptions {
   double noise_k = 3.0;                  // kNoiseCalibrated: offsets beyond k sigma are outliers
   double noise_floor_px = 0.1;           // kNoiseCalibrated: sigma never below this, pixels
   bool signed_direction = true;          // kNoiseCalibrated: also reject backward motion vectors
+  // kNoiseCalibrated in select(): the uncertainty of the refined rotation
+  // (RefineResult::rotation_covariance), which moves every compensated point, adds to each match's
+  // noise (see the header). Off for a pair, on for video (video_select_options()).
+  // motion_vector_test() on its own has no pose covariance.
+  bool rotation_uncertainty = false;
 
   bool validate(std::string* why) const;
 };

@@ -47,9 +47,13 @@ namespace mvfilter {
 //     takes a fifth less time on endo.mp4;
 //   - a match's noise growing more slowly with its keypoints' pyramid level
 //     (Options::scaled_noise_share = 0.25), with the final gate from 2 px instead of 1.5
-//     (Options::final_epsilon_px): the coarse levels' gates narrow and the fine levels' widen.
-// docs/video.md ("The motion-vector bound", "The depth test", "Noise by pyramid level") has the
-// measurements.
+//     (Options::final_epsilon_px): the coarse levels' gates narrow and the fine levels' widen;
+//   - the refined rotation's uncertainty in the motion-vector test
+//     (MotionVectorOptions::rotation_uncertainty): a camera that pans or follows an object
+//     leaves the rotation less determined than the keypoint noise, and the test without it
+//     rejects the background for the rotation's error.
+// docs/video.md ("The motion-vector bound", "The depth test", "Noise by pyramid level", "The
+// rotation's uncertainty") has the measurements.
 Options video_select_options();
 
 struct SequenceOptions {

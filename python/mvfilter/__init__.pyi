@@ -121,6 +121,7 @@ class MotionVectorOptions:
     noise_k: float
     noise_floor_px: float
     signed_direction: bool
+    rotation_uncertainty: bool
     def __init__(self) -> None: ...
     def validate(self) -> None: ...
 

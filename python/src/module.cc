@@ -320,7 +320,10 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("noise_floor_px", &MotionVectorOptions::noise_floor_px,
                      "LambdaPolicy.noise_calibrated: sigma never below this, pixels")
       .def_readwrite("signed_direction", &MotionVectorOptions::signed_direction,
-                     "LambdaPolicy.noise_calibrated: also reject backward motion vectors");
+                     "LambdaPolicy.noise_calibrated: also reject backward motion vectors")
+      .def_readwrite("rotation_uncertainty", &MotionVectorOptions::rotation_uncertainty,
+                     "LambdaPolicy.noise_calibrated in select(): the refined rotation's "
+                     "covariance adds to each match's noise");
   add_validate(mv);
 
   py::class_<RefineOptions> refine(m, "RefineOptions", "Stage 6: the refinement.");

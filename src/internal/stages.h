@@ -57,11 +57,32 @@ void compensate_rotation_core(const Points2& x_a, const Eigen::Matrix3d& K,
 // refinement's input), kNoiseCalibrated fills verdicts, keep and the counts alone and leaves
 // abs_cos_alpha and lambda_i empty (the other policies' lambda is made of every |cos alpha|, so
 // they fill everything).
+//
+// With `rotation` (kNoiseCalibrated only), the uncertainty of the rotation that compensated the
+// matches adds to each match's noise (see RotationUncertainty).
+struct RotationUncertainty;
 void motion_vector_core(const CompensationResult& compensated, const Points2& x_b,
                         const Eigen::Vector3d& epipole, const Mask& candidates,
                         const MotionVectorOptions& options, double sigma_px,
                         const std::vector<double>& noise_scales, bool verdicts_only,
-                        MotionVectorResult* result);
+                        MotionVectorResult* result, const RotationUncertainty* rotation = nullptr);
+
+// The rotation's uncertainty as the motion-vector test sees it. The compensated point is
+// x_a' = pi(K X) with X = R exp([w]x) K^-1 [x_a; 1] (w as in RefineResult::rotation_covariance),
+// so to first order a rotation error w moves it by -J_pi [X]x R w, J_pi the projection's Jacobian
+// at X. With C_B = R C R^T, the covariance in camera B's frame, the move's covariance in pixels is
+//   V = A C_B A^T,  A = J_pi [X]x,
+// and X = K^-1 [x_a'; 1] serves (A does not depend on where X lies on its ray). V adds to the
+// offsets' variances as x_a''s own noise does (motion_vector.h): s^2 n^T V n to the
+// perpendicular one's, g^T V g to the one along the line (n, g the unit normal and direction of
+// the line through x_a' and the epipole).
+struct RotationUncertainty {
+  Eigen::Matrix3d K = Eigen::Matrix3d::Identity();
+  Eigen::Matrix3d covariance_b = Eigen::Matrix3d::Zero();  // C_B, radians^2
+};
+// V at the compensated point x_a', pixels^2.
+Eigen::Matrix2d rotation_move_covariance(const RotationUncertainty& rotation,
+                                         const Point2& x_a_rotated);
 
 // with_covariance = false skips RefineResult's covariance (a fit whose pose is only compared).
 RefineResult refine_pose_core(const Points2& x_a, const Points2& x_b, const Mask& use,
