@@ -1057,6 +1057,17 @@ std::vector<cv::Mat> render_video(int n, const fs::path& k_path) {
   return frames;
 }
 
+// `n` frames of render_video() as PNGs named PREFIX0.png, PREFIX1.png, ... in dir/frames, and
+// their K in dir/K.txt. Returns the folder.
+fs::path write_video_frames(const fs::path& dir, int n, const std::string& prefix) {
+  const fs::path frames = dir / "frames";
+  fs::create_directories(frames);
+  const std::vector<cv::Mat> video = render_video(n, dir / "K.txt");
+  for (std::size_t k = 0; k < video.size(); ++k)
+    cv::imwrite((frames / (prefix + std::to_string(k) + ".png")).string(), video[k]);
+  return frames;
+}
+
 // The true pose between frames `a` and `b` of render_video().
 Pose render_video_pose(int a, int b) {
   return synthetic::relative_pose(sideways(0.05 * a, kVideoTurnDeg * a),
@@ -1128,11 +1139,7 @@ TEST_F(ToolsTest, MatchKeepsTheRigidMatchesOfARenderedPairAndFindsItsPose) {
 }
 
 TEST_F(ToolsTest, TrackWritesARecordPerFrameAndAVideo) {
-  const fs::path frames = dir_ / "frames";
-  fs::create_directories(frames);
-  const std::vector<cv::Mat> video = render_video(6, dir_ / "K.txt");
-  for (std::size_t k = 0; k < video.size(); ++k)
-    cv::imwrite((frames / ("frame_" + std::to_string(k) + ".png")).string(), video[k]);
+  const fs::path frames = write_video_frames(dir_, 6, "frame_");
   const Ran r = run(std::string(MVFILTER_TRACK) + " " + q(frames) + " --K " + q(dir_ / "K.txt") +
                     " --out " + q(dir_ / "f.jsonl") + " --video " + q(dir_ / "v.avi"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
@@ -1196,11 +1203,7 @@ TEST_F(ToolsTest, TrackWritesARecordPerFrameAndAVideo) {
 constexpr double kHalfScaleRigidWithinPx = 2.0;  // true Sampson distance at full size
 constexpr double kMinKeptOnTrueLines = 0.92;
 TEST_F(ToolsTest, TrackWritesEachPairsMatchesAndVerdictsInTheInputsPixels) {
-  const fs::path frames = dir_ / "frames";
-  fs::create_directories(frames);
-  const std::vector<cv::Mat> video = render_video(4, dir_ / "K.txt");
-  for (std::size_t k = 0; k < video.size(); ++k)
-    cv::imwrite((frames / ("frame_" + std::to_string(k) + ".png")).string(), video[k]);
+  const fs::path frames = write_video_frames(dir_, 4, "frame_");
   const std::string head = std::string(MVFILTER_TRACK) + " " + q(frames) + " --K " +
                            q(dir_ / "K.txt") + " --scale 0.5 --quiet --out ";
   Ran r = run(head + q(dir_ / "m.jsonl") + " --matches");
@@ -1327,11 +1330,7 @@ TEST_F(ToolsTest, RenderTrackAndScoreASequence) {
 }
 
 TEST_F(ToolsTest, TrackSkipsACorruptFrameAndReportsIt) {
-  const fs::path frames = dir_ / "frames";
-  fs::create_directories(frames);
-  const std::vector<cv::Mat> video = render_video(4, dir_ / "K.txt");
-  for (std::size_t k = 0; k < video.size(); ++k)
-    cv::imwrite((frames / ("f" + std::to_string(k) + ".png")).string(), video[k]);
+  const fs::path frames = write_video_frames(dir_, 4, "f");
   write(frames / "f2.png", "\x89PNG\r\n\x1a\n this frame was cut short");
   write(frames / "notes.txt", "not a frame");
   const Ran r = run(std::string(MVFILTER_TRACK) + " " + q(frames) + " --K " + q(dir_ / "K.txt") +
@@ -1700,11 +1699,7 @@ TEST_F(ToolsTest, SelectNeedsNoImageCodecs) {
 // --fast is the FAST threshold of every frame's detection: a higher one keeps fewer corners of
 // the rendered texture (at 10 the frame has the 2000 it asks for).
 TEST_F(ToolsTest, TrackFastSetsTheDetectorsThreshold) {
-  const fs::path frames = dir_ / "frames";
-  fs::create_directories(frames);
-  const std::vector<cv::Mat> video = render_video(2, dir_ / "K.txt");
-  for (std::size_t k = 0; k < video.size(); ++k)
-    cv::imwrite((frames / ("f" + std::to_string(k) + ".png")).string(), video[k]);
+  const fs::path frames = write_video_frames(dir_, 2, "f");
   int keypoints[2] = {0, 0};
   const char* thresholds[2] = {"10", "40"};
   for (int run_index = 0; run_index < 2; ++run_index) {
@@ -1722,11 +1717,7 @@ TEST_F(ToolsTest, TrackFastSetsTheDetectorsThreshold) {
 }
 
 TEST_F(ToolsTest, TrackDetectOnlyReportsTheDetectionFrameRate) {
-  const fs::path frames = dir_ / "frames";
-  fs::create_directories(frames);
-  const std::vector<cv::Mat> video = render_video(3, dir_ / "K.txt");
-  for (std::size_t k = 0; k < video.size(); ++k)
-    cv::imwrite((frames / ("f" + std::to_string(k) + ".png")).string(), video[k]);
+  const fs::path frames = write_video_frames(dir_, 3, "f");
   const Ran r = run(std::string(MVFILTER_TRACK) + " " + q(frames) + " --K " + q(dir_ / "K.txt") +
                     " --detect-only --quiet --scale 0.5");
   ASSERT_EQ(r.exit_code, 0) << r.output;

@@ -53,20 +53,6 @@ HomographyResult estimate_homography_core(const Points2& x_a, const Points2& x_b
 void compensate_rotation_core(const Points2& x_a, const Eigen::Matrix3d& K,
                               const Eigen::Matrix3d& R, CompensationResult* result);
 
-// motion_vector_test. With verdicts_only, for a caller that needs only the survivors (the
-// refinement's input), kNoiseCalibrated fills verdicts, keep and the counts alone and leaves
-// abs_cos_alpha and lambda_i empty (the other policies' lambda is made of every |cos alpha|, so
-// they fill everything).
-//
-// With `rotation` (kNoiseCalibrated only), the uncertainty of the rotation that compensated the
-// matches adds to each match's noise (see RotationUncertainty).
-struct RotationUncertainty;
-void motion_vector_core(const CompensationResult& compensated, const Points2& x_b,
-                        const Eigen::Vector3d& epipole, const Mask& candidates,
-                        const MotionVectorOptions& options, double sigma_px,
-                        const std::vector<double>& noise_scales, bool verdicts_only,
-                        MotionVectorResult* result, const RotationUncertainty* rotation = nullptr);
-
 // The rotation's uncertainty as the motion-vector test sees it. The compensated point is
 // x_a' = pi(K X) with X = R exp([w]x) K^-1 [x_a; 1] (w as in RefineResult::rotation_covariance),
 // so to first order a rotation error w moves it by -J_pi [X]x R w, J_pi the projection's Jacobian
@@ -83,6 +69,19 @@ struct RotationUncertainty {
 // V at the compensated point x_a', pixels^2.
 Eigen::Matrix2d rotation_move_covariance(const RotationUncertainty& rotation,
                                          const Point2& x_a_rotated);
+
+// motion_vector_test. With verdicts_only, for a caller that needs only the survivors (the
+// refinement's input), kNoiseCalibrated fills verdicts, keep and the counts alone and leaves
+// abs_cos_alpha and lambda_i empty (the other policies' lambda is made of every |cos alpha|, so
+// they fill everything).
+//
+// With `rotation` (kNoiseCalibrated only), the uncertainty of the rotation that compensated the
+// matches adds to each match's noise (see RotationUncertainty).
+void motion_vector_core(const CompensationResult& compensated, const Points2& x_b,
+                        const Eigen::Vector3d& epipole, const Mask& candidates,
+                        const MotionVectorOptions& options, double sigma_px,
+                        const std::vector<double>& noise_scales, bool verdicts_only,
+                        MotionVectorResult* result, const RotationUncertainty* rotation = nullptr);
 
 // with_covariance = false skips RefineResult's covariance (a fit whose pose is only compared).
 RefineResult refine_pose_core(const Points2& x_a, const Points2& x_b, const Mask& use,
