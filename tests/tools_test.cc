@@ -1268,8 +1268,24 @@ TEST_F(ToolsTest, RenderTrackAndScoreASequence) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("5 pairs scored"), std::string::npos) << r.output;
   for (const char* row : {"| mvfilter_track |", "| true geometry at its references |",
-                          "| OpenCV 5-point E, USAC_MAGSAC 1.5 px |"})
+                          "| OpenCV 5-point E, USAC_MAGSAC 1.5 px |",
+                          "| true geometry at its references, 1 % FP rate |"})
     EXPECT_NE(r.output.find(row), std::string::npos) << row << "\n" << r.output;
+  // The row at the targets' FP rate rejects 1 % of the rigid matches, to within one match: its
+  // threshold is the rigid distances' 99th percentile over all pairs.
+  const std::string counts = (dir / "counts.json").string();
+  ASSERT_EQ(
+      run(std::string(MVFILTER_EVALUATE) + " " + seq + " --track " + track + " --json " + counts)
+          .exit_code,
+      0);
+  const nlohmann::json scores = nlohmann::json::parse(std::ifstream(counts));
+  EXPECT_GT(scores.at("limit_threshold_px").get<double>(), 0.0);
+  const nlohmann::json& at_rate = scores.at("methods").at(3);
+  EXPECT_EQ(at_rate.at("method"), "true geometry at its references, 1 % FP rate");
+  const long rigid_scored = at_rate.at("total").at("rigid").get<long>();
+  const long rigid_rejected = at_rate.at("rejected").at("rigid").get<long>();
+  EXPECT_LE(rigid_rejected, rigid_scored / 100);
+  EXPECT_GE(rigid_rejected, rigid_scored / 100 - 1);
   // The sum of a count over the records that hold it (those with a reference).
   const auto total = [](const std::string& path, const nlohmann::json::json_pointer& key) {
     long n = 0;

@@ -212,10 +212,12 @@ int run(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--quiet", quiet, "no progress lines on stderr");
   std::string track_path;
-  app.add_option("--track", track_path,
-                 "score this mvfilter_track --matches output against DATASET, a sequence that "
-                 "mvfilter_render --sequence wrote, beside the true geometry and OpenCV's E on the "
-                 "same matches (of the other options, --json writes the counts)");
+  app.add_option(
+      "--track", track_path,
+      "score this mvfilter_track --matches output against DATASET, a sequence that "
+      "mvfilter_render --sequence wrote, beside the true geometry (at 1.25 px and at a 1 % "
+      "FP rate) and OpenCV's E on the same matches (of the other options, --json writes "
+      "the counts)");
   app.add_flag("--targets", targets,
                "also print the default mode's accuracy targets with PASS or FAIL, beside the "
                "two-view limit at a 1 % FP rate (needs epi_offset); exit 3 when one is missed");

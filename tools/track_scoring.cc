@@ -1,6 +1,7 @@
 #include "track_scoring.h"
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -50,6 +51,28 @@ struct Tally {
   }
 };
 
+// A match of a scored pair, for the row whose threshold is known only once all pairs are read.
+struct ScoredMatch {
+  int pair = 0;  // the pair's index among the scored ones
+  Kind kind = kRigid;
+  double offset_px = 0, true_sampson_px = 0;
+};
+
+// The least Sampson distance under the true geometry that rejects at most `rate` of the rigid
+// matches: the rigid distances' ceil((1 - rate) n)-th smallest (a match is rejected when it lies
+// farther). 0 without rigid matches.
+double threshold_at_rate(const std::vector<ScoredMatch>& matches, double rate) {
+  std::vector<double> rigid;
+  for (const ScoredMatch& m : matches)
+    if (m.kind == kRigid) rigid.push_back(m.true_sampson_px);
+  if (rigid.empty()) return 0.0;
+  const std::size_t n = rigid.size();
+  const auto k = static_cast<std::size_t>(std::ceil((1.0 - rate) * static_cast<double>(n)));
+  const std::size_t at = std::min(n - 1, k == 0 ? 0 : k - 1);
+  std::nth_element(rigid.begin(), rigid.begin() + static_cast<std::ptrdiff_t>(at), rigid.end());
+  return rigid[at];
+}
+
 std::string ratio(long a, long b) {
   if (b == 0) return "-";
   char s[32];
@@ -83,7 +106,8 @@ Json score_track(const std::string& sequence_dir, const std::string& track_path)
 
   std::ifstream in(track_path);
   if (!in) throw FormatError(track_path, 0, "cannot open");
-  Tally front_end, limit, opencv;
+  Tally front_end, limit, opencv, limit_at_rate;
+  std::vector<ScoredMatch> scored;  // every match, for limit_at_rate
   std::string line;
   int line_number = 0;
   while (std::getline(in, line)) {
@@ -134,7 +158,9 @@ Json score_track(const std::string& sequence_dir, const std::string& track_path)
       const Kind kind = kind_of(truth.kind);
       const bool ours =
           !(verdicts[i] == "kept" || (keep_undetermined && verdicts[i] == "undetermined"));
-      const bool ideal = sampson_distance(F, x_a[i], x_b[i]) > kLimitSampsonPx;
+      const double true_sampson_px = sampson_distance(F, x_a[i], x_b[i]);
+      const bool ideal = true_sampson_px > kLimitSampsonPx;
+      scored.push_back({front_end.frames, kind, truth.epi_offset_px, true_sampson_px});
       const bool theirs = !cv_mask.empty() && cv_mask.at<uchar>(static_cast<int>(i)) == 0;
       front_end.add(kind, truth.epi_offset_px, ours);
       limit.add(kind, truth.epi_offset_px, ideal);
@@ -154,17 +180,35 @@ Json score_track(const std::string& sequence_dir, const std::string& track_path)
   }
   if (front_end.frames == 0)
     throw FormatError(track_path, 0, "no record with a reference: nothing to score");
+  // The true geometry's row at the FP rate of the targets: one threshold over all of the pairs.
+  const double limit_threshold_px = threshold_at_rate(scored, kLimitFpRate);
+  {
+    std::vector<long> rigid(static_cast<std::size_t>(front_end.frames), 0);
+    std::vector<long> rejected_rigid(rigid.size(), 0);
+    for (const ScoredMatch& m : scored) {
+      const bool rejected = m.true_sampson_px > limit_threshold_px;
+      limit_at_rate.add(m.kind, m.offset_px, rejected);
+      if (m.kind != kRigid) continue;
+      ++rigid[static_cast<std::size_t>(m.pair)];
+      rejected_rigid[static_cast<std::size_t>(m.pair)] += rejected;
+    }
+    limit_at_rate.frames = front_end.frames;
+    for (std::size_t k = 0; k < rigid.size(); ++k)
+      limit_at_rate.captured += rigid[k] > 0 && 2 * rejected_rigid[k] > rigid[k];
+  }
 
-  const char* names[3] = {"mvfilter_track", "true geometry at its references",
-                          "OpenCV 5-point E, USAC_MAGSAC 1.5 px"};
-  const Tally* tallies[3] = {&front_end, &limit, &opencv};
+  constexpr int kRows = 4;
+  const char* names[kRows] = {"mvfilter_track", "true geometry at its references",
+                              "OpenCV 5-point E, USAC_MAGSAC 1.5 px",
+                              "true geometry at its references, 1 % FP rate"};
+  const Tally* tallies[kRows] = {&front_end, &limit, &opencv, &limit_at_rate};
   std::printf("%d pairs scored: %ld rigid, %ld nonrigid, %ld tool, %ld mismatch matches\n\n",
               front_end.frames, front_end.total[kRigid], front_end.total[kNonRigid],
               front_end.total[kTool], front_end.total[kMismatch]);
   std::printf(
       "| method | precision | FP rate | nonrigid recall | tool recall | mismatch recall | frames "
       "with over half of the rigid rejected |\n|---|---|---|---|---|---|---|\n");
-  for (int t = 0; t < 3; ++t) {
+  for (int t = 0; t < kRows; ++t) {
     const Tally& y = *tallies[t];
     const long tp = y.rejected[kNonRigid] + y.rejected[kTool] + y.rejected[kMismatch];
     std::printf("| %s | %s | %s | %s | %s | %s | %d of %d |\n", names[t],
@@ -184,7 +228,7 @@ Json score_track(const std::string& sequence_dir, const std::string& track_path)
   std::printf("\n|---|");
   for (std::size_t b = 0; b < kOffsetBinsPx.size(); ++b) std::printf("---|");
   std::printf("\n");
-  for (int t = 0; t < 3; ++t) {
+  for (int t = 0; t < kRows; ++t) {
     std::printf("| %s |", names[t]);
     for (std::size_t b = 0; b < kOffsetBinsPx.size(); ++b)
       std::printf(" %s (%ld) |",
@@ -192,8 +236,14 @@ Json score_track(const std::string& sequence_dir, const std::string& track_path)
                   tallies[t]->bin_total[b]);
     std::printf("\n");
   }
-  Json out = {{"pairs", front_end.frames}, {"methods", Json::array()}};
-  for (int t = 0; t < 3; ++t) {
+  std::printf(
+      "\nThe 1 %% FP rate row rejects a match farther than %.3f px (Sampson) from the true "
+      "geometry of its pair: the distance that rejects 1 %% of the rigid matches of all pairs.\n",
+      limit_threshold_px);
+  Json out = {{"pairs", front_end.frames},
+              {"limit_threshold_px", limit_threshold_px},
+              {"methods", Json::array()}};
+  for (int t = 0; t < kRows; ++t) {
     const Tally& y = *tallies[t];
     Json total, rejected;
     for (int k = 0; k < kKinds; ++k) {

@@ -3,7 +3,10 @@
 // matches:
 //   limit   the true geometry of each pair the front end chose: a match is rejected when its
 //           Sampson distance to the true F exceeds kLimitSampsonPx;
-//   OpenCV  cv::findEssentialMat, USAC_MAGSAC at 1.5 px, with the sequence's K.
+//   OpenCV  cv::findEssentialMat, USAC_MAGSAC at 1.5 px, with the sequence's K;
+//   limit at the targets' FP rate  the true geometry again, with the one Sampson threshold over
+//           all pairs that rejects kLimitFpRate of the rigid matches: what two views can separate
+//           at that rate, at the references chosen.
 // Positive = outlier (nonrigid, tool or mismatch); the FP rate is the share of rigid matches
 // rejected.
 #ifndef MVFILTER_TOOLS_TRACK_SCORING_H_
@@ -17,13 +20,15 @@ namespace mvfilter {
 namespace tools {
 
 inline constexpr double kLimitSampsonPx = 1.25;
+inline constexpr double kLimitFpRate = 0.01;
 
 // Reads SEQUENCE_DIR/sequence.json and the JSON Lines of `mvfilter_track SEQUENCE_DIR/frames
 // --K SEQUENCE_DIR/K.txt --out TRACK --matches`, and prints the tables on stdout. Throws
 // FormatError naming the file and line on input it cannot score (no sequence.json, a record
 // without matches, a frame index outside the sequence). Returns the counts behind the tables:
-// {"pairs": n, "methods": [{"method", "total": {kind: n}, "rejected": {kind: n}, "frames",
-// "captured", "offset_bins_px", "bin_total", "bin_rejected"}]}, for pooling over sequences.
+// {"pairs": n, "limit_threshold_px": the 1 % row's threshold, "methods": [{"method", "total":
+// {kind: n}, "rejected": {kind: n}, "frames", "captured", "offset_bins_px", "bin_total",
+// "bin_rejected"}]}, for pooling over sequences.
 Json score_track(const std::string& sequence_dir, const std::string& track_path);
 
 }  // namespace tools
