@@ -237,6 +237,7 @@ class Selection:
     sigma_px: float
     epsilon_px: float
     refine_rounds: int
+    ransac_iterations: int
     counts: StageCounts
     rival: Optional[RivalGeometry]
     time_ms: float

@@ -553,6 +553,9 @@ PYBIND11_MODULE(_core, m) {
       .def_readonly("sigma_px", &Selection::sigma_px, "the keypoint noise sigma, pixels")
       .def_readonly("epsilon_px", &Selection::epsilon_px, "the epsilon gate applied, pixels")
       .def_readonly("refine_rounds", &Selection::refine_rounds)
+      .def_property_readonly(
+          "ransac_iterations", [](const Selection& s) { return s.ransac.iterations; },
+          "minimal samples that the epipolar stage's RANSAC drew")
       .def_readonly("counts", &Selection::counts)
       .def_property_readonly(
           "rival",

@@ -181,6 +181,18 @@ def test_a_prior_pose_stands_in_for_the_lucky_sample():
     assert mvfilter.SequenceOptions().warm_start
 
 
+def test_ransac_iterations_are_the_samples_drawn():
+    x_a, x_b, outlier, R, t = make_scene(n=400, outlier_ratio=0.3, seed=4)
+    default = mvfilter.Options()
+    s = mvfilter.select(x_a, x_b, K, default)
+    assert default.epipolar.ransac.min_iterations <= s.ransac_iterations
+    assert s.ransac_iterations <= default.epipolar.ransac.max_iterations
+    one = mvfilter.Options()
+    one.epipolar.ransac.min_iterations = 1
+    one.epipolar.ransac.max_iterations = 1
+    assert mvfilter.select(x_a, x_b, K, one).ransac_iterations == 1
+
+
 def test_a_video_pair_has_its_own_motion_vector_bound():
     video = mvfilter.video_select_options()
     assert mvfilter.SequenceOptions().select.motion_vector.noise_k == video.motion_vector.noise_k
