@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "internal/checks.h"
+#include "internal/geometry.h"
 #include "internal/scratch.h"
 #include "internal/stages.h"
 #include "internal/statistics.h"
@@ -144,9 +145,7 @@ Eigen::Matrix2d internal::rotation_move_covariance(const RotationUncertainty& ro
   const Eigen::Vector3d X = K.triangularView<Eigen::Upper>().solve(x_a_rot.homogeneous());
   Eigen::Matrix<double, 2, 3> J_pi;  // at X with X_z = 1
   J_pi << K(0, 0), K(0, 1), K(0, 2) - x_a_rot.x(), 0.0, K(1, 1), K(1, 2) - x_a_rot.y();
-  Eigen::Matrix3d X_cross;
-  X_cross << 0.0, -X.z(), X.y(), X.z(), 0.0, -X.x(), -X.y(), X.x(), 0.0;
-  const Eigen::Matrix<double, 2, 3> A = J_pi * X_cross;
+  const Eigen::Matrix<double, 2, 3> A = J_pi * internal::skew(X);
   return A * rotation.covariance_b * A.transpose();
 }
 

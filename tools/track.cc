@@ -8,9 +8,7 @@
 // Without --video, detection is the pipeline's slowest stage and, with FFmpeg's decoding threads,
 // keeps about 1.5 of two cores busy. The main thread then runs at a lower priority (nice +10)
 // than the reader: matching and selection take the CPU that the reader leaves, instead of taking
-// turns with it. The queue bounds how far the reader runs ahead: kQueuedFrames detected frames,
-// enough for the reader to keep going through the frames that matching and selection take long
-// on, and 3 with --video, whose main thread is the slowest stage and whose items hold images.
+// turns with it. The queue bounds how far the reader runs ahead (kQueuedFrames below).
 #include <algorithm>
 #include <cerrno>
 #include <chrono>
@@ -53,7 +51,9 @@ using Clock = std::chrono::steady_clock;
 // under 2 to over 16 ms a frame (endo.mp4 at 640x360), reading and detection 4-13 ms: with room
 // for a few frames only, the reader waits for the main thread after the slow frames, and the
 // main thread for the reader after the fast ones (docs/video.md has the measurements). An item
-// without an image holds a frame's features, about 120 kB at 2000 keypoints.
+// without an image holds a frame's features, about 120 kB at 2000 keypoints. With --video the
+// items hold images and the main thread is the slowest stage: a deeper queue would only hold
+// more of them.
 constexpr std::size_t kQueuedFrames = 32;
 constexpr std::size_t kQueuedFramesWithImages = 3;
 
