@@ -8,3 +8,7 @@ target_link_libraries(mvfilter_jhu_rotation PRIVATE mvfilter::mvfilter opencv_im
 
 add_executable(mvfilter_refine_methods refine_methods.cc)
 target_link_libraries(mvfilter_refine_methods PRIVATE mvfilter::mvfilter mvfilter_synthetic)
+
+add_executable(mvfilter_posed_pairs posed_pairs.cc)
+target_link_libraries(mvfilter_posed_pairs PRIVATE mvfilter::mvfilter opencv_imgcodecs
+                                                   opencv_calib3d CLI11::CLI11)
