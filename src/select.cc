@@ -337,9 +337,9 @@ void estimate_focal(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3
   const PairNoise noise =
       pair_noise(check.uncalibrated.sampson_px, options, scales, options.adaptive_epsilon);
   Pose at_estimate;
-  s->focal =
-      internal::estimate_focal(x_a, x_b, K, check.uncalibrated, noise.sigma_px, noise.epsilon_px,
-                               options.focal, options.essential, &at_estimate);
+  s->focal = internal::estimate_focal(x_a, x_b, K, check.uncalibrated, noise.sigma_px,
+                                      noise.epsilon_px, options.focal, options.essential,
+                                      &pass->essential.b_from_a, &at_estimate);
   const FocalEstimate& f = s->focal;
   const bool use = f.observable && f.evidence >= options.focal.min_evidence &&
                    f.least_quadrant_evidence > 0.0 &&

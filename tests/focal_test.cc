@@ -1,9 +1,15 @@
 // The focal length from the matches (Options::focal, internal/focal.h), on synthetic scenes with
 // known truth: 500 matches, 0.5 px noise, a rotation of about 5.6 degrees.
+#include "internal/focal.h"
+
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 
+#include "mvfilter/epipolar.h"
+#include "mvfilter/essential.h"
 #include "mvfilter/select.h"
 #include "synthetic.h"
 
@@ -36,7 +42,7 @@ double rigid_kept_share(const Scene& scene, const Selection& s) {
 }
 
 // A focal length half or twice the true one, or 30 % short: the estimate lands within 3 % of the
-// truth (measured: 0.7-2.6 %, with sd_log 0.013-0.016), and the calibrated pipeline runs with it:
+// truth (measured: 0.6-2.6 %, with sd_log 0.014-0.016), and the calibrated pipeline runs with it:
 // it keeps the rigid matches (99.7 %) and the rotation (0.03-0.11 degrees against 0.02-0.09 with
 // the true K).
 constexpr double kMaxFocalError = 0.03;  // |ln(f / f_true)|
@@ -88,9 +94,75 @@ TEST(Focal, TheTrueFocalLengthStays) {
   }
 }
 
+// A shallow scene seen through a narrow field of view, with the true K: a camera 23 degrees round
+// a scene whose depth range is a seventh of its distance (like the Middlebury temple ring), 150
+// matches, a quarter of them mismatches. The views are close to affine, so the focal length
+// trades against the rotation and the matches hardly tell it; auto keeps K.
+Scene shallow_scene(std::uint64_t seed) {
+  SceneOptions o;
+  o.num_points = 150;
+  o.noise_px = 0.5;
+  o.outlier_ratio = 0.25;
+  o.focal_scale = 3.0;  // about 1550 px on 640x480: a 23-degree field of view
+  o.min_depth = 10.0;
+  o.max_depth = 11.5;
+  const double angle = 0.4;
+  const Eigen::Vector3d centre(0.0, 0.0, 10.75);  // B turns round it: X_b = R (X_a - c) + c
+  o.rotation = Eigen::Vector3d(0.0, angle, 0.0);
+  o.translation = centre - Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitY()) * centre;
+  o.seed = seed;
+  return make_scene(o);
+}
+
+TEST(Focal, AShallowSceneKeepsTheTrueFocalLength) {
+  for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+    SCOPED_TRACE(::testing::Message() << "seed " << seed);
+    const Scene scene = shallow_scene(seed);
+    const Selection s = select(scene.x_a, scene.x_b, scene.K);
+    ASSERT_EQ(s.status, Status::kOk);
+    EXPECT_EQ(s.calibration, Calibration::kGiven);
+    EXPECT_FALSE(s.focal.used);
+    EXPECT_EQ(s.K, scene.K);
+  }
+}
+
+// The profile's value at the given focal length is a minimum over poses, so it is at most the
+// cost of K's own model. On the shallow scene the F fitted without K is loosely determined in
+// the directions that the calibrated model fixes; here it is the F of a pose kOffDeg off in its
+// translation. Fitted from its decomposition alone (six steps), the profile put the true focal
+// length 255-325 above its minimum (a 99 % test rejects it at 3.3). Started from K's own model
+// too, the point at the given focal length has 0.00-0.03.
+constexpr double kOffDeg = 60.0;
+TEST(Focal, TheGivenFocalLengthStartsFromKsOwnModel) {
+  for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+    SCOPED_TRACE(::testing::Message() << "seed " << seed);
+    const Scene scene = shallow_scene(seed);
+    Pose off = scene.b_from_a;
+    off.t = Eigen::AngleAxisd(kOffDeg * M_PI / 180.0, off.t.unitOrthogonal()) * off.t;
+    EpipolarResult uncalibrated;
+    uncalibrated.status = Status::kOk;
+    uncalibrated.F = fundamental_from_essential(essential_from_pose(off), scene.K);
+    uncalibrated.F /= uncalibrated.F.norm();
+    for (std::size_t i = 0; i < scene.x_a.size(); ++i) {
+      uncalibrated.inlier_mask.push_back(!scene.is_outlier[i]);
+      uncalibrated.sampson_px.push_back(
+          sampson_distance(uncalibrated.F, scene.x_a[i], scene.x_b[i]));
+    }
+    uncalibrated.num_inliers = static_cast<int>(
+        std::count(uncalibrated.inlier_mask.begin(), uncalibrated.inlier_mask.end(), 1));
+    const FocalOptions options;
+    Pose at_estimate;
+    const FocalEstimate e =
+        internal::estimate_focal(scene.x_a, scene.x_b, scene.K, uncalibrated, 0.5, 1.5, options,
+                                 EssentialOptions(), &scene.b_from_a, &at_estimate);
+    ASSERT_TRUE(e.estimated);
+    EXPECT_LT(e.evidence, options.min_evidence);
+  }
+}
+
 // A translation without rotation: F = [K t]x up to scale, which every focal length explains, so
 // the matches cannot tell it (the evidence against the given one stays below the 99 % test;
-// measured 0.1-1.2). K's focal length stays, even when an estimate is asked for on every pair.
+// measured 0.1-1.3). K's focal length stays, even when an estimate is asked for on every pair.
 TEST(Focal, ATranslationWithoutRotationKeepsTheGivenFocalLength) {
   for (std::uint64_t seed = 1; seed <= 3; ++seed) {
     SCOPED_TRACE(::testing::Message() << "seed " << seed);

@@ -58,20 +58,35 @@ class Profile {
 
   int fit_points() const { return static_cast<int>(fit_index_.size()); }
 
-  // L at ln s, with the fitted pose.
-  ProfilePoint at(double log_scale) const {
+  // L at ln s, with the pose of the lower-cost fit of two: one started from the decomposition of
+  // K_s^T F K_s (unless `decompose` is false and there is a start), one from `start` when given
+  // (a neighbouring point's pose). The decomposition alone often starts in another basin of the
+  // Sampson cost than the one next door, or too far from either for kFitIterations steps: a
+  // profile of such fits has steps of tens of units where the matches have none (on a shallow
+  // scene with the exact K, L(1) lay about 60 above its neighbours).
+  ProfilePoint at(double log_scale, const Pose* start, bool decompose = true) const {
     ProfilePoint p;
     p.log_scale = log_scale;
     const Eigen::Matrix3d K_s = scale_focal(K_, std::exp(log_scale));
-    const EssentialResult start =
-        recover_pose_core(uncalibrated_.F, K_s, x_a_, x_b_, fit_mask_, essential_);
-    if (start.status != Status::kOk) return p;
+    const Eigen::Matrix3d K_inv = K_s.inverse();
     SampsonFitOptions fit;
     fit.huber_delta_px = std::sqrt(truncation_sq_) / 3.0;
     fit.max_iterations = kFitIterations;
-    const Eigen::Matrix3d K_inv = K_s.inverse();
-    p.pose =
-        fit_sampson(x_a_, x_b_, fit_index_.data(), fit_points(), K_inv, start.b_from_a, fit).pose;
+    double fit_cost = std::numeric_limits<double>::infinity();
+    const auto fit_from = [&](const Pose& from) {
+      const SampsonFitResult r =
+          fit_sampson(x_a_, x_b_, fit_index_.data(), fit_points(), K_inv, from, fit);
+      if (!(r.final_cost < fit_cost)) return;
+      fit_cost = r.final_cost;
+      p.pose = r.pose;
+    };
+    if (decompose || !start) {
+      const EssentialResult decomposed =
+          recover_pose_core(uncalibrated_.F, K_s, x_a_, x_b_, fit_mask_, essential_);
+      if (decomposed.status == Status::kOk) fit_from(decomposed.b_from_a);
+    }
+    if (start) fit_from(*start);
+    if (!std::isfinite(fit_cost)) return p;
     p.F = pixel_fundamental(p.pose, K_inv);
     double data = 0.0;
     for (std::size_t i = 0; i < x_a_.size(); ++i) data += truncated(p.F, i);
@@ -165,7 +180,8 @@ Eigen::Matrix3d scale_focal(const Eigen::Matrix3d& K, double scale) {
 FocalEstimate estimate_focal(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
                              const EpipolarResult& uncalibrated, double sigma_px,
                              double truncation_px, const FocalOptions& options,
-                             const EssentialOptions& essential, Pose* pose) {
+                             const EssentialOptions& essential, const Pose* given_pose,
+                             Pose* pose) {
   FocalEstimate estimate;
   const Profile profile(x_a, x_b, K, uncalibrated, sigma_px, truncation_px, options.prior_sd,
                         essential);
@@ -173,8 +189,16 @@ FocalEstimate estimate_focal(const Points2& x_a, const Points2& x_b, const Eigen
 
   // The grid over ln s, index kGridSteps at the given focal length.
   const double step = std::log(options.search_factor) / kGridSteps;
-  std::vector<ProfilePoint> points;
-  for (int k = -kGridSteps; k <= kGridSteps; ++k) points.push_back(profile.at(k * step));
+  // The given focal length's point also starts from K's own model, and the others, walking out
+  // from it, from their inner neighbour's pose.
+  std::vector<ProfilePoint> points(2 * kGridSteps + 1);
+  points[kGridSteps] = profile.at(0.0, given_pose);
+  for (int side = -1; side <= 1; side += 2)
+    for (int k = 1; k <= kGridSteps; ++k) {
+      const ProfilePoint& inner = points[kGridSteps + side * (k - 1)];
+      points[kGridSteps + side * k] =
+          profile.at(side * k * step, std::isfinite(inner.cost) ? &inner.pose : nullptr);
+    }
   const ProfilePoint given = points[kGridSteps];
   int best = 0;
   for (int k = 1; k < static_cast<int>(points.size()); ++k)
@@ -185,8 +209,9 @@ FocalEstimate estimate_focal(const Points2& x_a, const Points2& x_b, const Eigen
   // Golden-section search between the best grid point's neighbours; at the edge of the range the
   // one-sd interval below is unbounded anyway.
   if (best > 0 && best < 2 * kGridSteps) {
+    const Pose centre = points[best].pose;  // every point of the cell starts from it alone
     const auto evaluate = [&](double log_scale) {
-      points.push_back(profile.at(log_scale));
+      points.push_back(profile.at(log_scale, &centre, false));
       return points.back();
     };
     const double golden = 0.5 * (std::sqrt(5.0) - 1.0);

@@ -9,8 +9,10 @@
 // a truncated quadratic over all matches (MSAC: a match farther than tau costs the same wherever
 // it is) plus a Gaussian prior on ln s around the given focal length (FocalOptions::prior_sd =
 // sigma_p). The inner minimum is a Huber Sampson fit of R, t to the inliers of the F fitted
-// without K, started from the decomposition of K_s^T F K_s. The outer one is a grid over ln s in
-// [-ln search_factor, ln search_factor], then golden-section search in the best grid point's cell.
+// without K, the better of two: started from the decomposition of K_s^T F K_s, and from the pose
+// of the neighbouring point of the profile (at s = 1, from K's own model). The outer one is a grid
+// over ln s in [-ln search_factor, ln search_factor], walked outwards from s = 1, then
+// golden-section search in the best grid point's cell.
 //
 // What the profile says (FocalEstimate):
 //  * the estimate s* = argmin L, and its sd: half the one-sd interval, where L stays within 1/2
@@ -42,12 +44,14 @@ namespace internal {
 Eigen::Matrix3d scale_focal(const Eigen::Matrix3d& K, double scale);
 
 // The profile of L over the focal length. `uncalibrated` is an F fitted without K, with its
-// inlier mask; sigma_px the pair's noise and truncation_px tau. Fills every field of the result
-// but `used`; *pose is the pose at the estimate (unchanged when nothing was estimated).
+// inlier mask; sigma_px the pair's noise and truncation_px tau; given_pose (may be null) the
+// calibrated model's pose under K, a start for the fit at the given focal length. Fills every
+// field of the result but `used`; *pose is the pose at the estimate (unchanged when nothing was
+// estimated).
 FocalEstimate estimate_focal(const Points2& x_a, const Points2& x_b, const Eigen::Matrix3d& K,
                              const EpipolarResult& uncalibrated, double sigma_px,
                              double truncation_px, const FocalOptions& options,
-                             const EssentialOptions& essential, Pose* pose);
+                             const EssentialOptions& essential, const Pose* given_pose, Pose* pose);
 
 }  // namespace internal
 }  // namespace mvfilter

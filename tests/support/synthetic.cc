@@ -25,7 +25,7 @@ Eigen::Matrix3d rotation_from_axis_angle(const Eigen::Vector3d& axis_angle) {
 
 Scene make_scene(const SceneOptions& o) {
   Scene s;
-  s.K = default_K();
+  s.K = focal_scaled(default_K(), o.focal_scale);
   s.b_from_a.R = rotation_from_axis_angle(o.rotation);
   s.b_from_a.t = o.translation;  // kept unnormalised to generate, normalised below
   std::mt19937_64 rng(o.seed);

@@ -26,6 +26,7 @@ struct SceneOptions {
   double max_depth = 8.0;
   int width = 640;
   int height = 480;
+  double focal_scale = 1.0;  // the camera: default_K() with both focal lengths scaled by this
   std::uint64_t seed = 1;
 };
 
