@@ -53,11 +53,12 @@ if(MVFILTER_BUILD_EXAMPLES)
     MVFILTER_SELECT="$<TARGET_FILE:mvfilter_select>"
     MVFILTER_TRACK="$<TARGET_FILE:mvfilter_track>"
     MVFILTER_JHU_ROTATION="$<TARGET_FILE:mvfilter_jhu_rotation>"
+    MVFILTER_POSED_PAIRS="$<TARGET_FILE:mvfilter_posed_pairs>"
     MVFILTER_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data"
     MVFILTER_FUZZ_CORPUS="${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus")
   target_include_directories(mvfilter_tools_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/fuzz)
   add_dependencies(mvfilter_tools_tests mvfilter_evaluate mvfilter_match mvfilter_render
-                   mvfilter_select mvfilter_track mvfilter_jhu_rotation)
+                   mvfilter_select mvfilter_track mvfilter_jhu_rotation mvfilter_posed_pairs)
   gtest_discover_tests(mvfilter_tools_tests DISCOVERY_TIMEOUT 60)
 endif()
 

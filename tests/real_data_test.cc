@@ -1,5 +1,5 @@
-// mvfilter_match on the real surgical pairs in ../shared/data (third-party, read at run time,
-// never committed). Each test skips when its data is absent.
+// mvfilter_match, select() and mvfilter_posed_pairs on the real data in ../shared/data
+// (third-party, read at run time, never committed). Each test skips when its data is absent.
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -220,6 +220,34 @@ TEST(RealData, JhuSinusFramesThroughTheMatchTool) {
   expect_sane(match(d / "frames" / "00004584.jpg", d / "frames" / "00004588.jpg", K.str(),
                     "--scale 0.5 --mask '" + (d / "undistorted_mask.png").string() + "'"),
               kMinKeptJhu);
+}
+
+// mvfilter_posed_pairs on the Middlebury temple ring: 13 pairs of neighbouring views, each with
+// its exact, gantry-calibrated K. The views are near-affine, so the matches hardly tell the focal
+// length; the default mode must keep the K it is given, and find a pose on every pair.
+TEST(RealData, MiddleburyTempleRingKeepsItsExactK) {
+  const fs::path d = data_root() / "middlebury_temple_sparse_ring";
+  if (!fs::exists(d / "templeSR_par.txt")) GTEST_SKIP() << "no " << d;
+  const std::string cmd =
+      std::string(MVFILTER_POSED_PAIRS) + " '" + data_root().string() + "' 2>&1";
+  std::string output;
+  FILE* p = popen(cmd.c_str(), "r");
+  char buf[4096];
+  while (p && std::fgets(buf, sizeof buf, p)) output += buf;
+  const int status = p ? pclose(p) : -1;
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << output;
+  EXPECT_NE(output.find("Default mode: 0 of 13 pairs took an estimated focal length, 0 fell back"),
+            std::string::npos)
+      << output;
+  // The default row's "no pose" column.
+  const std::size_t row = output.find("| mvfilter default | 13 |");
+  ASSERT_NE(row, std::string::npos);
+  std::istringstream cells(output.substr(row, output.find('\n', row) - row));
+  std::string cell;
+  std::vector<std::string> fields;
+  while (std::getline(cells, cell, '|')) fields.push_back(cell);
+  ASSERT_GE(fields.size(), 6u) << output;
+  EXPECT_EQ(std::stoi(fields[5]), 0) << "pairs without a pose: " << output;
 }
 
 }  // namespace
