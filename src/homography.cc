@@ -7,6 +7,7 @@
 
 #include "internal/checks.h"
 #include "internal/estimators.h"
+#include "internal/geometry.h"
 #include "internal/ransac_impl.h"
 #include "internal/stages.h"
 
@@ -134,7 +135,9 @@ std::vector<Pose> decompose_homography(const Eigen::Matrix3d& H, const Eigen::Ma
     Eigen::Vector3d t;
     cv::cv2eigen(ts[k], t);
     // A translation below 1e-9 of the plane distance is pure rotation: no direction to keep.
-    if (!(t.norm() > 1e-9) || !p.R.allFinite()) continue;
+    // A near-singular H decomposes into matrices that are no rotation (on a ScanNet pair, entries
+    // of 1e18): no pose.
+    if (!(t.norm() > 1e-9) || !internal::is_rotation(p.R)) continue;
     p.t = t.normalized();
     poses.push_back(p);
   }

@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 
 #include "internal/checks.h"
+#include "internal/geometry.h"
 #include "internal/stages.h"
 
 namespace mvfilter {
@@ -31,10 +32,7 @@ CompensationResult compensate_rotation(const Points2& x_a, const Eigen::Matrix3d
 
 void internal::compensate_rotation_core(const Points2& x_a, const Eigen::Matrix3d& K,
                                         const Eigen::Matrix3d& R, CompensationResult* result) {
-  // 1e-6: orthonormality that a rotation estimate in double precision meets with room to spare.
-  constexpr double kRotationTolerance = 1e-6;
-  if (!R.allFinite() || !(R.transpose() * R).isIdentity(kRotationTolerance) ||
-      !(R.determinant() > 0.0))
+  if (!internal::is_rotation(R))
     throw InvalidInput("compensate_rotation: R is not a rotation matrix");
   const Eigen::Matrix3d H = K * R * K.inverse();
   result->x_a_rotated.assign(x_a.size(), Point2::Zero());

@@ -2,9 +2,11 @@
 // the input's size, never an exception or a crash.
 #include <gtest/gtest.h>
 
+#include <Eigen/LU>
 #include <cmath>
 #include <string>
 
+#include "mvfilter/homography.h"
 #include "mvfilter/select.h"
 #include "synthetic.h"
 
@@ -140,6 +142,23 @@ TEST(Degenerate, HugeCoordinatesGiveAStatus) {
   ASSERT_NO_THROW(s = select(a, b, scene.K));
   EXPECT_NE(s.status, Status::kOk);
   EXPECT_EQ(s.inlier_mask.size(), a.size());
+}
+
+// A near-singular homography: OpenCV decomposes it into matrices that are no rotation (one
+// scaled by 1e-9 in two rows gives |R^T R - I| of about 4600), and a pose seeded from one would
+// reach the motion-vector test. decompose_homography keeps rotations only.
+TEST(Degenerate, ANearSingularHomographyDecomposesIntoRotationsOnly) {
+  const Eigen::Matrix3d K = synthetic::default_K();
+  Eigen::Matrix3d rank_two;
+  rank_two << 1, 2, 3, 2, 4, 6, 1, 1, 1;
+  for (const Eigen::Matrix3d& H :
+       {Eigen::Matrix3d(Eigen::Vector3d(1e-9, 1e-9, 1.0).asDiagonal()), rank_two}) {
+    for (const Pose& p : decompose_homography(H, K)) {
+      EXPECT_LE((p.R.transpose() * p.R - Eigen::Matrix3d::Identity()).norm(), 1e-6);
+      EXPECT_GT(p.R.determinant(), 0.0);
+      EXPECT_NEAR(p.t.norm(), 1.0, 1e-12);
+    }
+  }
 }
 
 // The shifted coordinates round differently, and the refinement stops at a relative cost change

@@ -222,32 +222,57 @@ TEST(RealData, JhuSinusFramesThroughTheMatchTool) {
               kMinKeptJhu);
 }
 
+// A command's exit code (-1 when it did not exit) and its output, stderr included.
+struct ToolRun {
+  int exit_code = -1;
+  std::string output;
+};
+ToolRun run(const std::string& command) {
+  ToolRun r;
+  FILE* p = popen((command + " 2>&1").c_str(), "r");
+  char buf[4096];
+  while (p && std::fgets(buf, sizeof buf, p)) r.output += buf;
+  const int status = p ? pclose(p) : -1;
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
 // mvfilter_posed_pairs on the Middlebury temple ring: 13 pairs of neighbouring views, each with
 // its exact, gantry-calibrated K. The views are near-affine, so the matches hardly tell the focal
 // length; the default mode must keep the K it is given, and find a pose on every pair.
 TEST(RealData, MiddleburyTempleRingKeepsItsExactK) {
   const fs::path d = data_root() / "middlebury_temple_sparse_ring";
   if (!fs::exists(d / "templeSR_par.txt")) GTEST_SKIP() << "no " << d;
-  const std::string cmd =
-      std::string(MVFILTER_POSED_PAIRS) + " '" + data_root().string() + "' 2>&1";
-  std::string output;
-  FILE* p = popen(cmd.c_str(), "r");
-  char buf[4096];
-  while (p && std::fgets(buf, sizeof buf, p)) output += buf;
-  const int status = p ? pclose(p) : -1;
-  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << output;
-  EXPECT_NE(output.find("Default mode: 0 of 13 pairs took an estimated focal length, 0 fell back"),
-            std::string::npos)
-      << output;
+  const ToolRun r = run(std::string(MVFILTER_POSED_PAIRS) + " '" + data_root().string() + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(
+      r.output.find("Default mode: 0 of 13 pairs took an estimated focal length, 0 fell back"),
+      std::string::npos)
+      << r.output;
   // The default row's "no pose" column.
-  const std::size_t row = output.find("| mvfilter default | 13 |");
-  ASSERT_NE(row, std::string::npos);
-  std::istringstream cells(output.substr(row, output.find('\n', row) - row));
+  const std::size_t row = r.output.find("| mvfilter default | 13 |");
+  ASSERT_NE(row, std::string::npos) << r.output;
+  std::istringstream cells(r.output.substr(row, r.output.find('\n', row) - row));
   std::string cell;
   std::vector<std::string> fields;
   while (std::getline(cells, cell, '|')) fields.push_back(cell);
-  ASSERT_GE(fields.size(), 6u) << output;
-  EXPECT_EQ(std::stoi(fields[5]), 0) << "pairs without a pose: " << output;
+  ASSERT_GE(fields.size(), 6u) << r.output;
+  EXPECT_EQ(std::stoi(fields[5]), 0) << "pairs without a pose: " << r.output;
+}
+
+// Both sets of mvfilter_posed_pairs at RANSAC seeds 0-3: every pair gets a result and the tool
+// exits 0. ScanNet's pairs hold few correct matches; at seed 3 one of them draws a near-singular
+// homography, whose decompositions must not reach the motion-vector test as poses.
+constexpr int kPosedPairsSeeds = 4;
+TEST(RealData, PosedPairsRunAtEverySeed) {
+  if (!fs::exists(data_root() / "scannet_superglue_pairs" / "scannet_sample_pairs_with_gt.txt"))
+    GTEST_SKIP() << "no " << data_root() / "scannet_superglue_pairs";
+  for (int seed = 0; seed < kPosedPairsSeeds; ++seed) {
+    const ToolRun r = run(std::string(MVFILTER_POSED_PAIRS) + " '" + data_root().string() +
+                          "' --seed " + std::to_string(seed));
+    EXPECT_EQ(r.exit_code, 0) << "seed " << seed << ": " << r.output;
+    EXPECT_NE(r.output.find("| mvfilter default | 15 |"), std::string::npos) << r.output;
+  }
 }
 
 }  // namespace

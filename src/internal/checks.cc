@@ -4,6 +4,8 @@
 #include <cmath>
 #include <sstream>
 
+#include "internal/geometry.h"
+
 namespace mvfilter {
 namespace internal {
 
@@ -55,13 +57,10 @@ void check_distances(const std::vector<double>& distances, std::size_t n, const 
 }
 
 void check_pose(const Pose& pose, const char* who) {
-  constexpr double kRotationTolerance = 1e-6;
   const std::string prefix = std::string(who) + ": the prior pose ";
   if (!pose.R.allFinite() || !pose.t.allFinite())
     throw InvalidInput(prefix + "has a non-finite entry");
-  if (!((pose.R.transpose() * pose.R - Eigen::Matrix3d::Identity()).norm() <= kRotationTolerance) ||
-      !(pose.R.determinant() > 0.0))
-    throw InvalidInput(prefix + "has an R that is not a rotation");
+  if (!is_rotation(pose.R)) throw InvalidInput(prefix + "has an R that is not a rotation");
   if (!(pose.t.norm() > 0.0)) throw InvalidInput(prefix + "has t = 0");
 }
 

@@ -19,6 +19,14 @@ inline Eigen::Vector2d centroid(const Points2& points) {
   return sum / static_cast<double>(points.size());
 }
 
+// Whether R is a rotation: finite, orthonormal to within 1e-6 (|R^T R - I|_F, which a rotation
+// estimate in double precision meets with room to spare) and of determinant +1.
+inline bool is_rotation(const Eigen::Matrix3d& R) {
+  constexpr double kTolerance = 1e-6;
+  return R.allFinite() && (R.transpose() * R - Eigen::Matrix3d::Identity()).norm() <= kTolerance &&
+         R.determinant() > 0.0;
+}
+
 // [v]x, the cross-product matrix: skew(v) * w = v x w.
 inline Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
   Eigen::Matrix3d S;
