@@ -34,7 +34,8 @@ HomographyResult estimate_homography(const Points2& x_a, const Points2& x_b,
                                      const RansacOptions& options = {});
 
 // The physical (R, t) decompositions of a calibrated homography K^-1 H K = R + t n^T (up to 4,
-// |t| = 1), for seeding the pose when a near-planar scene makes E ambiguous.
+// each R a rotation, |t| = 1), for seeding the pose when a near-planar scene makes E ambiguous.
+// A near-singular H may give none.
 std::vector<Pose> decompose_homography(const Eigen::Matrix3d& H, const Eigen::Matrix3d& K);
 
 }  // namespace mvfilter
