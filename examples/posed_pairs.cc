@@ -53,8 +53,11 @@ double angle_deg(double cos_angle) {
   return std::acos(std::clamp(cos_angle, -1.0, 1.0)) * 180.0 / M_PI;
 }
 
+// The angle of A B^T, from |A - B|_F = 2 sqrt(2) sin(angle / 2): accurate near zero, where the
+// arccosine of the trace is not.
 double rotation_error_deg(const Eigen::Matrix3d& A, const Eigen::Matrix3d& B) {
-  return angle_deg(0.5 * ((A * B.transpose()).trace() - 1.0));
+  const double s = std::min(1.0, (A - B).norm() / (2.0 * std::sqrt(2.0)));
+  return 2.0 * std::asin(s) * 180.0 / M_PI;
 }
 
 double direction_error_deg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
