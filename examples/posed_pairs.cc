@@ -71,19 +71,6 @@ double median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
-Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
-  Eigen::Matrix3d S;
-  S << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
-  return S;
-}
-
-double sampson_px(const Eigen::Matrix3d& F, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
-  const Eigen::Vector3d Fa = F * a.homogeneous(), Ftb = F.transpose() * b.homogeneous();
-  const double e = b.homogeneous().dot(Fa);
-  const double g = Fa.head<2>().squaredNorm() + Ftb.head<2>().squaredNorm();
-  return g > 0.0 ? std::abs(e) / std::sqrt(g) : kInf;
-}
-
 // One method's outcome on one pair.
 struct Outcome {
   double rotation_deg = kInf, translation_deg = kInf;
@@ -294,10 +281,11 @@ int main(int argc, char** argv) {
           return 2;
         }
       const mvfilter::MatchResult m = mvfilter::match_orb(a, b);
-      const Eigen::Matrix3d F = p.K_b.inverse().transpose() * skew(p.t) * p.R * p.K_a.inverse();
+      const Eigen::Matrix3d F =
+          p.K_b.inverse().transpose() * mvfilter::essential_from_pose({p.R, p.t}) * p.K_a.inverse();
       std::vector<std::uint8_t> rigid(m.x_a.size());
       for (std::size_t k = 0; k < m.x_a.size(); ++k)
-        rigid[k] = sampson_px(F, m.x_a[k], m.x_b[k]) < kRigidPx;
+        rigid[k] = mvfilter::sampson_distance(F, m.x_a[k], m.x_b[k]) < kRigidPx;
 
       mvfilter::Options default_mode, paper_mode = mvfilter::Options::paper();
       default_mode.epipolar.ransac.seed = paper_mode.epipolar.ransac.seed = seed;

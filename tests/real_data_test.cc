@@ -39,6 +39,21 @@ struct Outcome {
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();  // b_from_a
 };
 
+// A command's exit code (-1 when it did not exit) and its output, stderr included.
+struct ToolRun {
+  int exit_code = -1;
+  std::string output;
+};
+ToolRun run(const std::string& command) {
+  ToolRun r;
+  FILE* p = popen((command + " 2>&1").c_str(), "r");
+  char buf[4096];
+  while (p && std::fgets(buf, sizeof buf, p)) r.output += buf;
+  const int status = p ? pclose(p) : -1;
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
 // Runs mvfilter_match on two images with K and reads back what it wrote.
 Outcome match(const fs::path& a, const fs::path& b, const std::string& K_text,
               const std::string& extra = "") {
@@ -49,13 +64,11 @@ Outcome match(const fs::path& a, const fs::path& b, const std::string& K_text,
   const std::string cmd = std::string(MVFILTER_MATCH) + " '" + a.string() + "' '" + b.string() +
                           "' --K '" + (dir / "K.txt").string() + "' --out '" +
                           (dir / "m.csv").string() + "' --json '" + (dir / "m.json").string() +
-                          "' " + extra + " 2>&1";
+                          "' " + extra;
   Outcome o;
-  FILE* p = popen(cmd.c_str(), "r");
-  char buf[4096];
-  while (p && std::fgets(buf, sizeof buf, p)) o.output += buf;
-  const int status = p ? pclose(p) : -1;
-  o.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  const ToolRun r = run(cmd);
+  o.output = r.output;
+  o.exit_code = r.exit_code;
   if (o.exit_code == 0) {
     AnnotatedPair pair;
     std::ifstream csv(dir / "m.csv");
@@ -220,21 +233,6 @@ TEST(RealData, JhuSinusFramesThroughTheMatchTool) {
   expect_sane(match(d / "frames" / "00004584.jpg", d / "frames" / "00004588.jpg", K.str(),
                     "--scale 0.5 --mask '" + (d / "undistorted_mask.png").string() + "'"),
               kMinKeptJhu);
-}
-
-// A command's exit code (-1 when it did not exit) and its output, stderr included.
-struct ToolRun {
-  int exit_code = -1;
-  std::string output;
-};
-ToolRun run(const std::string& command) {
-  ToolRun r;
-  FILE* p = popen((command + " 2>&1").c_str(), "r");
-  char buf[4096];
-  while (p && std::fgets(buf, sizeof buf, p)) r.output += buf;
-  const int status = p ? pclose(p) : -1;
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
 }
 
 // mvfilter_posed_pairs on the Middlebury temple ring: 13 pairs of neighbouring views, each with
