@@ -10,6 +10,7 @@
 #include <fstream>
 #include <iomanip>
 #include <iterator>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -1303,6 +1304,56 @@ TEST_F(ToolsTest, RenderTrackAndScoreASequence) {
       << r.output;
   EXPECT_EQ(rigid + nonrigid + tool + mismatch, matches);
   EXPECT_GT(rigid, nonrigid + tool + mismatch);
+
+  // --labels writes one row per scored match, whose kinds and verdicts add up to the tables'
+  // counts, in the track's order.
+  const std::string labels = (dir / "labels.csv").string();
+  ASSERT_EQ(
+      run(std::string(MVFILTER_EVALUATE) + " " + seq + " --track " + track + " --labels " + labels)
+          .exit_code,
+      0);
+  std::ifstream label_lines(labels);
+  std::string header;
+  ASSERT_TRUE(std::getline(label_lines, header));
+  EXPECT_EQ(header, "frame,reference,match,kind,epi_offset_px,true_sampson_px,kept");
+  std::map<std::string, long> labelled, rejected_labelled;
+  long rows = 0, previous_frame = -1, next_match = 0;
+  double rigid_sampson = 0.0, tool_sampson = 0.0, tool_offset = 0.0;
+  for (std::string line; std::getline(label_lines, line); ++rows) {
+    int frame, reference, match, kept;
+    double offset, sampson;
+    char kind[16];
+    ASSERT_EQ(std::sscanf(line.c_str(), "%d,%d,%d,%15[a-z],%lf,%lf,%d", &frame, &reference, &match,
+                          kind, &offset, &sampson, &kept),
+              7)
+        << line;
+    if (frame != previous_frame) next_match = 0;
+    EXPECT_EQ(match, next_match++) << line;  // every match of a record, in order
+    EXPECT_LT(reference, frame) << line;
+    EXPECT_GE(sampson, 0.0) << line;
+    previous_frame = frame;
+    ++labelled[kind];
+    rejected_labelled[kind] += kept == 0;
+    if (std::string(kind) == "rigid") rigid_sampson += sampson;
+    if (std::string(kind) == "tool") tool_sampson += sampson, tool_offset += offset;
+  }
+  EXPECT_EQ(rows, matches);
+  EXPECT_EQ(labelled["rigid"], rigid);
+  EXPECT_EQ(labelled["nonrigid"], nonrigid);
+  EXPECT_EQ(labelled["tool"], tool);
+  EXPECT_EQ(labelled["mismatch"], mismatch);
+  const nlohmann::json& ours = scores.at("methods").at(0);
+  ASSERT_EQ(ours.at("method"), "mvfilter_track");
+  for (const char* kind : {"rigid", "nonrigid", "tool", "mismatch"})
+    EXPECT_EQ(rejected_labelled[kind], ours.at("rejected").at(kind).get<long>()) << kind;
+  // The instrument moves off the rigid scene's epipolar lines: it has offsets, and lies farther
+  // from the true geometry than the rigid matches on average.
+  ASSERT_GT(labelled["tool"], 0);
+  EXPECT_GT(tool_offset, 0.0);
+  EXPECT_GT(tool_sampson / labelled["tool"], rigid_sampson / labelled["rigid"]);
+  r = run(std::string(MVFILTER_EVALUATE) + " " + seq + " --labels " + labels);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("--labels needs --track"), std::string::npos) << r.output;
 
   // --noise-k reaches the motion-vector test: the pair's 3 sigmas reject more than the video's
   // default 4.5.

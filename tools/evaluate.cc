@@ -218,14 +218,23 @@ int run(int argc, char** argv) {
       "mvfilter_render --sequence wrote, beside the true geometry (at 1.25 px and at a 1 % "
       "FP rate) and OpenCV's E on the same matches (of the other options, --json writes "
       "the counts)");
+  std::string labels_path;
+  app.add_option("--labels", labels_path,
+                 "with --track: write the truth of every scored match as CSV (frame, reference, "
+                 "match, kind, epi_offset_px, true_sampson_px, kept)");
   app.add_flag("--targets", targets,
                "also print the default mode's accuracy targets with PASS or FAIL, beside the "
                "two-view limit at a 1 % FP rate (needs epi_offset); exit 3 when one is missed");
   parse(app, argc, argv);
+  if (!labels_path.empty() && track_path.empty())
+    throw UsageError("--labels needs --track: it labels the matches of a track");
   if (!track_path.empty()) {
     if (!json_path.empty()) check_output_path(json_path, "--json");
-    const Json counts = score_track(dataset, track_path);
+    if (!labels_path.empty()) check_output_path(labels_path, "--labels");
+    std::string labels;
+    const Json counts = score_track(dataset, track_path, labels_path.empty() ? nullptr : &labels);
     if (!json_path.empty()) write_json_atomic(json_path, counts);
+    if (!labels_path.empty()) write_file_atomic(labels_path, labels);
     return kExitOk;
   }
   const std::string mode = flags.mode;

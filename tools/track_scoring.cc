@@ -82,7 +82,8 @@ std::string ratio(long a, long b) {
 
 }  // namespace
 
-Json score_track(const std::string& sequence_dir, const std::string& track_path) {
+Json score_track(const std::string& sequence_dir, const std::string& track_path,
+                 std::string* labels) {
   const fs::path info_path = fs::path(sequence_dir) / "sequence.json";
   std::ifstream info_in(info_path);
   if (!info_in)
@@ -106,6 +107,7 @@ Json score_track(const std::string& sequence_dir, const std::string& track_path)
 
   std::ifstream in(track_path);
   if (!in) throw FormatError(track_path, 0, "cannot open");
+  if (labels) *labels = std::string(kLabelsHeader) + "\n";
   Tally front_end, limit, opencv, limit_at_rate;
   std::vector<ScoredMatch> scored;  // every match, for limit_at_rate
   std::string line;
@@ -161,6 +163,12 @@ Json score_track(const std::string& sequence_dir, const std::string& track_path)
       const double true_sampson_px = sampson_distance(F, x_a[i], x_b[i]);
       const bool ideal = true_sampson_px > kLimitSampsonPx;
       scored.push_back({front_end.frames, kind, truth.epi_offset_px, true_sampson_px});
+      if (labels) {
+        char row[128];
+        std::snprintf(row, sizeof row, "%d,%d,%zu,%s,%.4f,%.4f,%d\n", frame, reference, i,
+                      kKindNames[kind], truth.epi_offset_px, true_sampson_px, ours ? 0 : 1);
+        *labels += row;
+      }
       const bool theirs = !cv_mask.empty() && cv_mask.at<uchar>(static_cast<int>(i)) == 0;
       front_end.add(kind, truth.epi_offset_px, ours);
       limit.add(kind, truth.epi_offset_px, ideal);

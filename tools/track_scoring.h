@@ -29,7 +29,16 @@ inline constexpr double kLimitFpRate = 0.01;
 // {"pairs": n, "limit_threshold_px": the 1 % row's threshold, "methods": [{"method", "total":
 // {kind: n}, "rejected": {kind: n}, "frames", "captured", "offset_bins_px", "bin_total",
 // "bin_rejected"}]}, for pooling over sequences.
-Json score_track(const std::string& sequence_dir, const std::string& track_path);
+//
+// With `labels`, it also receives the truth of every scored match as CSV, one row per match of
+// each record with a reference, in the track's order, under the header kLabelsHeader: the frame,
+// its reference, the match's index in the record's `matches`, its kind, its true epipolar offset
+// (px), its Sampson distance to the pair's true F (px), and 1 when the front end kept it (the rule
+// of the tables: `kept`, or `undetermined` in a record whose `kept` count holds those), else 0.
+inline constexpr const char* kLabelsHeader =
+    "frame,reference,match,kind,epi_offset_px,true_sampson_px,kept";
+Json score_track(const std::string& sequence_dir, const std::string& track_path,
+                 std::string* labels = nullptr);
 
 }  // namespace tools
 }  // namespace mvfilter
