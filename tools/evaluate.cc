@@ -217,7 +217,7 @@ int run(int argc, char** argv) {
       "score this mvfilter_track --matches output against DATASET, a sequence that "
       "mvfilter_render --sequence wrote, beside the true geometry (at 1.25 px and at a 1 % "
       "FP rate) and OpenCV's E on the same matches (of the other options, --json writes "
-      "the counts)");
+      "the counts and --labels the truth per match)");
   std::string labels_path;
   app.add_option("--labels", labels_path,
                  "with --track: write the truth of every scored match as CSV (frame, reference, "

@@ -164,8 +164,8 @@ Json score_track(const std::string& sequence_dir, const std::string& track_path,
       const bool ideal = true_sampson_px > kLimitSampsonPx;
       scored.push_back({front_end.frames, kind, truth.epi_offset_px, true_sampson_px});
       if (labels) {
-        char row[128];
-        std::snprintf(row, sizeof row, "%d,%d,%zu,%s,%.4f,%.4f,%d\n", frame, reference, i,
+        char row[160];  // %.6g keeps any double within 13 characters
+        std::snprintf(row, sizeof row, "%d,%d,%zu,%s,%.6g,%.6g,%d\n", frame, reference, i,
                       kKindNames[kind], truth.epi_offset_px, true_sampson_px, ours ? 0 : 1);
         *labels += row;
       }
