@@ -220,8 +220,8 @@ int run(int argc, char** argv) {
       "the counts and --labels the truth per match)");
   std::string labels_path;
   app.add_option("--labels", labels_path,
-                 "with --track: write the truth of every scored match as CSV (frame, reference, "
-                 "match, kind, epi_offset_px, true_sampson_px, kept)");
+                 std::string("with --track: write the truth of every scored match as CSV (") +
+                     kLabelsHeader + ")");
   app.add_flag("--targets", targets,
                "also print the default mode's accuracy targets with PASS or FAIL, beside the "
                "two-view limit at a 1 % FP rate (needs epi_offset); exit 3 when one is missed");
